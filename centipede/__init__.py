@@ -1,0 +1,30 @@
+"""centipede: evolve the walking of many-legged creatures with MuJoCo MJX.
+
+The public building blocks:
+
+    body = centipede.BodySpec(n_segments=8)       # the creature and physics
+    fitness = centipede.make_fitness(body)        # f32[P, 422] -> f32[P]
+    trial = centipede.make_trial(body)            # ... -> (f32[P], Trajectory)
+"""
+
+from centipede.body import centipede_mjcf
+from centipede.body import compile_body
+from centipede.config import BodySpec
+from centipede.config import ControllerSpec
+from centipede.config import TaskSpec
+from centipede.controller import genome_size
+from centipede.fitness import make_fitness
+from centipede.fitness import make_trial
+from centipede.rollout import Trajectory
+
+__all__ = [
+    'BodySpec',
+    'ControllerSpec',
+    'TaskSpec',
+    'Trajectory',
+    'centipede_mjcf',
+    'compile_body',
+    'genome_size',
+    'make_fitness',
+    'make_trial',
+]

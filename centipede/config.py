@@ -1,0 +1,198 @@
+"""Every default of the project, in three frozen dataclasses.
+
+``BodySpec`` is the creature and its physics setting, ``ControllerSpec`` the
+shared segment network, ``TaskSpec`` the trial and its fitness. Fields marked
+*paper* are fixed facts of Ojiri et al.; the others are choices (SPEC.md) that
+a user may change. Every spec checks itself on construction and raises
+``ValueError`` naming the bad field and value, so a bad setting fails before
+any model is built or any JAX code is traced.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+
+def _require(spec: Any, field: str, ok: bool, requirement: str) -> None:
+  if not ok:
+    value = getattr(spec, field)
+    raise ValueError(
+        f'{type(spec).__name__}.{field} must be {requirement}, got {value!r}'
+    )
+
+
+def _is_int(value: Any) -> bool:
+  return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _is_real(value: Any) -> bool:
+  return (
+      isinstance(value, (int, float))
+      and not isinstance(value, bool)
+      and math.isfinite(value)
+  )
+
+
+def _check_positive_ints(spec: Any, *fields: str) -> None:
+  for field in fields:
+    value = getattr(spec, field)
+    _require(spec, field, _is_int(value) and value >= 1, 'an integer >= 1')
+
+
+def _check_positive_reals(spec: Any, *fields: str) -> None:
+  for field in fields:
+    value = getattr(spec, field)
+    _require(spec, field, _is_real(value) and value > 0, 'a finite number > 0')
+
+
+def _check_nonnegative_reals(spec: Any, *fields: str) -> None:
+  for field in fields:
+    value = getattr(spec, field)
+    _require(spec, field, _is_real(value) and value >= 0, 'a finite number >= 0')
+
+
+@dataclasses.dataclass(frozen=True)
+class BodySpec:
+  """The centipede and the physics it is simulated with (SPEC.md §1, §3).
+
+  Segment 0 is the head; the body axis is +x, segment i sits at
+  x = -i * segment_spacing. Each segment is a box torso with a left (+y) and a
+  right (-y) leg, each leg a capsule on a hinge about the lateral (y) axis
+  through its attachment point at the centre of the torso's side face.
+
+  Attributes:
+    n_segments: number of segments N (paper: 8 for training, 50 for transfer).
+    torso_length: torso box size along the body axis x, m.
+    torso_width: torso box size across the body, y, m.
+    torso_height: torso box height, z, m.
+    segment_spacing: distance between the centres of neighbouring torsos, m.
+    torso_mass: mass of one torso, kg.
+    leg_length: leg length from attachment to tip, m.
+    leg_radius: leg capsule radius (and foot sphere radius), m.
+    leg_mass: mass of one leg, kg.
+    leg_tilt_deg: *paper* angle between the leg and its rotation axis, deg.
+      At angle 0 the leg points outward and this much downward.
+    torque_limit: largest torque a hip motor applies, N*m. A leg carrying
+      its share of the body's weight (about 1.2 N at the tip, 31 mm from the
+      axis) needs about 0.04 N*m; the rest accelerates the body.
+    hip_damping: viscous damping in each hip, N*m*s/rad (the motor's back-EMF;
+      it sets the free spinning speed torque_limit / hip_damping).
+    hip_armature: rotor inertia added to each hip, kg*m^2 (a thin leg alone
+      has almost no inertia about its own axis, which would make it spin up
+      within one physics step).
+    friction: sliding friction coefficient between the creature and floor.
+    collision_proxies: if True the floor collides with a capsule across each
+      torso and a sphere at each leg tip, which is cheaper; if False with the
+      torso box and the whole leg capsule. Masses and inertias are the same.
+    control_dt: *paper* duration of one control step, s (1/60).
+    substeps: physics steps per control step; physics step = control_dt /
+      substeps. The default 3 (1/180 s) ranks random genomes as a fine
+      reference does (Spearman rho 0.91-0.94; experiments/physics_fidelity.py).
+    solver_iterations: most constraint-solver (Newton) iterations per step.
+    linesearch_iterations: most line-search iterations per solver iteration.
+  """
+
+  n_segments: int = 8
+  torso_length: float = 0.10
+  torso_width: float = 0.12
+  torso_height: float = 0.04
+  segment_spacing: float = 0.11
+  torso_mass: float = 0.2
+  leg_length: float = 0.12
+  leg_radius: float = 0.01
+  leg_mass: float = 0.02
+  leg_tilt_deg: float = 15.0
+  torque_limit: float = 0.3
+  hip_damping: float = 0.03
+  hip_armature: float = 1e-4
+  friction: float = 1.0
+  collision_proxies: bool = True
+  control_dt: float = 1.0 / 60.0
+  substeps: int = 3
+  solver_iterations: int = 4
+  linesearch_iterations: int = 8
+
+  def __post_init__(self):
+    _check_positive_ints(
+        self, 'n_segments', 'substeps', 'solver_iterations',
+        'linesearch_iterations',
+    )
+    _check_positive_reals(
+        self, 'torso_length', 'torso_width', 'torso_height', 'segment_spacing',
+        'torso_mass', 'leg_length', 'leg_radius', 'leg_mass', 'torque_limit',
+        'control_dt',
+    )
+    _check_nonnegative_reals(self, 'hip_damping', 'hip_armature', 'friction')
+    _require(
+        self, 'leg_tilt_deg',
+        _is_real(self.leg_tilt_deg) and 0 <= self.leg_tilt_deg < 90,
+        'a number of degrees in [0, 90)',
+    )
+    _require(
+        self, 'collision_proxies', isinstance(self.collision_proxies, bool),
+        'True or False',
+    )
+    _require(
+        self, 'torso_height', self.torso_height <= self.torso_width,
+        f'<= torso_width ({self.torso_width}) so the torso capsule fits',
+    )
+    _require(
+        self, 'leg_radius', self.leg_radius < self.leg_length,
+        f'< leg_length ({self.leg_length})',
+    )
+
+  @property
+  def timestep(self) -> float:
+    """The physics time step, s."""
+    return self.control_dt / self.substeps
+
+  @property
+  def n_legs(self) -> int:
+    return 2 * self.n_segments
+
+
+@dataclasses.dataclass(frozen=True)
+class ControllerSpec:
+  """The network every segment shares (SPEC.md §2).
+
+  Attributes:
+    n_hidden: *paper* hidden tanh units (20); 18 inputs and 2 outputs are fixed
+      by the body (3 segments x 2 legs x (sin, cos, scaled speed)).
+    velocity_scale: factor on a leg's angular velocity before it enters the
+      network, s/rad; the default maps the free spinning speed of a leg
+      (BodySpec.torque_limit / hip_damping = 10 rad/s) to about 1.
+  """
+
+  n_hidden: int = 20
+  velocity_scale: float = 1.0 / 10.0
+
+  def __post_init__(self):
+    _check_positive_ints(self, 'n_hidden')
+    _check_positive_reals(self, 'velocity_scale')
+
+
+@dataclasses.dataclass(frozen=True)
+class TaskSpec:
+  """The trial and its fitness (SPEC.md §3).
+
+  Attributes:
+    n_steps: *paper* control steps in one trial (500 of 1/60 s).
+    light_distance: how far ahead of the head's start (+x) the light stands, m;
+      it is at floor height.
+    settle_time: before the trial, the creature stands this long without
+      torque so that its feet carry its weight; then the clock starts, s.
+    max_speed: a trial whose generalised velocity exceeds this (m/s or rad/s)
+      or turns non-finite is declared unstable and scores +inf.
+  """
+
+  n_steps: int = 500
+  light_distance: float = 2.0
+  settle_time: float = 0.25
+  max_speed: float = 1000.0
+
+  def __post_init__(self):
+    _check_positive_ints(self, 'n_steps')
+    _check_positive_reals(self, 'light_distance', 'max_speed')
+    _check_nonnegative_reals(self, 'settle_time')

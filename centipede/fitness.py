@@ -1,0 +1,78 @@
+"""The paper's fitness as a pure, jittable function of a population.
+
+    fitness = centipede.make_fitness(BodySpec(), TaskSpec())
+    scores = jax.jit(fitness)(genomes)        # f32[P, 422] -> f32[P]
+
+The fitness of an individual is the sum over the trial's control steps of the
+distance from its head segment's centre of mass to the light (SPEC.md §3);
+lower is better. A trial whose physics diverges scores +inf, never NaN.
+``fitness`` closes over constant model arrays only, so it may be called inside
+another ``jit``, ``vmap`` or ``lax.scan``.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import jax
+import jax.numpy as jnp
+
+from centipede import controller
+from centipede import rollout
+from centipede.config import BodySpec, ControllerSpec, TaskSpec
+
+FitnessFn = Callable[[jax.Array], jax.Array]
+TrialFn = Callable[[jax.Array], tuple[jax.Array, rollout.Trajectory]]
+
+
+def score(trajectory: rollout.Trajectory) -> jax.Array:
+  """Fitness from a trajectory: the summed light distance over the trial's
+  steps (axis -1 of light_distance), or +inf if the trial diverged."""
+  total = trajectory.light_distance.sum(axis=-1)
+  return jnp.where(trajectory.unstable[..., -1], jnp.inf, total)
+
+
+def _checked_genomes(genomes: jax.Array, n_genes: int) -> jax.Array:
+  """genomes as f32[P, n_genes], or ValueError naming what is wrong."""
+  genomes = jnp.asarray(genomes)
+  if genomes.ndim != 2 or genomes.shape[1] != n_genes:
+    raise ValueError(f'genomes must have shape (population, {n_genes}), '
+                     f'got {genomes.shape}')
+  if not jnp.issubdtype(genomes.dtype, jnp.floating):
+    raise ValueError(f'genomes must be floating point, got {genomes.dtype}')
+  return genomes.astype(jnp.float32)
+
+
+def make_trial(body: BodySpec = BodySpec(), task: TaskSpec = TaskSpec(),
+               ctrl_spec: ControllerSpec = ControllerSpec()) -> TrialFn:
+  """Builds ``trial(genomes f32[P, G]) -> (fitness f32[P], Trajectory)``.
+
+  The Trajectory's fields have leading axes (P, task.n_steps); see
+  ``rollout.Trajectory``. Building compiles the MuJoCo model (milliseconds);
+  JAX compiles on the first call.
+  """
+  sim = rollout.build_simulation(body, task)
+  n_genes = controller.genome_size(ctrl_spec)
+
+  def trial(genomes: jax.Array) -> tuple[jax.Array, rollout.Trajectory]:
+    trajectory = rollout.run_population(sim, ctrl_spec, task,
+                                        _checked_genomes(genomes, n_genes))
+    return score(trajectory), trajectory
+
+  return trial
+
+
+def make_fitness(body: BodySpec = BodySpec(), task: TaskSpec = TaskSpec(),
+                 ctrl_spec: ControllerSpec = ControllerSpec()) -> FitnessFn:
+  """Builds ``fitness(genomes f32[P, G]) -> f32[P]`` (lower is better).
+
+  Args:
+    body: the creature and physics setting.
+    task: trial length and light position.
+    ctrl_spec: the shared segment controller (G = genome_size(ctrl_spec)).
+
+  Returns:
+    A pure function; unstable trials score +inf.
+  """
+  trial = make_trial(body, task, ctrl_spec)
+  return lambda genomes: trial(genomes)[0]

@@ -1,0 +1,208 @@
+"""One closed-loop trial in MJX, and the same for a whole population.
+
+``Simulation`` is built once in plain Python (MJCF -> MjModel -> mjx.Model);
+``run_trial`` is pure: it scans ``control_step`` over the trial, each control
+step computing the controller's torques from the hip states and advancing the
+physics by ``BodySpec.substeps`` MJX steps. ``run_population`` vmaps it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import io
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+
+from centipede import body as body_lib
+from centipede import controller
+from centipede.config import BodySpec, ControllerSpec, TaskSpec
+
+# mujoco.mjx prints "Failed to import warp" when the optional GPU backend is
+# absent, which it always is here; keep that out of every user's output.
+with contextlib.redirect_stdout(io.StringIO()):
+  from mujoco import mjx  # pylint: disable=g-import-not-at-top
+
+
+class Trajectory(NamedTuple):
+  """What one trial records after every control step (T = n_steps).
+
+  Attributes:
+    head_position: (T, 3) centre of mass of the head segment (torso and its
+      two legs), m.
+    light_distance: (T,) distance from head_position to the light, m.
+    leg_angles: (T, N, 2) hip angles of each segment's left and right leg,
+      rad, unwrapped (full turns accumulate).
+    leg_contact: (T, N, 2) whether each leg touches the floor.
+    torso_contact: (T, N) whether each torso touches the floor.
+    unstable: (T,) whether the simulation had diverged by this step; from then
+      on the state is held at the start and the trial's fitness is +inf.
+  """
+
+  head_position: jax.Array
+  light_distance: jax.Array
+  leg_angles: jax.Array
+  leg_contact: jax.Array
+  torso_contact: jax.Array
+  unstable: jax.Array
+
+
+@dataclasses.dataclass(frozen=True)
+class Simulation:
+  """A compiled centipede on the MJX side, with everything a trial needs.
+
+  Attributes:
+    compiled: the C model and its index maps.
+    model: the mjx.Model.
+    start: mjx.Data of the deterministic start (see settled_start).
+    light_position: (3,) where the light stands, m.
+  """
+
+  compiled: body_lib.CompiledBody
+  model: mjx.Model
+  start: mjx.Data
+  light_position: np.ndarray
+
+  @property
+  def spec(self) -> BodySpec:
+    return self.compiled.spec
+
+
+def settled_start(compiled: body_lib.CompiledBody,
+                  task: TaskSpec) -> mujoco.MjData:
+  """The trial's deterministic start, computed with C MuJoCo.
+
+  The model's initial pose (every leg at angle 0, the feet just touching the
+  floor) is simulated without torque for task.settle_time, so that the
+  contacts carry the weight, and its velocities are then zeroed. Starting
+  from the touching pose itself would leave each engine to resolve contacts
+  at exactly zero distance, where float32 and float64 disagree.
+  """
+  model = compiled.model
+  data = mujoco.MjData(model)
+  for _ in range(round(task.settle_time / model.opt.timestep)):
+    mujoco.mj_step(model, data)
+  data.qvel[:] = 0.0
+  data.qacc_warmstart[:] = 0.0
+  data.time = 0.0
+  mujoco.mj_forward(model, data)
+  return data
+
+
+def light_position(compiled: body_lib.CompiledBody, start: mujoco.MjData,
+                   task: TaskSpec) -> np.ndarray:
+  """Where the light stands (3,), m: task.light_distance ahead (+x) of the
+  head's centre of mass at the start, at floor height."""
+  head = compiled.head_position(start.xipos)
+  return np.array([head[0] + task.light_distance, head[1], 0.0])
+
+
+def build_simulation(body: BodySpec = BodySpec(),
+                     task: TaskSpec = TaskSpec()) -> Simulation:
+  """Compiles the body for MJX, settles it and places the light."""
+  compiled = body_lib.compile_body(body)
+  start = settled_start(compiled, task)
+  return Simulation(
+      compiled=compiled,
+      model=mjx.put_model(compiled.model),
+      start=mjx.put_data(compiled.model, start),
+      light_position=light_position(compiled, start, task).astype(np.float32),
+  )
+
+
+def hip_state(sim: Simulation, data: mjx.Data) -> tuple[jax.Array, jax.Array]:
+  """(angles, velocities), each (N, 2), of the hips in ``data``."""
+  return data.qpos[sim.compiled.hip_qpos], data.qvel[sim.compiled.hip_dof]
+
+
+def floor_contacts(sim: Simulation,
+                   data: mjx.Data) -> tuple[jax.Array, jax.Array]:
+  """(leg_contact (N, 2), torso_contact (N,)): which parts penetrate the
+  floor, i.e. have a contact with negative distance, after the last step."""
+  contact = data._impl.contact  # pylint: disable=protected-access
+  touching = contact.dist < 0
+  ngeom = sim.compiled.model.ngeom
+  by_geom = (jnp.zeros(ngeom, bool).at[contact.geom1].max(touching)
+             .at[contact.geom2].max(touching))
+  return by_geom[sim.compiled.leg_geoms], by_geom[sim.compiled.torso_geoms]
+
+
+def _physics_step(sim: Simulation, data: mjx.Data) -> mjx.Data:
+  return jax.lax.fori_loop(0, sim.spec.substeps,
+                           lambda _, d: mjx.step(sim.model, d), data)
+
+
+def control_step(sim: Simulation, ctrl_spec: ControllerSpec, task: TaskSpec,
+                 genome: jax.Array, data: mjx.Data,
+                 unstable: jax.Array) -> tuple[mjx.Data, jax.Array, Trajectory]:
+  """Advances one control step of 1/60 s.
+
+  Args:
+    sim: the simulation.
+    ctrl_spec: the controller setting.
+    task: the task (for the divergence bound).
+    genome: f32[G] one individual.
+    data: the state before the step.
+    unstable: bool scalar, whether the trial has already diverged.
+
+  Returns:
+    (data, unstable, record): the state after the step, the updated flag and
+    this step's row of the Trajectory.
+  """
+  angles, velocities = hip_state(sim, data)
+  commands = controller.leg_commands(genome, angles, velocities, ctrl_spec)
+  ctrl = jnp.zeros(sim.compiled.model.nu).at[sim.compiled.motor].set(
+      sim.spec.torque_limit * commands)
+  data = _physics_step(sim, data.replace(ctrl=ctrl))
+  diverged = ~(jnp.all(jnp.isfinite(data.qpos))
+               & jnp.all(jnp.abs(data.qvel) < task.max_speed))
+  unstable = unstable | diverged
+  # A diverged state is replaced by the start so that later steps stay cheap
+  # and finite; the flag makes the trial's fitness +inf regardless.
+  data = data.where(unstable, sim.start)
+  head = sim.compiled.head_position(data.xipos)
+  leg_contact, torso_contact = floor_contacts(sim, data)
+  record = Trajectory(
+      head_position=head,
+      light_distance=jnp.linalg.norm(head - sim.light_position),
+      leg_angles=hip_state(sim, data)[0],
+      leg_contact=leg_contact,
+      torso_contact=torso_contact,
+      unstable=unstable,
+  )
+  return data, unstable, record
+
+
+def run_trial(sim: Simulation, ctrl_spec: ControllerSpec, task: TaskSpec,
+              genome: jax.Array) -> Trajectory:
+  """One individual's whole trial from the deterministic start.
+
+  Args:
+    sim: the simulation.
+    ctrl_spec: the controller setting.
+    task: the trial length and light.
+    genome: f32[G].
+
+  Returns:
+    The Trajectory, every field with a leading axis of task.n_steps.
+  """
+
+  def scan_body(carry, _):
+    data, unstable = carry
+    data, unstable, record = control_step(sim, ctrl_spec, task, genome, data,
+                                          unstable)
+    return (data, unstable), record
+
+  _, trajectory = jax.lax.scan(scan_body, (sim.start, jnp.array(False)),
+                               length=task.n_steps)
+  return trajectory
+
+
+def run_population(sim: Simulation, ctrl_spec: ControllerSpec, task: TaskSpec,
+                   genomes: jax.Array) -> Trajectory:
+  """``run_trial`` for each row of genomes f32[P, G]; fields gain axis P."""
+  return jax.vmap(lambda g: run_trial(sim, ctrl_spec, task, g))(genomes)

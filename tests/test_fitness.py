@@ -1,0 +1,202 @@
+"""The MJX trial and the paper's fitness: shapes, determinism, physics sense,
+instability, reuse inside other JAX code, bad input."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import centipede
+from centipede import fitness as fitness_lib
+from centipede import rollout
+from centipede.config import BodySpec, TaskSpec
+from conftest import FULL_TASK, SMALL_BODY
+
+ZERO, RANDOM_A, RANDOM_B, HUGE, SPIN, NAN = range(6)
+
+
+@pytest.fixture(scope='module')
+def population(genomes):
+  """The conftest individuals plus one whose genes are all NaN."""
+  return jnp.concatenate([genomes, jnp.full((1, genomes.shape[1]), jnp.nan)])
+
+
+@pytest.fixture(scope='module')
+def result(small_trial, population):
+  fit, trajectory = small_trial(population)
+  return np.asarray(fit), jax.tree.map(np.asarray, trajectory)
+
+
+@pytest.fixture(scope='module')
+def start_head():
+  """The head's centre of mass (3,) in the settled start."""
+  compiled = centipede.compile_body(SMALL_BODY)
+  start = rollout.settled_start(compiled, FULL_TASK)
+  return compiled.head_position(start.xipos)
+
+
+@pytest.fixture(scope='module')
+def light():
+  return rollout.build_simulation(SMALL_BODY, FULL_TASK).light_position
+
+
+def test_shapes(result):
+  fit, traj = result
+  p, t, n = 6, FULL_TASK.n_steps, SMALL_BODY.n_segments
+  assert fit.shape == (p,) and fit.dtype == np.float32
+  assert traj.head_position.shape == (p, t, 3)
+  assert traj.light_distance.shape == (p, t)
+  assert traj.leg_angles.shape == (p, t, n, 2)
+  assert traj.leg_contact.shape == (p, t, n, 2)
+  assert traj.leg_contact.dtype == bool
+  assert traj.torso_contact.shape == (p, t, n)
+  assert traj.unstable.shape == (p, t)
+
+
+def test_light_stands_two_metres_ahead_on_the_floor(light, start_head):
+  np.testing.assert_allclose(light, [start_head[0] + 2.0, start_head[1], 0.0],
+                             atol=1e-6)
+  assert abs(start_head[1]) < 1e-9  # on the body axis
+
+
+def test_settled_start_is_at_rest_on_its_feet(start_head):
+  compiled = centipede.compile_body(SMALL_BODY)
+  start = rollout.settled_start(compiled, FULL_TASK)
+  assert np.all(start.qvel == 0)
+  np.testing.assert_allclose(start.qpos[compiled.hip_qpos], 0, atol=1e-12)
+  feet = {g for c in start.contact[:start.ncon] for g in c.geom if c.dist < 0}
+  assert feet - {compiled.floor_geom} == set(compiled.leg_geoms.ravel())
+  # The feet sink a fraction of a millimetre into the soft floor, no more.
+  standing = centipede.body.standing_height(SMALL_BODY)
+  assert 0 < standing - start.qpos[2] < 1e-3
+
+
+def test_fitness_is_summed_head_to_light_distance(result, light):
+  fit, traj = result
+  for i in (ZERO, RANDOM_A, RANDOM_B):
+    distances = np.linalg.norm(traj.head_position[i] - light, axis=-1)
+    assert fit[i] == pytest.approx(distances.sum(), rel=1e-5)
+
+
+def test_deterministic(small_trial, population, result):
+  fit, traj = small_trial(population)
+  np.testing.assert_array_equal(np.asarray(fit), result[0])
+  np.testing.assert_array_equal(np.asarray(traj.head_position),
+                                result[1].head_position)
+
+
+def test_zero_genome_stays_put(result):
+  """No torque: the head stays near the start, so the fitness is close to
+  n_steps x the starting distance (2 m)."""
+  fit, traj = result
+  assert fit[ZERO] == pytest.approx(FULL_TASK.n_steps * 2.0, rel=0.02)
+  drift = traj.head_position[ZERO] - traj.head_position[ZERO, 0]
+  assert np.max(np.abs(drift[:, :2])) < 0.05
+  np.testing.assert_array_equal(traj.unstable[ZERO], False)
+
+
+def test_starts_on_its_feet(result):
+  _, traj = result
+  assert np.all(traj.leg_contact[ZERO, :5])
+  assert not np.any(traj.torso_contact[ZERO, :5])
+
+
+def test_random_genomes_turn_their_legs_and_move(result):
+  fit, traj = result
+  for i in (RANDOM_A, RANDOM_B):
+    swept = np.ptp(traj.leg_angles[i], axis=0)
+    assert np.min(swept) > 0.2  # every leg is driven
+    assert not np.all(traj.leg_contact[i])  # some leg lifts
+    assert abs(fit[i] - fit[ZERO]) > 5.0  # it went somewhere
+
+
+def test_full_torque_turns_the_legs_and_lifts_the_body(result):
+  """The torque limit is enough to turn loaded legs and carry the body: under
+  ~full torque every leg makes full turns, and after the first second there
+  are steps where the legs alone hold every torso off the floor."""
+  fit, traj = result
+  turns = (traj.leg_angles[SPIN, -1] - traj.leg_angles[SPIN, 0]) / (2 * np.pi)
+  assert np.all(turns > 3)
+  carried = ~np.any(traj.torso_contact[SPIN, 60:], axis=-1)
+  assert 0.05 < np.mean(carried)
+  assert abs(fit[SPIN] - fit[ZERO]) > 5.0
+
+
+def test_huge_weights_never_nan(result):
+  fit, traj = result
+  assert not np.isnan(fit[HUGE])
+  assert np.isfinite(fit[HUGE]) or fit[HUGE] == np.inf
+  assert np.all(np.isfinite(traj.head_position[HUGE]))
+
+
+def test_nan_genome_scores_worst_and_leaves_others_alone(result):
+  fit, traj = result
+  assert fit[NAN] == np.inf
+  assert np.all(traj.unstable[NAN])
+  assert np.all(np.isfinite(traj.head_position[NAN]))
+  assert np.all(np.isfinite(fit[:NAN]))
+
+
+def test_divergence_bound_gives_inf():
+  """A trial whose speed exceeds TaskSpec.max_speed is unstable: +inf."""
+  task = TaskSpec(n_steps=20, max_speed=0.5)
+  trial = jax.jit(centipede.make_trial(BodySpec(n_segments=1), task))
+  genome = jnp.ones((1, centipede.genome_size()))  # full torque on both legs
+  fit, traj = trial(genome)
+  assert fit[0] == np.inf
+  first = int(np.argmax(np.asarray(traj.unstable[0])))
+  assert np.all(traj.unstable[0, first:])
+  # From the divergence on, the state is held at the start.
+  held = np.asarray(traj.head_position[0, first:])
+  np.testing.assert_allclose(held, np.broadcast_to(held[0], held.shape))
+
+
+@pytest.fixture(scope='module')
+def tiny():
+  """A 1-segment body over 10 steps, for the reuse and jit checks."""
+  return centipede.make_fitness(BodySpec(n_segments=1), TaskSpec(n_steps=10))
+
+
+def test_jit_equals_eager(tiny):
+  genomes = jax.random.uniform(jax.random.key(3), (2, 422), minval=-1,
+                               maxval=1)
+  np.testing.assert_allclose(tiny(genomes), jax.jit(tiny)(genomes),
+                             rtol=1e-5)
+
+
+def test_fitness_composes_with_user_jit_vmap_and_scan(tiny):
+  """Another optimiser can call the fitness inside its own compiled loop."""
+  genomes = jax.random.uniform(jax.random.key(4), (3, 2, 422), minval=-1,
+                               maxval=1)
+
+  @jax.jit
+  def search(batches):
+    def body(best, batch):
+      return jnp.minimum(best, tiny(batch).min()), None
+    best, _ = jax.lax.scan(body, jnp.inf, batches)
+    return best, jax.vmap(tiny)(batches)
+
+  best, table = search(genomes)
+  direct = jax.jit(tiny)(genomes.reshape(6, 422)).reshape(3, 2)
+  np.testing.assert_allclose(table, direct, rtol=1e-5)
+  assert best == pytest.approx(float(direct.min()), rel=1e-5)
+
+
+@pytest.mark.parametrize('bad, message', [
+    (jnp.zeros(422), r'\(population, 422\), got \(422,\)'),
+    (jnp.zeros((4, 421)), r'\(population, 422\), got \(4, 421\)'),
+    (jnp.zeros((4, 422), jnp.int32), 'floating point, got int32'),
+    (jnp.zeros((2, 3, 422)), r'got \(2, 3, 422\)'),
+])
+def test_bad_genomes_rejected(tiny, bad, message):
+  with pytest.raises(ValueError, match=message):
+    tiny(bad)
+
+
+def test_score_gives_inf_only_for_unstable():
+  traj = rollout.Trajectory(
+      head_position=None, leg_angles=None, leg_contact=None,
+      torso_contact=None,
+      light_distance=jnp.ones((2, 4)),
+      unstable=jnp.array([[False] * 4, [False, False, True, True]]))
+  np.testing.assert_array_equal(fitness_lib.score(traj), [4.0, np.inf])
