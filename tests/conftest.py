@@ -2,6 +2,8 @@
 a trial uses one of these small bodies and the functions jitted here."""
 
 import jax
+import jax.numpy as jnp
+import numpy as np
 import pytest
 
 import centipede
@@ -19,14 +21,25 @@ def small_trial():
   return jax.jit(centipede.make_trial(SMALL_BODY, FULL_TASK))
 
 
+# Rows of the shared population.
+ZERO, RANDOM_A, RANDOM_B, HUGE, SPIN, NAN = range(6)
+
+
 @pytest.fixture(scope='session')
 def genomes():
-  """Five individuals f32[5, 422]: all-zero (no torque), two random, one with
-  huge weights, and one that drives every leg with ~full forward torque."""
+  """Six individuals f32[6, 422]: all-zero (no torque), two random, one with
+  huge weights, one that drives every leg with ~full forward torque, and one
+  whose genes are all NaN."""
   size = centipede.genome_size()
   random = jax.random.uniform(jax.random.key(0), (3, size), minval=-1.0,
                               maxval=1.0)
-  spin = jax.numpy.zeros(size).at[-2:].set(3.0)  # b2 = 3: tanh(3) = 0.995
-  return jax.numpy.stack([
-      jax.numpy.zeros(size), random[0], random[1], 1e6 * random[2], spin,
-  ])
+  spin = jnp.zeros(size).at[-2:].set(3.0)  # b2 = 3: tanh(3) = 0.995
+  return jnp.stack([jnp.zeros(size), random[0], random[1], 1e6 * random[2],
+                    spin, jnp.full(size, jnp.nan)])
+
+
+@pytest.fixture(scope='session')
+def small_result(small_trial, genomes):
+  """(fitness f32[6], Trajectory) of the shared population, as NumPy."""
+  fit, trajectory = small_trial(genomes)
+  return np.asarray(fit), jax.tree.map(np.asarray, trajectory)

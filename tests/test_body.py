@@ -125,9 +125,9 @@ def test_floor_contact_only(compiled):
     assert _collides(model, g, floor) == (g in contact_geoms)
 
 
-def test_starts_standing_on_its_feet(compiled):
-  """At rest on the floor, legs at 0: the feet just touch, torsos do not."""
-  model, data = compiled.model, _forward(compiled.model)
+def test_model_pose_stands_on_its_feet(compiled):
+  """In the MJCF pose (legs at 0) the feet just touch, the torsos do not."""
+  data = _forward(compiled.model)
   touching = {int(g) for c in data.contact[:data.ncon] for g in c.geom
               if abs(c.dist) < 1e-9}
   assert touching - {compiled.floor_geom} == set(compiled.leg_geoms.ravel())

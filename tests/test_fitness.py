@@ -10,21 +10,13 @@ import centipede
 from centipede import fitness as fitness_lib
 from centipede import rollout
 from centipede.config import BodySpec, TaskSpec
-from conftest import FULL_TASK, SMALL_BODY
-
-ZERO, RANDOM_A, RANDOM_B, HUGE, SPIN, NAN = range(6)
-
-
-@pytest.fixture(scope='module')
-def population(genomes):
-  """The conftest individuals plus one whose genes are all NaN."""
-  return jnp.concatenate([genomes, jnp.full((1, genomes.shape[1]), jnp.nan)])
+from conftest import (FULL_TASK, HUGE, NAN, RANDOM_A, RANDOM_B, SMALL_BODY,
+                      SPIN, ZERO)
 
 
 @pytest.fixture(scope='module')
-def result(small_trial, population):
-  fit, trajectory = small_trial(population)
-  return np.asarray(fit), jax.tree.map(np.asarray, trajectory)
+def result(small_result):
+  return small_result
 
 
 @pytest.fixture(scope='module')
@@ -78,20 +70,23 @@ def test_fitness_is_summed_head_to_light_distance(result, light):
     assert fit[i] == pytest.approx(distances.sum(), rel=1e-5)
 
 
-def test_deterministic(small_trial, population, result):
-  fit, traj = small_trial(population)
+def test_deterministic(small_trial, genomes, result):
+  fit, traj = small_trial(genomes)
   np.testing.assert_array_equal(np.asarray(fit), result[0])
   np.testing.assert_array_equal(np.asarray(traj.head_position),
                                 result[1].head_position)
 
 
-def test_zero_genome_stays_put(result):
-  """No torque: the head stays near the start, so the fitness is close to
-  n_steps x the starting distance (2 m)."""
+def test_zero_genome_stays_put(result, light, start_head):
+  """No torque: the head stays at the start, so the fitness is n_steps x the
+  starting distance to the light (about 2 m)."""
   fit, traj = result
-  assert fit[ZERO] == pytest.approx(FULL_TASK.n_steps * 2.0, rel=0.02)
-  drift = traj.head_position[ZERO] - traj.head_position[ZERO, 0]
-  assert np.max(np.abs(drift[:, :2])) < 0.05
+  start_distance = np.linalg.norm(light - start_head)
+  assert start_distance == pytest.approx(2.0, rel=1e-3)
+  assert fit[ZERO] == pytest.approx(FULL_TASK.n_steps * start_distance,
+                                    rel=1e-3)
+  drift = traj.head_position[ZERO] - start_head
+  assert np.max(np.abs(drift)) < 2e-3
   np.testing.assert_array_equal(traj.unstable[ZERO], False)
 
 

@@ -12,7 +12,7 @@ import numpy as np
 
 from centipede.config import TaskSpec
 from centipede.reference import run_trial_c
-from conftest import SMALL_BODY
+from conftest import RANDOM_A, RANDOM_B, SMALL_BODY
 
 COMPARED_STEPS = 60  # 1 s
 HEAD_TOLERANCE_M = 1e-5
@@ -20,10 +20,10 @@ ANGLE_TOLERANCE_RAD = 5e-4
 FITNESS_RTOL = 1e-5
 
 
-def test_mjx_matches_c_mujoco(small_trial, genomes):
-  _, traj = small_trial(genomes)
+def test_mjx_matches_c_mujoco(small_result, genomes):
+  _, traj = small_result
   task = TaskSpec(n_steps=COMPARED_STEPS)
-  for i in (1, 2):  # the two random individuals
+  for i in (RANDOM_A, RANDOM_B):
     c_trial = run_trial_c(np.asarray(genomes[i]), SMALL_BODY, task)
     heads = np.asarray(traj.head_position[i, :COMPARED_STEPS])
     angles = np.asarray(traj.leg_angles[i, :COMPARED_STEPS])
