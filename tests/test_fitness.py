@@ -15,11 +15,6 @@ from conftest import (FULL_TASK, HUGE, NAN, RANDOM_A, RANDOM_B, SMALL_BODY,
 
 
 @pytest.fixture(scope='module')
-def result(small_result):
-  return small_result
-
-
-@pytest.fixture(scope='module')
 def start_head():
   """The head's centre of mass (3,) in the settled start."""
   compiled = centipede.compile_body(SMALL_BODY)
@@ -32,8 +27,8 @@ def light():
   return rollout.build_simulation(SMALL_BODY, FULL_TASK).light_position
 
 
-def test_shapes(result):
-  fit, traj = result
+def test_shapes(small_result):
+  fit, traj = small_result
   p, t, n = 6, FULL_TASK.n_steps, SMALL_BODY.n_segments
   assert fit.shape == (p,) and fit.dtype == np.float32
   assert traj.head_position.shape == (p, t, 3)
@@ -63,24 +58,24 @@ def test_settled_start_is_at_rest_on_its_feet(start_head):
   assert 0 < standing - start.qpos[2] < 1e-3
 
 
-def test_fitness_is_summed_head_to_light_distance(result, light):
-  fit, traj = result
+def test_fitness_is_summed_head_to_light_distance(small_result, light):
+  fit, traj = small_result
   for i in (ZERO, RANDOM_A, RANDOM_B):
     distances = np.linalg.norm(traj.head_position[i] - light, axis=-1)
     assert fit[i] == pytest.approx(distances.sum(), rel=1e-5)
 
 
-def test_deterministic(small_trial, genomes, result):
+def test_deterministic(small_trial, genomes, small_result):
   fit, traj = small_trial(genomes)
-  np.testing.assert_array_equal(np.asarray(fit), result[0])
+  np.testing.assert_array_equal(np.asarray(fit), small_result[0])
   np.testing.assert_array_equal(np.asarray(traj.head_position),
-                                result[1].head_position)
+                                small_result[1].head_position)
 
 
-def test_zero_genome_stays_put(result, light, start_head):
+def test_zero_genome_stays_put(small_result, light, start_head):
   """No torque: the head stays at the start, so the fitness is n_steps x the
   starting distance to the light (about 2 m)."""
-  fit, traj = result
+  fit, traj = small_result
   start_distance = np.linalg.norm(light - start_head)
   assert start_distance == pytest.approx(2.0, rel=1e-3)
   assert fit[ZERO] == pytest.approx(FULL_TASK.n_steps * start_distance,
@@ -90,14 +85,14 @@ def test_zero_genome_stays_put(result, light, start_head):
   np.testing.assert_array_equal(traj.unstable[ZERO], False)
 
 
-def test_starts_on_its_feet(result):
-  _, traj = result
+def test_starts_on_its_feet(small_result):
+  _, traj = small_result
   assert np.all(traj.leg_contact[ZERO, :5])
   assert not np.any(traj.torso_contact[ZERO, :5])
 
 
-def test_random_genomes_turn_their_legs_and_move(result):
-  fit, traj = result
+def test_random_genomes_turn_their_legs_and_move(small_result):
+  fit, traj = small_result
   for i in (RANDOM_A, RANDOM_B):
     swept = np.ptp(traj.leg_angles[i], axis=0)
     assert np.min(swept) > 0.2  # every leg is driven
@@ -105,11 +100,11 @@ def test_random_genomes_turn_their_legs_and_move(result):
     assert abs(fit[i] - fit[ZERO]) > 5.0  # it went somewhere
 
 
-def test_full_torque_turns_the_legs_and_lifts_the_body(result):
+def test_full_torque_turns_the_legs_and_lifts_the_body(small_result):
   """The torque limit is enough to turn loaded legs and carry the body: under
   ~full torque every leg makes full turns, and after the first second there
   are steps where the legs alone hold every torso off the floor."""
-  fit, traj = result
+  fit, traj = small_result
   turns = (traj.leg_angles[SPIN, -1] - traj.leg_angles[SPIN, 0]) / (2 * np.pi)
   assert np.all(turns > 3)
   carried = ~np.any(traj.torso_contact[SPIN, 60:], axis=-1)
@@ -117,15 +112,15 @@ def test_full_torque_turns_the_legs_and_lifts_the_body(result):
   assert abs(fit[SPIN] - fit[ZERO]) > 5.0
 
 
-def test_huge_weights_never_nan(result):
-  fit, traj = result
+def test_huge_weights_never_nan(small_result):
+  fit, traj = small_result
   assert not np.isnan(fit[HUGE])
   assert np.isfinite(fit[HUGE]) or fit[HUGE] == np.inf
   assert np.all(np.isfinite(traj.head_position[HUGE]))
 
 
-def test_nan_genome_scores_worst_and_leaves_others_alone(result):
-  fit, traj = result
+def test_nan_genome_scores_worst_and_leaves_others_alone(small_result):
+  fit, traj = small_result
   assert fit[NAN] == np.inf
   assert np.all(traj.unstable[NAN])
   assert np.all(np.isfinite(traj.head_position[NAN]))
