@@ -5,12 +5,19 @@ The public building blocks:
     body = centipede.BodySpec(n_segments=8)       # the creature and physics
     fitness = centipede.make_fitness(body)        # f32[P, 422] -> f32[P]
     trial = centipede.make_trial(body)            # ... -> (f32[P], Trajectory)
+    step = centipede.ga.make_step(fitness, centipede.GASpec())  # a generation
+
+and the command ``python -m centipede.train`` that runs the paper's
+evolution with them.
 """
 
+from centipede import ga
 from centipede.body import centipede_mjcf
 from centipede.body import compile_body
 from centipede.config import BodySpec
 from centipede.config import ControllerSpec
+from centipede.config import GASpec
+from centipede.config import RunConfig
 from centipede.config import TaskSpec
 from centipede.controller import genome_size
 from centipede.fitness import make_fitness
@@ -20,10 +27,13 @@ from centipede.rollout import Trajectory
 __all__ = [
     'BodySpec',
     'ControllerSpec',
+    'GASpec',
+    'RunConfig',
     'TaskSpec',
     'Trajectory',
     'centipede_mjcf',
     'compile_body',
+    'ga',
     'genome_size',
     'make_fitness',
     'make_trial',

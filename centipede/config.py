@@ -196,3 +196,129 @@ class TaskSpec:
     _check_positive_ints(self, 'n_steps')
     _check_positive_reals(self, 'light_distance', 'max_speed')
     _check_nonnegative_reals(self, 'settle_time')
+
+
+def _check_probabilities(spec: Any, *fields: str) -> None:
+  for field in fields:
+    value = getattr(spec, field)
+    _require(spec, field, _is_real(value) and 0 <= value <= 1,
+             'a probability in [0, 1]')
+
+
+@dataclasses.dataclass(frozen=True)
+class GASpec:
+  """The real-coded genetic algorithm (SPEC.md §4).
+
+  Each generation the next population is, in this order: the n_elites best
+  unchanged; population_size - n_elites - n_random children of parents drawn
+  by roulette (weights 1/fitness) among the parent_pool best, by two-point
+  crossover with probability crossover_rate (else a copy of the first
+  parent); n_random new individuals with genes uniform in
+  [-init_range, init_range]. Then every gene of every non-elite, with
+  probability mutation_rate, gets Gaussian noise of std mutation_sigma.
+
+  Attributes:
+    population_size: *paper* individuals per generation (20).
+    n_generations: *paper* generations in a run (300), the first one being
+      the initial random population.
+    n_elites: *paper* best individuals copied unchanged (1).
+    parent_pool: *paper* the best this many are the only parents (5).
+    n_random: *paper* new random individuals per generation (4); the paper's
+      20 - 1 - 4 = 15 are children.
+    crossover_rate: *paper* probability that a child is a two-point
+      crossover of its parents (0.95).
+    mutation_rate: *paper* per-gene mutation probability (0.1).
+    mutation_sigma: std of the Gaussian noise added to a mutated gene. A
+      choice, the paper gives none: 0.1, a twentieth of the initial range
+      [-1, 1], nudges a weight rather than replacing it.
+    init_range: initial and new random genes are uniform in
+      [-init_range, init_range] (SPEC.md: 1).
+  """
+
+  population_size: int = 20
+  n_generations: int = 300
+  n_elites: int = 1
+  parent_pool: int = 5
+  n_random: int = 4
+  crossover_rate: float = 0.95
+  mutation_rate: float = 0.1
+  mutation_sigma: float = 0.1
+  init_range: float = 1.0
+
+  def __post_init__(self):
+    _check_positive_ints(self, 'population_size', 'n_generations',
+                         'parent_pool')
+    for field in ('n_elites', 'n_random'):
+      value = getattr(self, field)
+      _require(self, field, _is_int(value) and value >= 0, 'an integer >= 0')
+    _check_probabilities(self, 'crossover_rate', 'mutation_rate')
+    _check_nonnegative_reals(self, 'mutation_sigma')
+    _check_positive_reals(self, 'init_range')
+    _require(
+        self, 'parent_pool', self.parent_pool <= self.population_size,
+        f'<= population_size ({self.population_size})',
+    )
+    _require(
+        self, 'n_random', self.n_elites + self.n_random <= self.population_size,
+        f'<= population_size - n_elites '
+        f'({self.population_size - self.n_elites})',
+    )
+
+  @property
+  def n_children(self) -> int:
+    """Individuals bred by crossover each generation (paper: 15)."""
+    return self.population_size - self.n_elites - self.n_random
+
+
+_SECTIONS = {'body': BodySpec, 'controller': ControllerSpec, 'task': TaskSpec,
+             'ga': GASpec}
+
+
+@dataclasses.dataclass(frozen=True)
+class RunConfig:
+  """Everything that decides a training run's result.
+
+  Attributes:
+    body, controller, task, ga: the specs above.
+    seed: the run's PRNG seed (an integer >= 0).
+  """
+
+  body: BodySpec = dataclasses.field(default_factory=BodySpec)
+  controller: ControllerSpec = dataclasses.field(default_factory=ControllerSpec)
+  task: TaskSpec = dataclasses.field(default_factory=TaskSpec)
+  ga: GASpec = dataclasses.field(default_factory=GASpec)
+  seed: int = 0
+
+  def __post_init__(self):
+    for name, cls in _SECTIONS.items():
+      _require(self, name, isinstance(getattr(self, name), cls),
+               f'a {cls.__name__}')
+    _require(self, 'seed', _is_int(self.seed) and self.seed >= 0,
+             'an integer >= 0')
+
+  def to_dict(self) -> dict[str, Any]:
+    """A JSON-ready dict; ``from_dict`` inverts it exactly."""
+    return dataclasses.asdict(self)
+
+  @classmethod
+  def from_dict(cls, data: dict[str, Any]) -> RunConfig:
+    """The config written by ``to_dict``; ValueError names any unknown or
+    missing section or field (a default that changed between versions must
+    not change a stored run silently)."""
+    expected = set(_SECTIONS) | {'seed'}
+    if set(data) != expected:
+      raise ValueError(
+          f'run config sections must be {sorted(expected)}: unknown '
+          f'{sorted(set(data) - expected)}, missing '
+          f'{sorted(expected - set(data))}')
+    sections = {}
+    for name, spec_cls in _SECTIONS.items():
+      fields = data[name]
+      expected = {field.name for field in dataclasses.fields(spec_cls)}
+      if not isinstance(fields, dict) or set(fields) != expected:
+        given = set(fields) if isinstance(fields, dict) else set()
+        raise ValueError(
+            f'run config section {name!r}: unknown fields '
+            f'{sorted(given - expected)}, missing {sorted(expected - given)}')
+      sections[name] = spec_cls(**fields)
+    return cls(seed=data['seed'], **sections)

@@ -1,24 +1,331 @@
 """``python -m centipede.train``: the paper's evolution experiment.
 
-The genetic algorithm lands with the evolution issue (#3). Until then this
-command says so and exits with status 1; the body, the controller and the
-jitted fitness it will drive are in place (see README.md).
+    python -m centipede.train                      # the paper: 8 segments,
+                                                   # 20 x 300 generations
+    python -m centipede.train --segments 3 --generations 50 --out runs/small
+    python -m centipede.train --resume runs/small --generations 80
+
+Each generation is one compiled call (``ga.make_step``), its population
+sharded over the machine's devices (on a CPU, one XLA device per core). The
+run directory (see ``centipede.rundir``) gets the config, a per-generation
+log, the best genome and a checkpoint of the whole GA state after every
+generation; ``--resume`` continues from the checkpoint and ends exactly where
+an uninterrupted run would.
 """
 
 from __future__ import annotations
 
+import argparse
+import dataclasses
+import datetime
+import os
+import pathlib
 import sys
+import time
+from typing import Callable
+import zipfile
 
-NOT_YET = (
-    'centipede.train: the genetic algorithm lands with the evolution issue '
-    '(#3).\nThe fitness it will drive is ready: centipede.make_fitness(); '
-    'see README.md.'
-)
+import jax
+import numpy as np
+
+from centipede import controller
+from centipede import fitness as fitness_lib
+from centipede import ga
+from centipede import parallel
+from centipede import rundir
+from centipede.config import RunConfig
+
+PAPER = RunConfig()
+# Flags that set the RunConfig: flag -> (section, field).
+CONFIG_FLAGS = {
+    'segments': ('body', 'n_segments'),
+    'population': ('ga', 'population_size'),
+    'generations': ('ga', 'n_generations'),
+    'steps': ('task', 'n_steps'),
+    'seed': (None, 'seed'),
+}
 
 
-def main() -> int:
-  print(NOT_YET, file=sys.stderr)
-  return 1
+class UsageError(Exception):
+  """A bad command line or run directory; the message is one line."""
+
+
+class _Parser(argparse.ArgumentParser):
+
+  def error(self, message):
+    raise UsageError(message)
+
+
+def _at_least(minimum: int) -> Callable[[str], int]:
+  def parse(text: str) -> int:
+    try:
+      value = int(text)
+    except ValueError:
+      raise argparse.ArgumentTypeError(
+          f'must be an integer, got {text!r}') from None
+    if value < minimum:
+      raise argparse.ArgumentTypeError(f'must be >= {minimum}, got {value}')
+    return value
+  return parse
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+  """The command line; UsageError for anything argparse rejects."""
+  parser = _Parser(
+      prog='python -m centipede.train',
+      description='Evolve a centipede to crawl toward a light (Ojiri et al.). '
+                  'The defaults are the paper\'s experiment.')
+  add = parser.add_argument
+  # Config flags default to None so that --resume can tell given from not.
+  add('--segments', type=_at_least(1), metavar='N',
+      help=f'body segments (default {PAPER.body.n_segments})')
+  add('--population', type=_at_least(1), metavar='P',
+      help=f'individuals per generation (default {PAPER.ga.population_size})')
+  add('--generations', type=_at_least(1), metavar='G',
+      help=f'generations to evaluate (default {PAPER.ga.n_generations}); with '
+           '--resume, the generation to continue to')
+  add('--steps', type=_at_least(1), metavar='T',
+      help=f'control steps of 1/60 s per trial (default {PAPER.task.n_steps})')
+  add('--seed', type=_at_least(0), help=f'PRNG seed (default {PAPER.seed})')
+  add('--out', type=pathlib.Path, metavar='DIR',
+      help='new run directory (default runs/seed<SEED>-<date>-<time>)')
+  add('--resume', type=pathlib.Path, metavar='DIR',
+      help='continue the run in DIR from its last checkpoint')
+  add('--devices', type=_at_least(1), metavar='D',
+      help='devices to split the population over (default all; on a CPU, '
+           'one per core)')
+  args = parser.parse_args(argv)
+  if args.resume is not None and args.out is not None:
+    raise UsageError('give --resume DIR or --out DIR, not both')
+  return args
+
+
+def config_from_flags(args: argparse.Namespace,
+                      base: RunConfig = PAPER) -> RunConfig:
+  """``base`` with the config flags that were given; UsageError naming the
+  flag if the result is not a valid config."""
+  sections = {name: getattr(base, name) for name in ('body', 'task', 'ga')}
+  seed = base.seed
+  for flag, (section, field) in CONFIG_FLAGS.items():
+    value = getattr(args, flag)
+    if value is None:
+      continue
+    try:
+      if section is None:
+        seed = value
+      else:
+        sections[section] = dataclasses.replace(sections[section],
+                                                **{field: value})
+    except ValueError as error:
+      raise UsageError(f'--{flag} {value}: {error}') from None
+  return RunConfig(body=sections['body'], controller=base.controller,
+                   task=sections['task'], ga=sections['ga'], seed=seed)
+
+
+def _differences(stored: RunConfig, wanted: RunConfig) -> list[str]:
+  out = []
+  for flag, (section, field) in CONFIG_FLAGS.items():
+    was = getattr(getattr(stored, section) if section else stored, field)
+    now = getattr(getattr(wanted, section) if section else wanted, field)
+    if was != now and flag != 'generations':  # a run may be extended
+      out.append(f'--{flag} {now} (the run has {was})')
+  return out
+
+
+# ------------------------------------------------------------------ the loop
+
+
+def evolve(run_generation, state, n_generations: int,
+           on_generation: Callable | None = None):
+  """Calls ``run_generation(state) -> (state, metrics)`` until
+  ``state.generation`` reaches n_generations, then returns the state.
+
+  ``on_generation(state, metrics, seconds)`` is called after each generation
+  with its metrics on the host and its wall time.
+  """
+
+  while int(state.generation) < n_generations:
+    start = time.perf_counter()
+    state, metrics = run_generation(state)
+    metrics = jax.device_get(metrics)
+    if on_generation is not None:
+      on_generation(state, metrics, time.perf_counter() - start)
+  return state
+
+
+class Progress:
+  """A one-line progress bar on stderr (a line per ~5 % when not a tty)."""
+
+  def __init__(self, n_generations: int, stream=sys.stderr):
+    self.n_generations = n_generations
+    self.stream = stream
+    self.is_tty = stream.isatty()
+    self.times: list[float] = []
+
+  def update(self, metrics, seconds: float) -> None:
+    done = int(metrics.generation) + 1
+    self.times.append(seconds)
+    recent = self.times[1:] or self.times  # the first includes compile
+    left = (self.n_generations - done) * sum(recent) / len(recent)
+    filled = 20 * done // self.n_generations
+    line = (f'gen {done:>{len(str(self.n_generations))}}/{self.n_generations} '
+            f'[{"#" * filled}{"-" * (20 - filled)}] '
+            f'best {float(metrics.best):.2f}  mean {float(metrics.mean):.2f}  '
+            f'unstable {int(metrics.n_unstable)}  {seconds:.2f} s/gen  '
+            + (f'{_duration(left)} left' if len(self.times) > 1
+               else '(includes the compile)'))
+    if self.is_tty:
+      end = '\n' if done == self.n_generations else ''
+      print(f'\r{line}', end=end, file=self.stream, flush=True)
+    elif (done % max(1, self.n_generations // 20) == 0
+          or done in (1, self.n_generations)):
+      print(line, file=self.stream, flush=True)
+
+
+def _duration(seconds: float) -> str:
+  minutes, seconds = divmod(round(seconds), 60)
+  return f'{minutes} min {seconds:02d} s' if minutes else f'{seconds} s'
+
+
+# --------------------------------------------------------------- the command
+
+
+def _open_run(args: argparse.Namespace) -> tuple[RunConfig, pathlib.Path,
+                                                  bool]:
+  """(config, run directory, is_resume) for the command line, before any
+  compute; UsageError if the directory cannot serve."""
+  if args.resume is not None:
+    run_dir = args.resume
+    for name in (rundir.CONFIG, rundir.CHECKPOINT):
+      if not (run_dir / name).is_file():
+        raise UsageError(f'--resume {run_dir}: no {name} there')
+    try:
+      stored = rundir.read_config(run_dir)
+    except (ValueError, OSError) as error:
+      raise UsageError(f'--resume {run_dir}: bad {rundir.CONFIG}: '
+                       f'{error}') from None
+    wanted = config_from_flags(args, stored)
+    changed = _differences(stored, wanted)
+    if changed:
+      raise UsageError(f'--resume {run_dir}: the run was made with another '
+                       f'config: {"; ".join(changed)}')
+    try:
+      done = rundir.checkpoint_generation(run_dir)
+    except (ValueError, OSError, KeyError, EOFError,
+            zipfile.BadZipFile) as error:
+      raise UsageError(f'--resume {run_dir}: unreadable {rundir.CHECKPOINT}: '
+                       f'{error}') from None
+    if wanted.ga.n_generations < done:
+      raise UsageError(f'--generations {wanted.ga.n_generations}: the run in '
+                       f'{run_dir} has already evaluated {done}')
+    return wanted, run_dir, True
+  config = config_from_flags(args)
+  run_dir = args.out or pathlib.Path('runs') / (
+      f'seed{config.seed}-{datetime.datetime.now():%Y%m%d-%H%M%S}')
+  if (run_dir / rundir.CONFIG).exists():
+    raise UsageError(f'--out {run_dir} already holds a run; continue it with '
+                     f'--resume {run_dir} or choose another --out')
+  return config, run_dir, False
+
+
+def compile_generation(config: RunConfig, mesh):
+  """``run_generation(state) -> (state, Metrics)``: one jitted GA generation
+  on config's fitness, the population's trials split over the mesh."""
+  fitness = parallel.shard_population(
+      fitness_lib.make_fitness(config.body, config.task, config.controller),
+      mesh)
+  step = ga.make_step(fitness, config.ga)
+  state_sharding = parallel.replicated(mesh)
+  return jax.jit(lambda state: step(ga.generation_key(state), state),
+                 in_shardings=state_sharding, out_shardings=state_sharding)
+
+
+def train(config: RunConfig, run_dir: pathlib.Path, resume: bool,
+          mesh) -> dict:
+  """Runs (or continues) the evolution in run_dir, the population split
+  over the devices of ``mesh``; returns the summary."""
+  session_start = time.perf_counter()
+  run_generation = compile_generation(config, mesh)
+  run_dir.mkdir(parents=True, exist_ok=True)
+  rundir.write_config(run_dir, config)
+  if resume:
+    state = rundir.load_checkpoint(run_dir)
+    rows = rundir.read_log(run_dir)[:int(state.generation)]
+  else:
+    state = ga.init(jax.random.key(config.seed),
+                    controller.genome_size(config.controller), config.ga)
+    rows = []
+  wall_offset = float(rows[-1]['wall_s']) if rows else 0.0
+  state = jax.device_put(state, parallel.replicated(mesh))
+  print(f'centipede.train: {config.body.n_segments} segments, population '
+        f'{config.ga.population_size}, {config.ga.n_generations} generations '
+        f'of {config.task.n_steps} steps, seed {config.seed}, {mesh.size} '
+        f'{jax.default_backend()} device(s) -> {run_dir}'
+        + (f' (resuming at generation {int(state.generation)})'
+           if resume else ''), file=sys.stderr)
+  progress = Progress(config.ga.n_generations)
+
+  def on_generation(state, metrics, seconds):
+    rows.append(rundir.log_row(
+        metrics, wall_offset + time.perf_counter() - session_start))
+    rundir.write_log(run_dir, rows)
+    rundir.save_best_genome(run_dir, state.best_genome)
+    rundir.save_checkpoint(run_dir, state)
+    progress.update(metrics, seconds)
+
+  state = evolve(run_generation, state, config.ga.n_generations, on_generation)
+  summary = summarise(config, state, rows)
+  summary['wall_s'] = wall_offset + time.perf_counter() - session_start
+  rundir.write_json(run_dir, rundir.SUMMARY, summary)
+  return summary
+
+
+def summarise(config: RunConfig, state, rows: list[dict]) -> dict:
+  """The best genome's figures: fitness, and how far its head moved toward
+  the light (one more MJX trial of it)."""
+  trial = jax.jit(fitness_lib.make_trial(config.body, config.task,
+                                         config.controller))
+  fit, trajectory = trial(state.best_genome[None])
+  final_distance = float(np.asarray(trajectory.light_distance)[0, -1])
+  best = np.float32(state.best_fitness)
+  found = next((int(row['generation']) for row in rows
+                if np.float32(row['best']) == best), None)
+  return {
+      'best_fitness': float(best),
+      'best_generation': found,
+      'replayed_fitness': float(fit[0]),
+      'start_distance_m': config.task.light_distance,
+      'final_distance_m': final_distance,
+      'moved_toward_light_m': config.task.light_distance - final_distance,
+      'generations': int(state.generation),
+  }
+
+
+def main(argv: list[str] | None = None) -> int:
+  try:
+    args = parse_args(argv)
+    config, run_dir, resume = _open_run(args)
+  except (UsageError, ValueError) as error:
+    print(f'centipede.train: error: {error}', file=sys.stderr)
+    return 2
+  # Before JAX touches a device; on a GPU machine this has no effect.
+  parallel.request_cpu_devices(
+      args.devices or min(os.cpu_count() or 1, config.ga.population_size))
+  try:
+    mesh = parallel.population_mesh(
+        args.devices or min(len(jax.devices()), config.ga.population_size))
+  except ValueError as error:
+    print(f'centipede.train: error: --devices {args.devices}: {error}',
+          file=sys.stderr)
+    return 2
+  summary = train(config, run_dir, resume, mesh)
+  print(f'best fitness {summary["best_fitness"]:.2f} '
+        f'(generation {summary["best_generation"]}); the head moved '
+        f'{summary["moved_toward_light_m"]:.3f} m toward the light '
+        f'({summary["start_distance_m"]:.2f} m away at the start, '
+        f'{summary["final_distance_m"]:.3f} m at the end); wall time '
+        f'{_duration(summary["wall_s"])}; files in {run_dir}')
+  return 0
 
 
 if __name__ == '__main__':
