@@ -92,8 +92,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
   add('--resume', type=pathlib.Path, metavar='DIR',
       help='continue the run in DIR from its last checkpoint')
   add('--devices', type=_at_least(1), metavar='D',
-      help='devices to split the population over (default all; on a CPU, '
-           'one per core)')
+      help='devices to split the population over (default all, at most one '
+           'per individual; on a CPU, one per core)')
   args = parser.parse_args(argv)
   if args.resume is not None and args.out is not None:
     raise UsageError('give --resume DIR or --out DIR, not both')

@@ -100,6 +100,7 @@ def test_population_size_and_genome_length_are_constant(run):
     PAPER,
     GASpec(population_size=7, n_elites=2, parent_pool=3, n_random=1),
     GASpec(population_size=5, n_elites=0, parent_pool=5, n_random=0),
+    GASpec(population_size=5),  # no children: 1 elite and 4 newcomers
 ])
 def test_breed_keeps_population_size(spec):
   population = labelled(spec.population_size, 10)
