@@ -16,6 +16,7 @@ from typing import Callable
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from centipede import controller
 from centipede import rollout
@@ -76,3 +77,15 @@ def make_fitness(body: BodySpec = BodySpec(), task: TaskSpec = TaskSpec(),
   """
   trial = make_trial(body, task, ctrl_spec)
   return lambda genomes: trial(genomes)[0]
+
+
+def replay(genome: jax.Array, body: BodySpec = BodySpec(),
+           task: TaskSpec = TaskSpec(),
+           ctrl_spec: ControllerSpec = ControllerSpec(),
+           ) -> tuple[float, rollout.Trajectory]:
+  """One genome's trial, f32[G] -> (fitness, Trajectory of NumPy arrays with
+  leading axis T). Compiles a batch-of-one trial on each call."""
+  fitness, trajectory = jax.jit(make_trial(body, task, ctrl_spec))(
+      jnp.asarray(genome)[None])
+  return float(fitness[0]), jax.tree.map(lambda x: np.asarray(x)[0],
+                                         trajectory)

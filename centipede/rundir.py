@@ -57,7 +57,7 @@ def _number(value: Any) -> str:
 
 
 def write_config(run_dir: pathlib.Path, config: RunConfig) -> None:
-  _write_text(run_dir / CONFIG, json.dumps(config.to_dict(), indent=2) + '\n')
+  write_json(run_dir, CONFIG, config.to_dict())
 
 
 def read_config(run_dir: pathlib.Path) -> RunConfig:
@@ -102,10 +102,6 @@ def checkpoint_generation(run_dir: pathlib.Path) -> int:
 def save_best_genome(run_dir: pathlib.Path, genome: jax.Array) -> None:
   _write_atomically(run_dir / BEST_GENOME,
                     lambda file: np.save(file, np.asarray(genome, np.float32)))
-
-
-def load_genome(path: pathlib.Path) -> np.ndarray:
-  return np.load(path)
 
 
 def log_row(metrics: Metrics, wall_s: float) -> dict[str, str]:

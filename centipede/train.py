@@ -283,17 +283,16 @@ def train(config: RunConfig, run_dir: pathlib.Path, resume: bool,
 def summarise(config: RunConfig, state, rows: list[dict]) -> dict:
   """The best genome's figures: fitness, and how far its head moved toward
   the light (one more MJX trial of it)."""
-  trial = jax.jit(fitness_lib.make_trial(config.body, config.task,
-                                         config.controller))
-  fit, trajectory = trial(state.best_genome[None])
-  final_distance = float(np.asarray(trajectory.light_distance)[0, -1])
+  replayed, trajectory = fitness_lib.replay(state.best_genome, config.body,
+                                            config.task, config.controller)
+  final_distance = float(trajectory.light_distance[-1])
   best = np.float32(state.best_fitness)
   found = next((int(row['generation']) for row in rows
                 if np.float32(row['best']) == best), None)
   return {
       'best_fitness': float(best),
       'best_generation': found,
-      'replayed_fitness': float(fit[0]),
+      'replayed_fitness': replayed,
       'start_distance_m': config.task.light_distance,
       'final_distance_m': final_distance,
       'moved_toward_light_m': config.task.light_distance - final_distance,

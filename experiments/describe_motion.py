@@ -17,12 +17,12 @@ import json
 import math
 import pathlib
 
-import jax
 import numpy as np
 
 import centipede
 from centipede import body as body_lib
 from centipede import rundir
+from centipede.fitness import replay
 
 
 def circular_mean(angles: np.ndarray) -> tuple[float, float]:
@@ -30,16 +30,6 @@ def circular_mean(angles: np.ndarray) -> tuple[float, float]:
   rad; R = 1 means the same angle every time."""
   vector = np.mean(np.exp(1j * angles))
   return float(np.angle(vector) / (2 * math.pi) % 1.0), float(np.abs(vector))
-
-
-def replay(config: centipede.RunConfig,
-           genome: np.ndarray) -> tuple[float, centipede.Trajectory]:
-  """(fitness, Trajectory as NumPy with leading axis T) of one genome."""
-  trial = jax.jit(centipede.make_trial(config.body, config.task,
-                                       config.controller))
-  fitness, trajectory = trial(genome[None])
-  return float(fitness[0]), jax.tree.map(lambda x: np.asarray(x)[0],
-                                         trajectory)
 
 
 def describe(config: centipede.RunConfig, fitness: float,
@@ -102,8 +92,9 @@ def main() -> None:
                       help='also write the figures to this file')
   args = parser.parse_args()
   config = rundir.read_config(args.run_dir)
-  genome = rundir.load_genome(args.run_dir / rundir.BEST_GENOME)
-  fitness, trajectory = replay(config, genome)
+  genome = np.load(args.run_dir / rundir.BEST_GENOME)
+  fitness, trajectory = replay(genome, config.body, config.task,
+                               config.controller)
   figures = describe(config, fitness, trajectory)
   print(json.dumps(figures, indent=2))
   print('\n'.join(timeline(config, trajectory)))
