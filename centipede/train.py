@@ -122,11 +122,15 @@ def config_from_flags(args: argparse.Namespace,
                    task=sections['task'], ga=sections['ga'], seed=seed)
 
 
+def _flag_value(config: RunConfig, flag: str):
+  section, field = CONFIG_FLAGS[flag]
+  return getattr(getattr(config, section) if section else config, field)
+
+
 def _differences(stored: RunConfig, wanted: RunConfig) -> list[str]:
   out = []
-  for flag, (section, field) in CONFIG_FLAGS.items():
-    was = getattr(getattr(stored, section) if section else stored, field)
-    now = getattr(getattr(wanted, section) if section else wanted, field)
+  for flag in CONFIG_FLAGS:
+    was, now = _flag_value(stored, flag), _flag_value(wanted, flag)
     if was != now and flag != 'generations':  # a run may be extended
       out.append(f'--{flag} {now} (the run has {was})')
   return out
@@ -165,15 +169,17 @@ class Progress:
   def update(self, metrics, seconds: float) -> None:
     done = int(metrics.generation) + 1
     self.times.append(seconds)
-    recent = self.times[1:] or self.times  # the first includes compile
-    left = (self.n_generations - done) * sum(recent) / len(recent)
+    recent = self.times[1:]  # the first generation's time includes compile
+    if recent:
+      left = (self.n_generations - done) * sum(recent) / len(recent)
+      eta = f'{_duration(left)} left'
+    else:
+      eta = '(includes the compile)'
     filled = 20 * done // self.n_generations
     line = (f'gen {done:>{len(str(self.n_generations))}}/{self.n_generations} '
             f'[{"#" * filled}{"-" * (20 - filled)}] '
             f'best {float(metrics.best):.2f}  mean {float(metrics.mean):.2f}  '
-            f'unstable {int(metrics.n_unstable)}  {seconds:.2f} s/gen  '
-            + (f'{_duration(left)} left' if len(self.times) > 1
-               else '(includes the compile)'))
+            f'unstable {int(metrics.n_unstable)}  {seconds:.2f} s/gen  {eta}')
     if self.is_tty:
       end = '\n' if done == self.n_generations else ''
       print(f'\r{line}', end=end, file=self.stream, flush=True)
