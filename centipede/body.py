@@ -89,9 +89,11 @@ def _segment_open_xml(spec: BodySpec, i: int, indent: str) -> str:
   ]
   if spec.collision_proxies:
     reach = half[1] - half[2]
+    # A torso as high as it is wide leaves no capsule axis: use its sphere.
+    shape = (f'type="capsule" fromto="{_fmt(0, -reach, 0, 0, reach, 0)}"'
+             if reach > 1e-6 * half[1] else 'type="sphere"')
     lines.append(
-        f'  <geom name="belly{i}" type="capsule"'
-        f' fromto="{_fmt(0, -reach, 0, 0, reach, 0)}" size="{half[2]:.9g}"'
+        f'  <geom name="belly{i}" {shape} size="{half[2]:.9g}"'
         f' mass="0" {_CREATURE_CONTACT} group="3"/>'
     )
   body = '\n'.join(indent + line for line in lines)

@@ -300,6 +300,19 @@ class RunConfig:
     """A JSON-ready dict; ``from_dict`` inverts it exactly."""
     return dataclasses.asdict(self)
 
+  def differences(self, other: RunConfig) -> list[str]:
+    """'section.field: mine vs theirs' for every setting that differs."""
+    mine, theirs = self.to_dict(), other.to_dict()
+    out = []
+    for name in (*_SECTIONS, 'seed'):
+      if name == 'seed':
+        pairs = [('seed', mine['seed'], theirs['seed'])]
+      else:
+        pairs = [(f'{name}.{field}', value, theirs[name][field])
+                 for field, value in mine[name].items()]
+      out += [f'{path} {a!r} vs {b!r}' for path, a, b in pairs if a != b]
+    return out
+
   @classmethod
   def from_dict(cls, data: dict[str, Any]) -> RunConfig:
     """The config written by ``to_dict``; ValueError names any unknown or

@@ -6,7 +6,8 @@ A run directory holds:
     log.csv           one row per evaluated generation: generation, best,
                       mean, worst, unstable, wall_s
     best_genome.npy   f32[G], the best individual so far
-    checkpoint.npz    the whole GAState after the last logged generation
+    checkpoint.npz    the whole GAState after the last logged generation, and
+                      the config it was made with
     summary.json      the final figures, once the run has finished
 
 Every file is written to a temporary name and renamed into place, so a run
@@ -21,12 +22,14 @@ import json
 import os
 import pathlib
 from typing import Any, Callable
+import zipfile
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from centipede.config import RunConfig
+from centipede.controller import genome_size
 from centipede.ga import GAState, Metrics
 
 CONFIG = 'config.json'
@@ -34,6 +37,7 @@ LOG = 'log.csv'
 BEST_GENOME = 'best_genome.npy'
 CHECKPOINT = 'checkpoint.npz'
 SUMMARY = 'summary.json'
+RUN_FILES = (CONFIG, LOG, BEST_GENOME, CHECKPOINT, SUMMARY)
 LOG_COLUMNS = ('generation', 'best', 'mean', 'worst', 'unstable', 'wall_s')
 
 
@@ -68,35 +72,94 @@ def write_json(run_dir: pathlib.Path, name: str, data: dict[str, Any]) -> None:
   _write_text(run_dir / name, json.dumps(data, indent=2) + '\n')
 
 
-def save_checkpoint(run_dir: pathlib.Path, state: GAState) -> None:
-  """Writes the whole GAState (the key as its raw data and PRNG impl)."""
-  arrays = {name: np.asarray(getattr(state, name))
-            for name in ('population', 'fitness', 'best_genome',
-                         'best_fitness', 'generation')}
+_STATE_ARRAYS = ('population', 'fitness', 'best_genome', 'best_fitness',
+                 'generation')
+_CHECKPOINT_ARRAYS = (*_STATE_ARRAYS, 'key_data', 'key_impl', 'config')
+
+
+class CheckpointError(ValueError):
+  """A checkpoint that cannot be read, or that belongs to another run."""
+
+
+def save_checkpoint(run_dir: pathlib.Path, state: GAState,
+                    config: RunConfig) -> None:
+  """Writes the whole GAState (the key as its raw data and PRNG impl) and
+  the config it was made with."""
+  arrays = {name: np.asarray(getattr(state, name)) for name in _STATE_ARRAYS}
   arrays['key_data'] = np.asarray(jax.random.key_data(state.key))
   arrays['key_impl'] = np.array(str(jax.random.key_impl(state.key)))
+  arrays['config'] = np.array(json.dumps(config.to_dict()))
   _write_atomically(run_dir / CHECKPOINT,
                     lambda file: np.savez(file, **arrays))
 
 
-def load_checkpoint(run_dir: pathlib.Path) -> GAState:
-  """The GAState saved by ``save_checkpoint``, bit for bit."""
-  with np.load(run_dir / CHECKPOINT) as saved:
-    return GAState(
-        population=jnp.asarray(saved['population']),
-        fitness=jnp.asarray(saved['fitness']),
-        best_genome=jnp.asarray(saved['best_genome']),
-        best_fitness=jnp.asarray(saved['best_fitness']),
-        generation=jnp.asarray(saved['generation']),
-        key=jax.random.wrap_key_data(saved['key_data'],
-                                     impl=str(saved['key_impl'])),
-    )
+def read_checkpoint(run_dir: pathlib.Path,
+                    config: RunConfig) -> dict[str, np.ndarray]:
+  """The checkpoint's arrays, checked to be whole and to belong to a run of
+  ``config`` (any n_generations). NumPy only: safe before JAX picks devices.
+
+  Raises:
+    CheckpointError: naming what is wrong (unreadable or truncated, an array
+      missing or of the wrong shape, non-finite genes, another config).
+  """
+  try:
+    with np.load(run_dir / CHECKPOINT, allow_pickle=False) as saved:
+      arrays = {name: saved[name] for name in saved.files}  # reads, CRC-checks
+  except (OSError, ValueError, EOFError, KeyError,
+          zipfile.BadZipFile) as error:
+    raise CheckpointError(f'unreadable {CHECKPOINT}: {error}') from None
+  missing = sorted(set(_CHECKPOINT_ARRAYS) - set(arrays))
+  if missing:
+    raise CheckpointError(f'{CHECKPOINT} lacks {missing}')
+  try:
+    made_with = RunConfig.from_dict(json.loads(str(arrays['config'])))
+  except (ValueError, TypeError) as error:
+    raise CheckpointError(f'{CHECKPOINT} holds a bad config: {error}') from None
+  changed = [difference for difference in made_with.differences(config)
+             if not difference.startswith('ga.n_generations ')]
+  if changed:
+    raise CheckpointError(
+        f'{CHECKPOINT} was made for another run than {CONFIG} describes '
+        f'(checkpoint vs {CONFIG}): {"; ".join(changed)}')
+  p, g = config.ga.population_size, genome_size(config.controller)
+  expected = {'population': (p, g), 'fitness': (p,), 'best_genome': (g,),
+              'best_fitness': (), 'generation': ()}
+  for name, shape in expected.items():
+    if arrays[name].shape != shape:
+      raise CheckpointError(
+          f'{CHECKPOINT}: {name} has shape {arrays[name].shape}, a run of '
+          f'population {p} and genome length {g} needs {shape}')
+  if not np.all(np.isfinite(arrays['population'])):
+    raise CheckpointError(f'{CHECKPOINT}: the population has non-finite genes')
+  if np.isnan(arrays['fitness']).any() or np.isnan(arrays['best_fitness']):
+    raise CheckpointError(f'{CHECKPOINT}: fitness holds NaN')
+  if int(arrays['generation']) < 0:
+    raise CheckpointError(f'{CHECKPOINT}: generation '
+                          f'{int(arrays["generation"])} < 0')
+  return arrays
 
 
-def checkpoint_generation(run_dir: pathlib.Path) -> int:
-  """How many generations the saved checkpoint has evaluated."""
-  with np.load(run_dir / CHECKPOINT) as saved:
-    return int(saved['generation'])
+def state_from_checkpoint(arrays: dict[str, np.ndarray]) -> GAState:
+  """The GAState of ``read_checkpoint``'s arrays, bit for bit."""
+  return GAState(
+      **{name: jnp.asarray(arrays[name]) for name in _STATE_ARRAYS},
+      key=jax.random.wrap_key_data(arrays['key_data'],
+                                   impl=str(arrays['key_impl'])))
+
+
+def load_checkpoint(run_dir: pathlib.Path, config: RunConfig) -> GAState:
+  """The GAState saved by ``save_checkpoint``, checked against config."""
+  return state_from_checkpoint(read_checkpoint(run_dir, config))
+
+
+def checkpoint_generation(run_dir: pathlib.Path) -> int | None:
+  """How many generations the checkpoint has evaluated (None if there is
+  no readable one)."""
+  try:
+    with np.load(run_dir / CHECKPOINT, allow_pickle=False) as saved:
+      return int(saved['generation'])
+  except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile):
+    return None
 
 
 def save_best_genome(run_dir: pathlib.Path, genome: jax.Array) -> None:

@@ -10,20 +10,25 @@ sharded over the machine's devices (on a CPU, one XLA device per core). The
 run directory (see ``centipede.rundir``) gets the config, a per-generation
 log, the best genome and a checkpoint of the whole GA state after every
 generation; ``--resume`` continues from the checkpoint and ends exactly where
-an uninterrupted run would.
+an uninterrupted run would, even after a kill. Ctrl-C stops after the
+generation in progress. Bad flags and run directories that cannot serve are
+refused in one line (exit status 2) before any compute and without changing
+a file.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import dataclasses
 import datetime
 import os
 import pathlib
+import signal
 import sys
+import threading
 import time
-from typing import Callable
-import zipfile
+from typing import Callable, NamedTuple
 
 import jax
 import numpy as np
@@ -140,9 +145,11 @@ def _differences(stored: RunConfig, wanted: RunConfig) -> list[str]:
 
 
 def evolve(run_generation, state, n_generations: int,
-           on_generation: Callable | None = None):
+           on_generation: Callable | None = None,
+           stop: Callable[[], bool] | None = None):
   """Calls ``run_generation(state) -> (state, metrics)`` until
-  ``state.generation`` reaches n_generations, then returns the state.
+  ``state.generation`` reaches n_generations, or ``stop()`` is true after a
+  generation, then returns the state.
 
   ``on_generation(state, metrics, seconds)`` is called after each generation
   with its metrics on the host and its wall time.
@@ -154,6 +161,8 @@ def evolve(run_generation, state, n_generations: int,
     metrics = jax.device_get(metrics)
     if on_generation is not None:
       on_generation(state, metrics, time.perf_counter() - start)
+    if stop is not None and stop():
+      break
   return state
 
 
@@ -196,42 +205,112 @@ def _duration(seconds: float) -> str:
 # --------------------------------------------------------------- the command
 
 
-def _open_run(args: argparse.Namespace) -> tuple[RunConfig, pathlib.Path,
-                                                  bool]:
-  """(config, run directory, is_resume) for the command line, before any
-  compute; UsageError if the directory cannot serve."""
+def resolve_config(args: argparse.Namespace) -> RunConfig:
+  """The run's config: the flags over the paper's, or with --resume the
+  stored run's, which the flags may only extend; reads no checkpoint."""
+  if args.resume is None:
+    return config_from_flags(args)
+  run_dir = args.resume
+  if not (run_dir / rundir.CONFIG).is_file():
+    raise UsageError(f'--resume {run_dir}: no {rundir.CONFIG} there')
+  try:
+    stored = rundir.read_config(run_dir)
+  except (ValueError, OSError) as error:
+    raise UsageError(f'--resume {run_dir}: bad {rundir.CONFIG}: '
+                     f'{error}') from None
+  wanted = config_from_flags(args, stored)
+  changed = _differences(stored, wanted)
+  if changed:
+    raise UsageError(f'--resume {run_dir}: the run was made with another '
+                     f'config: {"; ".join(changed)}')
+  return wanted
+
+
+class Start(NamedTuple):
+  """Where a run starts: its directory, the checkpoint's arrays to continue
+  from (None: a new run from the seed) and the log rows kept."""
+  run_dir: pathlib.Path
+  checkpoint: dict[str, np.ndarray] | None
+  log_rows: list[dict[str, str]]
+
+
+def open_run_dir(args: argparse.Namespace, config: RunConfig) -> Start:
+  """Checks the run directory and writes config.json there, before any
+  compute; UsageError, with no file changed, if it cannot serve."""
   if args.resume is not None:
-    run_dir = args.resume
-    for name in (rundir.CONFIG, rundir.CHECKPOINT):
-      if not (run_dir / name).is_file():
-        raise UsageError(f'--resume {run_dir}: no {name} there')
-    try:
-      stored = rundir.read_config(run_dir)
-    except (ValueError, OSError) as error:
-      raise UsageError(f'--resume {run_dir}: bad {rundir.CONFIG}: '
-                       f'{error}') from None
-    wanted = config_from_flags(args, stored)
-    changed = _differences(stored, wanted)
-    if changed:
-      raise UsageError(f'--resume {run_dir}: the run was made with another '
-                       f'config: {"; ".join(changed)}')
-    try:
-      done = rundir.checkpoint_generation(run_dir)
-    except (ValueError, OSError, KeyError, EOFError,
-            zipfile.BadZipFile) as error:
-      raise UsageError(f'--resume {run_dir}: unreadable {rundir.CHECKPOINT}: '
-                       f'{error}') from None
-    if wanted.ga.n_generations < done:
-      raise UsageError(f'--generations {wanted.ga.n_generations}: the run in '
-                       f'{run_dir} has already evaluated {done}')
-    return wanted, run_dir, True
-  config = config_from_flags(args)
+    return _open_for_resume(args.resume, config)
   run_dir = args.out or pathlib.Path('runs') / (
       f'seed{config.seed}-{datetime.datetime.now():%Y%m%d-%H%M%S}')
-  if (run_dir / rundir.CONFIG).exists():
-    raise UsageError(f'--out {run_dir} already holds a run; continue it with '
-                     f'--resume {run_dir} or choose another --out')
-  return config, run_dir, False
+  present = [name for name in rundir.RUN_FILES if (run_dir / name).exists()]
+  if present:
+    raise UsageError(f'--out {run_dir} already holds a run ({present[0]}); '
+                     f'continue it with --resume {run_dir} or choose another '
+                     '--out')
+  _write_config(run_dir, config, '--out')
+  return Start(run_dir, None, [])
+
+
+def _open_for_resume(run_dir: pathlib.Path, config: RunConfig) -> Start:
+  try:
+    rows = rundir.read_log(run_dir)
+  except (OSError, UnicodeDecodeError, csv.Error) as error:
+    raise UsageError(f'--resume {run_dir}: unreadable {rundir.LOG}: '
+                     f'{error}') from None
+  if not (run_dir / rundir.CHECKPOINT).exists():
+    if rows:
+      raise UsageError(f'--resume {run_dir}: {rundir.LOG} has {len(rows)} '
+                       f'generations but there is no {rundir.CHECKPOINT}')
+    _write_config(run_dir, config, '--resume')  # stopped before generation 0
+    return Start(run_dir, None, [])
+  try:
+    checkpoint = rundir.read_checkpoint(run_dir, config)
+  except rundir.CheckpointError as error:
+    raise UsageError(f'--resume {run_dir}: {error}') from None
+  done = int(checkpoint['generation'])
+  if config.ga.n_generations < done:
+    raise UsageError(f'--generations {config.ga.n_generations}: the run in '
+                     f'{run_dir} has already evaluated {done}')
+  logged = [row.get('generation') for row in rows[:done]]
+  if logged != [str(g) for g in range(done)]:
+    raise UsageError(f'--resume {run_dir}: {rundir.LOG} does not hold the '
+                     f'{done} generations of {rundir.CHECKPOINT}')
+  _write_config(run_dir, config, '--resume')
+  return Start(run_dir, checkpoint, rows[:done])
+
+
+def _write_config(run_dir: pathlib.Path, config: RunConfig, flag: str) -> None:
+  try:
+    run_dir.mkdir(parents=True, exist_ok=True)
+    rundir.write_config(run_dir, config)
+  except OSError as error:
+    raise UsageError(f'{flag} {run_dir}: cannot write there: '
+                     f'{error.strerror or error}') from None
+
+
+class StopRequest:
+  """While active, the first SIGINT (Ctrl-C) asks the run to stop after
+  the generation in progress; a second one interrupts at once. Only the
+  main thread can take signals; elsewhere this does nothing."""
+
+  def __init__(self):
+    self.requested = False
+    self._previous = None
+
+  def __enter__(self) -> StopRequest:
+    if threading.current_thread() is threading.main_thread():
+      self._previous = signal.signal(signal.SIGINT, self._handle)
+    return self
+
+  def __exit__(self, *exc_info) -> None:
+    if self._previous is not None:
+      signal.signal(signal.SIGINT, self._previous)
+
+  def _handle(self, signum, frame) -> None:
+    if self.requested:
+      raise KeyboardInterrupt
+    self.requested = True
+    print('\ncentipede.train: stopping after the generation in progress '
+          '(Ctrl-C again to stop at once)', file=sys.stderr, flush=True)
 
 
 def compile_generation(config: RunConfig, mesh):
@@ -246,21 +325,19 @@ def compile_generation(config: RunConfig, mesh):
                  in_shardings=state_sharding, out_shardings=state_sharding)
 
 
-def train(config: RunConfig, run_dir: pathlib.Path, resume: bool,
-          mesh) -> dict:
-  """Runs (or continues) the evolution in run_dir, the population split
-  over the devices of ``mesh``; returns the summary."""
+def train(config: RunConfig, start: Start, mesh,
+          stop: StopRequest | None = None) -> dict | None:
+  """Runs (or continues) the evolution in start.run_dir, the population
+  split over the devices of ``mesh``, writing the run files after every
+  generation; returns the summary, or None if ``stop`` was requested."""
   session_start = time.perf_counter()
+  run_dir, rows = start.run_dir, list(start.log_rows)
   run_generation = compile_generation(config, mesh)
-  run_dir.mkdir(parents=True, exist_ok=True)
-  rundir.write_config(run_dir, config)
-  if resume:
-    state = rundir.load_checkpoint(run_dir)
-    rows = rundir.read_log(run_dir)[:int(state.generation)]
+  if start.checkpoint is not None:
+    state = rundir.state_from_checkpoint(start.checkpoint)
   else:
     state = ga.init(jax.random.key(config.seed),
                     controller.genome_size(config.controller), config.ga)
-    rows = []
   wall_offset = float(rows[-1]['wall_s']) if rows else 0.0
   state = jax.device_put(state, parallel.replicated(mesh))
   print(f'centipede.train: {config.body.n_segments} segments, population '
@@ -268,7 +345,7 @@ def train(config: RunConfig, run_dir: pathlib.Path, resume: bool,
         f'of {config.task.n_steps} steps, seed {config.seed}, {mesh.size} '
         f'{jax.default_backend()} device(s) -> {run_dir}'
         + (f' (resuming at generation {int(state.generation)})'
-           if resume else ''), file=sys.stderr)
+           if start.checkpoint is not None else ''), file=sys.stderr)
   progress = Progress(config.ga.n_generations)
 
   def on_generation(state, metrics, seconds):
@@ -276,10 +353,14 @@ def train(config: RunConfig, run_dir: pathlib.Path, resume: bool,
         metrics, wall_offset + time.perf_counter() - session_start))
     rundir.write_log(run_dir, rows)
     rundir.save_best_genome(run_dir, state.best_genome)
-    rundir.save_checkpoint(run_dir, state)
+    rundir.save_checkpoint(run_dir, state, config)
     progress.update(metrics, seconds)
 
-  state = evolve(run_generation, state, config.ga.n_generations, on_generation)
+  stopped = (lambda: stop.requested) if stop is not None else None
+  state = evolve(run_generation, state, config.ga.n_generations,
+                 on_generation, stopped)
+  if int(state.generation) < config.ga.n_generations:
+    return None
   summary = summarise(config, state, rows)
   summary['wall_s'] = wall_offset + time.perf_counter() - session_start
   rundir.write_json(run_dir, rundir.SUMMARY, summary)
@@ -307,12 +388,12 @@ def summarise(config: RunConfig, state, rows: list[dict]) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
+  """The command; returns the exit status (2: bad usage, 130: interrupted)."""
   try:
     args = parse_args(argv)
-    config, run_dir, resume = _open_run(args)
+    config = resolve_config(args)
   except (UsageError, ValueError) as error:
-    print(f'centipede.train: error: {error}', file=sys.stderr)
-    return 2
+    return _usage_error(error)
   # Before JAX touches a device; on a GPU machine this has no effect.
   parallel.request_cpu_devices(
       args.devices or min(os.cpu_count() or 1, config.ga.population_size))
@@ -320,17 +401,35 @@ def main(argv: list[str] | None = None) -> int:
     mesh = parallel.population_mesh(
         args.devices or min(len(jax.devices()), config.ga.population_size))
   except ValueError as error:
-    print(f'centipede.train: error: --devices {args.devices}: {error}',
-          file=sys.stderr)
-    return 2
-  summary = train(config, run_dir, resume, mesh)
+    return _usage_error(f'--devices {args.devices}: {error}')
+  try:
+    start = open_run_dir(args, config)
+  except UsageError as error:
+    return _usage_error(error)
+  try:
+    with StopRequest() as stop:
+      summary = train(config, start, mesh, stop)
+  except KeyboardInterrupt:
+    summary = None
+  if summary is None:
+    done = rundir.checkpoint_generation(start.run_dir) or 0
+    print(f'centipede.train: interrupted with {done} of '
+          f'{config.ga.n_generations} generations saved in {start.run_dir}; '
+          f'continue with: python -m centipede.train --resume '
+          f'{start.run_dir}', file=sys.stderr)
+    return 130
   print(f'best fitness {summary["best_fitness"]:.2f} '
         f'(generation {summary["best_generation"]}); the head moved '
         f'{summary["moved_toward_light_m"]:.3f} m toward the light '
         f'({summary["start_distance_m"]:.2f} m away at the start, '
         f'{summary["final_distance_m"]:.3f} m at the end); wall time '
-        f'{_duration(summary["wall_s"])}; files in {run_dir}')
+        f'{_duration(summary["wall_s"])}; files in {start.run_dir}')
   return 0
+
+
+def _usage_error(error) -> int:
+  print(f'centipede.train: error: {error}', file=sys.stderr)
+  return 2
 
 
 if __name__ == '__main__':

@@ -1,0 +1,336 @@
+"""Faults and bad input lose nothing: kills, Ctrl-C, damaged or foreign
+checkpoints, occupied or unwritable directories, unstable physics.
+
+The ``runs`` fixture runs the real command on a tiny body (2 segments,
+population 6, 30 steps) in three processes at once: straight to 24
+generations; to 20, killed with SIGKILL after a few generations, then
+resumed to 24; and to 24, stopped with SIGINT after a few. Each process
+compiles its own step, so this module takes about a minute and a half.
+"""
+
+import dataclasses
+import json
+import os
+import pathlib
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import jax
+import numpy as np
+import pytest
+
+from centipede import ga
+from centipede import rundir
+from centipede import train
+from centipede.config import BodySpec, ControllerSpec, GASpec, RunConfig
+from centipede.controller import genome_size
+
+TINY = ['--segments', '2', '--population', '6', '--steps', '30']
+GENERATIONS = 24
+
+
+def command(*args):
+  return [sys.executable, '-m', 'centipede.train', *args]
+
+
+def wait_for_generation(process, run_dir, generation, timeout=240):
+  """Polls run_dir's checkpoint until it has ``generation`` generations."""
+  deadline = time.monotonic() + timeout
+  while time.monotonic() < deadline:
+    assert process.poll() is None, process.communicate()
+    done = rundir.checkpoint_generation(run_dir)
+    if done is not None and done >= generation:
+      return
+    time.sleep(0.005)
+  raise TimeoutError(f'{run_dir} never reached generation {generation}')
+
+
+@pytest.fixture(scope='module')
+def runs(tmp_path_factory):
+  """(straight, killed-then-resumed, interrupted) run directories, the
+  generation each interrupted run had saved, and the SIGINT'd process."""
+  base = tmp_path_factory.mktemp('runs')
+  straight, killed, interrupted = (base / name for name in
+                                   ('straight', 'killed', 'interrupted'))
+  pipes = dict(stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+  straight_run = subprocess.Popen(
+      command(*TINY, '--generations', str(GENERATIONS), '--out',
+              str(straight)), **pipes)
+  killed_run = subprocess.Popen(
+      command(*TINY, '--generations', '20', '--out', str(killed)), **pipes)
+  interrupted_run = subprocess.Popen(
+      command(*TINY, '--generations', str(GENERATIONS), '--out',
+              str(interrupted)), **pipes)
+
+  wait_for_generation(killed_run, killed, 3)
+  killed_run.send_signal(signal.SIGKILL)
+  killed_run.communicate(timeout=60)
+  killed_at = rundir.checkpoint_generation(killed)
+
+  wait_for_generation(interrupted_run, interrupted, 3)
+  interrupted_run.send_signal(signal.SIGINT)
+  interrupted_out, interrupted_err = interrupted_run.communicate(timeout=120)
+
+  assert straight_run.wait(timeout=300) == 0, straight_run.communicate()
+  resumed = subprocess.run(
+      command('--resume', str(killed), '--generations', str(GENERATIONS)),
+      capture_output=True, text=True, timeout=300)
+  assert resumed.returncode == 0, resumed.stderr
+  return dict(straight=straight, killed=killed, killed_at=killed_at,
+              resumed=resumed, interrupted=interrupted,
+              interrupted_process=(interrupted_run.returncode,
+                                   interrupted_out, interrupted_err))
+
+
+def without_wall_time(rows):
+  return [{k: v for k, v in row.items() if k != 'wall_s'} for row in rows]
+
+
+def assert_same_checkpoint(first: pathlib.Path, second: pathlib.Path):
+  with np.load(first / rundir.CHECKPOINT) as a, \
+       np.load(second / rundir.CHECKPOINT) as b:
+    assert sorted(a.files) == sorted(b.files)
+    for name in a.files:
+      np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+
+
+def test_a_killed_run_resumes_bit_identical_to_an_uninterrupted_one(runs):
+  straight, killed = runs['straight'], runs['killed']
+  assert 3 <= runs['killed_at'] < 20  # it died mid-run
+  assert_same_checkpoint(straight, killed)
+  with np.load(straight / rundir.CHECKPOINT) as saved:
+    assert int(saved['generation']) == GENERATIONS
+  np.testing.assert_array_equal(np.load(straight / rundir.BEST_GENOME),
+                                np.load(killed / rundir.BEST_GENOME))
+  straight_log = rundir.read_log(straight)
+  assert [row['generation'] for row in straight_log] == [
+      str(g) for g in range(GENERATIONS)]
+  assert without_wall_time(straight_log) == without_wall_time(
+      rundir.read_log(killed))
+  assert rundir.read_config(straight) == rundir.read_config(killed)
+  assert (f'resuming at generation {runs["killed_at"]}'
+          in runs['resumed'].stderr)
+  assert not list(killed.glob('.*.tmp'))  # a kill mid-write leaves none
+
+
+def test_ctrl_c_keeps_the_checkpoint_and_says_how_to_resume(runs):
+  status, _, err = runs['interrupted_process']
+  interrupted = runs['interrupted']
+  assert status == 130
+  done = rundir.checkpoint_generation(interrupted)
+  assert 3 <= done < GENERATIONS
+  assert (f'interrupted with {done} of {GENERATIONS} generations saved in '
+          f'{interrupted}; continue with: python -m centipede.train '
+          f'--resume {interrupted}') in err
+  assert 'Traceback' not in err
+  log = rundir.read_log(interrupted)
+  assert without_wall_time(log) == without_wall_time(
+      rundir.read_log(runs['straight']))[:done]
+  assert not (interrupted / rundir.SUMMARY).exists()
+  config = rundir.read_config(interrupted)
+  state = rundir.load_checkpoint(interrupted, config)
+  assert int(state.generation) == done
+
+
+def test_run_files_hold_the_config_log_and_summary(runs):
+  straight = runs['straight']
+  config = rundir.read_config(straight)
+  assert (config.body.n_segments, config.ga.population_size,
+          config.ga.n_generations, config.task.n_steps) == (2, 6, 24, 30)
+  best = [float(row['best']) for row in rundir.read_log(straight)]
+  assert all(later <= earlier for earlier, later in zip(best, best[1:]))
+  for row in rundir.read_log(straight):
+    assert float(row['best']) <= float(row['mean']) <= float(row['worst'])
+  summary = json.loads((straight / rundir.SUMMARY).read_text())
+  assert summary['best_fitness'] == pytest.approx(best[-1], rel=1e-7)
+  assert summary['replayed_fitness'] == pytest.approx(best[-1], rel=1e-5)
+  assert summary['moved_toward_light_m'] == pytest.approx(
+      2.0 - summary['final_distance_m'])
+  assert 'toward the light' in runs['resumed'].stdout
+
+
+# ------------------------------------------------------------- refusals
+
+
+@pytest.fixture(autouse=True)
+def keep_environment(monkeypatch):
+  """main() sets XLA_FLAGS for its devices; keep that out of other tests."""
+  monkeypatch.setenv('XLA_FLAGS', os.environ.get('XLA_FLAGS', ''))
+
+
+def snapshot(directory: pathlib.Path) -> dict[str, bytes]:
+  return {path.name: path.read_bytes() for path in directory.iterdir()}
+
+
+@pytest.fixture
+def finished(runs, tmp_path):
+  """A copy of the straight run's directory to spoil."""
+  copy = tmp_path / 'run'
+  shutil.copytree(runs['straight'], copy)
+  return copy
+
+
+def refusal(capsys, argv) -> str:
+  assert train.main(argv) == 2
+  err = capsys.readouterr().err
+  assert err.startswith('centipede.train: error: ') and err.count('\n') == 1
+  return err
+
+
+def spoil_checkpoint(run_dir: pathlib.Path, how: str) -> None:
+  path = run_dir / rundir.CHECKPOINT
+  data = bytearray(path.read_bytes())
+  if how == 'truncated':
+    del data[len(data) // 2:]
+  elif how == 'corrupted':  # flip bytes inside the population's data
+    for offset in range(len(data) // 3, len(data) // 3 + 16):
+      data[offset] ^= 0xFF
+  elif how == 'empty':
+    data = bytearray()
+  path.write_bytes(bytes(data))
+
+
+@pytest.mark.parametrize('how', ['truncated', 'corrupted', 'empty'])
+def test_resume_refuses_a_damaged_checkpoint(finished, capsys, how):
+  spoil_checkpoint(finished, how)
+  before = snapshot(finished)
+  err = refusal(capsys, ['--resume', str(finished), '--generations', '30'])
+  assert f'--resume {finished}: unreadable checkpoint.npz' in err
+  assert snapshot(finished) == before
+
+
+def test_resume_refuses_a_checkpoint_of_another_body(finished, capsys):
+  config = rundir.read_config(finished)
+  rundir.write_config(finished, dataclasses.replace(
+      config, body=BodySpec(n_segments=3)))
+  before = snapshot(finished)
+  err = refusal(capsys, ['--resume', str(finished)])
+  assert ('checkpoint.npz was made for another run than config.json '
+          'describes (checkpoint vs config.json): body.n_segments 2 vs 3'
+          in err)
+  assert snapshot(finished) == before
+
+
+def test_resume_refuses_a_checkpoint_of_another_genome_length(finished,
+                                                              capsys):
+  config = rundir.read_config(finished)
+  wrong = ga.init(jax.random.key(0), 100, config.ga)
+  rundir.save_checkpoint(finished, wrong, config)
+  before = snapshot(finished)
+  err = refusal(capsys, ['--resume', str(finished)])
+  assert ('checkpoint.npz: population has shape (6, 100), a run of population '
+          f'6 and genome length {genome_size()} needs (6, {genome_size()})'
+          in err)
+  assert snapshot(finished) == before
+
+
+def test_resume_refuses_a_checkpoint_of_another_network(finished, capsys):
+  config = rundir.read_config(finished)
+  rundir.write_config(finished, dataclasses.replace(
+      config, controller=ControllerSpec(n_hidden=10)))
+  before = snapshot(finished)
+  err = refusal(capsys, ['--resume', str(finished)])
+  assert 'controller.n_hidden 20 vs 10' in err
+  assert snapshot(finished) == before
+
+
+def test_resume_refuses_flags_that_differ_from_the_run(finished, capsys):
+  before = snapshot(finished)
+  err = refusal(capsys, ['--resume', str(finished), '--segments', '3',
+                         '--seed', '5'])
+  assert ('the run was made with another config: --segments 3 (the run has '
+          '2); --seed 5 (the run has 0)' in err)
+  assert snapshot(finished) == before
+
+
+def test_resume_refuses_to_go_back(finished, capsys):
+  before = snapshot(finished)
+  err = refusal(capsys, ['--resume', str(finished), '--generations', '3'])
+  assert err == (f'centipede.train: error: --generations 3: the run in '
+                 f'{finished} has already evaluated {GENERATIONS}\n')
+  assert snapshot(finished) == before
+
+
+def test_resume_refuses_a_log_that_misses_generations(finished, capsys):
+  rundir.write_log(finished, rundir.read_log(finished)[:5])
+  before = snapshot(finished)
+  err = refusal(capsys, ['--resume', str(finished), '--generations', '30'])
+  assert (f'log.csv does not hold the {GENERATIONS} generations of '
+          'checkpoint.npz' in err)
+  assert snapshot(finished) == before
+
+
+def test_resume_refuses_a_directory_without_a_run(tmp_path, capsys):
+  err = refusal(capsys, ['--resume', str(tmp_path)])
+  assert f'--resume {tmp_path}: no config.json there' in err
+  assert not list(tmp_path.iterdir())
+
+
+def test_resume_refuses_a_log_without_its_checkpoint(finished, capsys):
+  (finished / rundir.CHECKPOINT).unlink()
+  before = snapshot(finished)
+  err = refusal(capsys, ['--resume', str(finished)])
+  assert (f'log.csv has {GENERATIONS} generations but there is no '
+          'checkpoint.npz' in err)
+  assert snapshot(finished) == before
+
+
+def test_a_run_stopped_before_its_first_generation_starts_afresh(tmp_path):
+  config = RunConfig(ga=GASpec(population_size=6))
+  rundir.write_config(tmp_path, config)
+  args = train.parse_args(['--resume', str(tmp_path)])
+  start = train.open_run_dir(args, train.resolve_config(args))
+  assert start == train.Start(tmp_path, None, [])
+
+
+@pytest.mark.parametrize('name', rundir.RUN_FILES)
+def test_refuses_an_out_directory_that_holds_a_run(finished, capsys, name):
+  for other in rundir.RUN_FILES:
+    if other != name:
+      (finished / other).unlink(missing_ok=True)
+  before = snapshot(finished)
+  err = refusal(capsys, ['--out', str(finished)])
+  assert (f'--out {finished} already holds a run ({name}); continue it with '
+          f'--resume {finished} or choose another --out') in err
+  assert snapshot(finished) == before
+
+
+def test_refuses_an_out_directory_that_cannot_be_written(tmp_path, capsys):
+  blocker = tmp_path / 'a-file'
+  blocker.write_text('not a directory')
+  err = refusal(capsys, ['--out', str(blocker / 'run')])
+  assert err == (f'centipede.train: error: --out {blocker / "run"}: cannot '
+                 'write there: Not a directory\n')
+  assert snapshot(tmp_path) == {'a-file': b'not a directory'}
+
+
+# --------------------------------------------------------- unstable physics
+
+
+def test_unstable_individuals_are_counted_never_nan(small_trial, genomes):
+  """The shared population holds a NaN genome (its trial is unstable) and a
+  genome of huge weights: the GA stores +inf, the log row counts them."""
+  spec = GASpec(population_size=genomes.shape[0])
+  step = ga.make_step(lambda population: small_trial(population)[0], spec)
+  state = ga.init(jax.random.key(0), genomes.shape[1], spec).replace(
+      population=genomes)
+  state, metrics = step(ga.generation_key(state), state)
+  n_unstable = int(np.sum(~np.isfinite(np.asarray(state.fitness))))
+  assert n_unstable >= 1
+  assert int(metrics.n_unstable) == n_unstable
+  assert not np.isnan(np.asarray(state.fitness)).any()
+  row = rundir.log_row(metrics, 0.0)
+  assert row['unstable'] == str(n_unstable)
+  assert not any('nan' in value.lower() for value in row.values())
+  assert np.isfinite(float(row['mean'])) and np.isfinite(float(row['best']))
+
+
+def test_resume_refuses_a_log_that_is_not_text(finished, capsys):
+  (finished / rundir.LOG).write_bytes(b'\xff\xfe\x00garbage')
+  before = snapshot(finished)
+  err = refusal(capsys, ['--resume', str(finished), '--generations', '30'])
+  assert f'--resume {finished}: unreadable log.csv' in err
+  assert snapshot(finished) == before
