@@ -58,7 +58,7 @@ def _leg_xml(spec: BodySpec, i: int, side: str, indent: str) -> str:
       f' damping="{spec.hip_damping:.9g}" armature="{spec.hip_armature:.9g}"/>',
       f'  <geom name="leg_{side}{i}" type="capsule"'
       f' fromto="{_fmt(0, 0, 0, *tip)}" size="{spec.leg_radius:.9g}"'
-      f' mass="{spec.leg_mass:.9g}" {leg_contact}/>',
+      f' mass="{spec.leg_mass:.9g}" material="leg" {leg_contact}/>',
   ]
   if spec.collision_proxies:
     lines.append(
@@ -74,18 +74,21 @@ def _leg_xml(spec: BodySpec, i: int, side: str, indent: str) -> str:
 
 
 def _segment_open_xml(spec: BodySpec, i: int, indent: str) -> str:
-  """The opening of segment i's body (its torso and legs); the next segment
-  nests inside it, so it is closed by the caller."""
+  """The opening of segment i's body (its torso and legs); the caller closes
+  it. Segments 1.. are children of the head, each welded to it (no joint):
+  one rigid chain whose kinematic tree is 3 deep for any N, which keeps
+  MJX's per-depth passes, and its compile, short."""
   if i == 0:
     head = (f'<body name="seg0" pos="{_fmt(0, 0, standing_height(spec))}">\n'
             f'{indent}  <freejoint name="root"/>')
   else:
-    head = f'<body name="seg{i}" pos="{_fmt(-spec.segment_spacing, 0, 0)}">'
+    head = (f'<body name="seg{i}" '
+            f'pos="{_fmt(-i * spec.segment_spacing, 0, 0)}">')
   half = (spec.torso_length / 2, spec.torso_width / 2, spec.torso_height / 2)
   torso_contact = _NO_CONTACT if spec.collision_proxies else _CREATURE_CONTACT
   lines = [
       f'  <geom name="torso{i}" type="box" size="{_fmt(*half)}"'
-      f' mass="{spec.torso_mass:.9g}" {torso_contact}/>',
+      f' mass="{spec.torso_mass:.9g}" material="torso" {torso_contact}/>',
   ]
   if spec.collision_proxies:
     reach = half[1] - half[2]
@@ -114,10 +117,10 @@ def centipede_mjcf(spec: BodySpec = BodySpec()) -> str:
   if not isinstance(spec, BodySpec):
     raise ValueError(f'spec must be a BodySpec, got {spec!r}')
   n = spec.n_segments
-  segments = []
-  for i in range(n):
-    segments.append(_segment_open_xml(spec, i, '    ' + '  ' * i))
-  closing = '\n'.join('    ' + '  ' * i + '</body>' for i in reversed(range(n)))
+  segments = [_segment_open_xml(spec, 0, '    ')]
+  for i in range(1, n):
+    segments.append(_segment_open_xml(spec, i, '      ') + '\n      </body>')
+  closing = '    </body>'
   motors = '\n'.join(
       f'    <motor name="motor_{side}{i}" joint="hip_{side}{i}" gear="1"'
       f' ctrlrange="{_fmt(-spec.torque_limit, spec.torque_limit)}"/>'
@@ -130,12 +133,23 @@ def centipede_mjcf(spec: BodySpec = BodySpec()) -> str:
   <option timestep="{spec.timestep:.9g}" iterations="{spec.solver_iterations}"
           ls_iterations="{spec.linesearch_iterations}" solver="Newton"
           integrator="Euler" cone="pyramidal"/>
+  <visual>
+    <headlight ambient="0.4 0.4 0.4" diffuse="0.6 0.6 0.6"/>
+  </visual>
+  <asset>
+    <texture name="grid" type="2d" builtin="checker" width="256" height="256"
+             rgb1="0.32 0.36 0.40" rgb2="0.24 0.27 0.30"/>
+    <material name="floor" texture="grid" texrepeat="8 8" texuniform="true"/>
+    <material name="torso" rgba="0.72 0.42 0.20 1"/>
+    <material name="leg" rgba="0.25 0.18 0.12 1"/>
+  </asset>
   <default>
     <geom condim="3" friction="{spec.friction:.9g} 0.005 0.0001"/>
   </default>
   <worldbody>
     <light name="sun" pos="0 0 3" dir="0 0 -1" directional="true"/>
-    <geom name="floor" type="plane" size="0 0 0.05" {_FLOOR_CONTACT}/>
+    <geom name="floor" type="plane" size="0 0 0.05" material="floor"
+          {_FLOOR_CONTACT}/>
 {chr(10).join(segments)}
 {closing}
   </worldbody>

@@ -90,8 +90,11 @@ class BodySpec:
     substeps: physics steps per control step; physics step = control_dt /
       substeps. The default 3 (1/180 s) ranks random genomes as a fine
       reference does (Spearman rho 0.91-0.94; experiments/physics_fidelity.py).
-    solver_iterations: most constraint-solver (Newton) iterations per step.
-    linesearch_iterations: most line-search iterations per solver iteration.
+    solver_iterations: most constraint-solver (Newton) iterations per step;
+      3 ranks below the fidelity bar (rho 0.89).
+    linesearch_iterations: most line-search iterations per solver iteration;
+      4 keeps rho at 0.905 / 0.925 (seeds 0 / 1) and is 17 % faster than 8
+      (0.911 / 0.933); 2 falls below (0.895).
   """
 
   n_segments: int = 8
@@ -112,7 +115,7 @@ class BodySpec:
   control_dt: float = 1.0 / 60.0
   substeps: int = 3
   solver_iterations: int = 4
-  linesearch_iterations: int = 8
+  linesearch_iterations: int = 4
 
   def __post_init__(self):
     _check_positive_ints(

@@ -60,13 +60,17 @@ def shard_population(fitness_fn: Callable[[jax.Array], jax.Array],
   A population that does not divide evenly is padded with copies of its last
   individual, whose scores are dropped. Meant to be called inside ``jit``.
   """
-  sharding = NamedSharding(mesh, PartitionSpec(AXIS))
+  # Each device runs fitness_fn on its own share (shard_map), so that the
+  # fitness may split its batch into chunks (rollout.run_population) without
+  # the chunking crossing devices.
+  local = jax.shard_map(fitness_fn, mesh=mesh, in_specs=PartitionSpec(AXIS),
+                        out_specs=PartitionSpec(AXIS), check_vma=False)
 
   def sharded(genomes: jax.Array) -> jax.Array:
     size = genomes.shape[0]
     padding = -size % mesh.size
     padded = jnp.concatenate([genomes, jnp.repeat(genomes[-1:], padding, 0)])
-    fitness = fitness_fn(jax.lax.with_sharding_constraint(padded, sharding))
-    return fitness[:size]
+    return local(padded)[:size]
 
   return sharded
+

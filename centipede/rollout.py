@@ -41,6 +41,8 @@ class Trajectory(NamedTuple):
     torso_contact: (T, N) whether each torso touches the floor.
     unstable: (T,) whether the simulation had diverged by this step; from then
       on the state is held at the start and the trial's fitness is +inf.
+    qpos: (T, nq) the whole generalised position (root position and
+      quaternion, then the hips), for replaying the motion in C MuJoCo.
   """
 
   head_position: jax.Array
@@ -49,6 +51,7 @@ class Trajectory(NamedTuple):
   leg_contact: jax.Array
   torso_contact: jax.Array
   unstable: jax.Array
+  qpos: jax.Array
 
 
 @dataclasses.dataclass(frozen=True)
@@ -173,6 +176,7 @@ def control_step(sim: Simulation, ctrl_spec: ControllerSpec, task: TaskSpec,
       leg_contact=leg_contact,
       torso_contact=torso_contact,
       unstable=unstable,
+      qpos=data.qpos,
   )
   return data, unstable, record
 
@@ -202,7 +206,38 @@ def run_trial(sim: Simulation, ctrl_spec: ControllerSpec, task: TaskSpec,
   return trajectory
 
 
+# XLA's CPU runtime deadlocks (every thread waiting, no error, no end) when
+# one vmapped trial batch is too large: seen on a 2-core machine from about
+# half a MiB of constraint Jacobian per batch (8 segments x 64 individuals,
+# 16 x 16, 50 x 10; on one device too, 8 x 256), never below 0.4 MiB
+# (8 x 32, 16 x 10, 2 x 128, 50 x 1). On a CPU the population is therefore
+# run in chunks under this size, one after another; batching gains nothing
+# there. Other backends vmap the whole batch.
+CPU_BATCH_LIMIT_BYTES = 384 * 1024
+
+
+def constraint_jacobian_bytes(spec: BodySpec) -> int:
+  """Bytes of one trial's float32 constraint Jacobian in MJX: 4 pyramidal
+  rows per potential floor contact (4 per segment with the collision
+  proxies, 8 with the full shapes) times the 6 + 2N degrees of freedom."""
+  contacts = (4 if spec.collision_proxies else 8) * spec.n_segments
+  return 4 * (4 * contacts) * (6 + 2 * spec.n_segments)
+
+
+def batch_size(spec: BodySpec) -> int | None:
+  """Most trials vmapped together: bounded on a CPU (see
+  CPU_BATCH_LIMIT_BYTES), None (the whole population) elsewhere."""
+  if jax.default_backend() != 'cpu':
+    return None
+  return max(1, CPU_BATCH_LIMIT_BYTES // constraint_jacobian_bytes(spec))
+
+
 def run_population(sim: Simulation, ctrl_spec: ControllerSpec, task: TaskSpec,
                    genomes: jax.Array) -> Trajectory:
-  """``run_trial`` for each row of genomes f32[P, G]; fields gain axis P."""
-  return jax.vmap(lambda g: run_trial(sim, ctrl_spec, task, g))(genomes)
+  """``run_trial`` for each row of genomes f32[P, G]; fields gain axis P.
+  Vmapped in chunks of ``batch_size(sim.spec)`` trials."""
+  trial = lambda g: run_trial(sim, ctrl_spec, task, g)
+  size = batch_size(sim.spec)
+  if size is None or genomes.shape[0] <= size:
+    return jax.vmap(trial)(genomes)
+  return jax.lax.map(trial, genomes, batch_size=size)

@@ -11,6 +11,7 @@ evaluate one population of 20 on this machine.
     python experiments/physics_fidelity.py                 # default only
     python experiments/physics_fidelity.py --substeps 1 2 4 --proxies both \
         --genomes 100 --ceiling
+    python experiments/physics_fidelity.py --genomes 100 --solver 4:8 2:4 1:2
 """
 
 from __future__ import annotations
@@ -59,6 +60,11 @@ def main() -> None:
   parser.add_argument('--substeps', type=int, nargs='+',
                       default=[BodySpec().substeps],
                       help='candidate substeps per 1/60 s control step')
+  parser.add_argument('--solver', nargs='+', metavar='ITER:LS',
+                      default=[f'{BodySpec().solver_iterations}:'
+                               f'{BodySpec().linesearch_iterations}'],
+                      help='candidate most Newton iterations : most line-'
+                      'search iterations (default %(default)s)')
   parser.add_argument('--ceiling', action='store_true',
                       help='also rank with a reference of half its step, to '
                       'show how far the ranking itself is reproducible')
@@ -87,18 +93,21 @@ def main() -> None:
           f'reference: rho {rho:.3f}')
 
   proxies = {'on': [True], 'off': [False], 'both': [True, False]}[args.proxies]
-  print(f'{"substeps":>8} {"step (s)":>9} {"proxies":>7} {"rho":>6} '
-        f'{"compile":>8} {"run":>7}')
+  solvers = [tuple(int(n) for n in text.split(':')) for text in args.solver]
+  print(f'{"substeps":>8} {"step (s)":>9} {"proxies":>7} {"iter:ls":>7} '
+        f'{"rho":>6} {"compile":>8} {"run":>7}')
   for proxy in proxies:
     for substeps in args.substeps:
-      body = dataclasses.replace(BodySpec(), substeps=substeps,
-                                 collision_proxies=proxy)
-      values, compile_s, run_s = time_population(body, task, genomes)
-      rho = stats.spearmanr(values, reference).statistic
-      verdict = 'ok' if rho >= RHO_REQUIRED else 'BELOW 0.9'
-      print(f'{substeps:>8} {body.timestep:>9.4g} {str(proxy):>7} '
-            f'{rho:>6.3f} {compile_s:>7.1f}s {run_s:>6.1f}s  {verdict}',
-            flush=True)
+      for iterations, linesearch in solvers:
+        body = dataclasses.replace(
+            BodySpec(), substeps=substeps, collision_proxies=proxy,
+            solver_iterations=iterations, linesearch_iterations=linesearch)
+        values, compile_s, run_s = time_population(body, task, genomes)
+        rho = stats.spearmanr(values, reference).statistic
+        verdict = 'ok' if rho >= RHO_REQUIRED else 'BELOW 0.9'
+        print(f'{substeps:>8} {body.timestep:>9.4g} {str(proxy):>7} '
+              f'{f"{iterations}:{linesearch}":>7} {rho:>6.3f} '
+              f'{compile_s:>7.1f}s {run_s:>6.1f}s  {verdict}', flush=True)
 
   default = BodySpec()
   population = genomes[:20]

@@ -99,14 +99,21 @@ def test_masses_positive(compiled):
 
 
 def test_segments_are_welded_into_one_chain(compiled):
-  model = compiled.model
-  for i in range(compiled.spec.n_segments):
+  """Every segment but the head hangs from the head with no joint, one
+  segment_spacing behind the one before: one rigid chain."""
+  model, spec = compiled.model, compiled.spec
+  for i in range(spec.n_segments):
     seg = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f'seg{i}')
     assert model.body_jntnum[seg] == (1 if i == 0 else 0)
     if i:
       parent = _name(model, mujoco.mjtObj.mjOBJ_BODY,
                      model.body_parentid[seg])
-      assert parent == f'seg{i - 1}'
+      assert parent == 'seg0'
+      np.testing.assert_allclose(model.body_pos[seg],
+                                 [-i * spec.segment_spacing, 0, 0])
+      np.testing.assert_array_equal(model.body_quat[seg], [1, 0, 0, 0])
+  assert model.body_weldid[1:1 + 3 * spec.n_segments:3].tolist() == [
+      1] * spec.n_segments  # seg{i} ids are 1, 4, 7, ...; all welded to seg0
 
 
 def _collides(model, g1, g2):

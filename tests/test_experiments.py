@@ -34,3 +34,20 @@ def test_the_evolution_strategy_runs_the_fitness_inside_one_jit():
   assert np.all(history[:, 1] <= history[:, 0])
   # The mean moved: each iteration's mean scores differently.
   assert len(set(history[:, 0].tolist())) == 3
+
+
+def test_the_native_baseline_scores_like_the_c_reference():
+  """The benchmark's NumPy controller + mj_step loop is the same trial as
+  centipede.reference (whose controller runs in JAX)."""
+  from centipede.reference import run_trial_c
+  benchmark = load('benchmark')
+  body = centipede.BodySpec(n_segments=2)
+  task = centipede.TaskSpec(n_steps=40)
+  trial = benchmark.NativeTrial(body, task, centipede.ControllerSpec())
+  genome = np.asarray(jax.random.uniform(
+      jax.random.key(1), (centipede.genome_size(),), minval=-1, maxval=1))
+  native = trial.fitness(genome)
+  reference = run_trial_c(genome, body, task).fitness
+  assert np.isfinite(native) and native > 0
+  # float64 vs float32 controller inputs: equal to rounding, not bit for bit.
+  np.testing.assert_allclose(native, reference, rtol=1e-4)

@@ -1,0 +1,260 @@
+"""MJX generation call vs native C MuJoCo with a NumPy controller.
+
+On the same body, the same genomes and the same physics settings, measures:
+
+  (a) the MJX GA generation (``centipede.train.compile_generation``: breed
+      and evaluate the population, one compiled call) with the population
+      sharded over the devices; compile time reported apart;
+  (b) native MuJoCo: ``mujoco.mj_step`` with the same controller in NumPy,
+      one individual after another in a Python loop, one process;
+  (c) (b) spread over processes, one per core.
+
+It prints physics steps per second for each (population x control steps x
+substeps / seconds), the ratios a/b and a/c, the projected wall time of the
+paper's run (300 generations), and with --tables how MJX and native cost
+grow with population (20, 64, 256) and segments (8, 16, 50).
+
+    python experiments/benchmark.py              # the paper's setting
+    python experiments/benchmark.py --tables     # + scaling (~10 min)
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import multiprocessing
+import os
+import statistics
+import time
+
+PAPER_GENERATIONS = 300
+
+
+def parse_args() -> argparse.Namespace:
+  parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+  add = parser.add_argument
+  add('--segments', type=int, default=8)
+  add('--population', type=int, default=20)
+  add('--steps', type=int, default=500, help='control steps per trial')
+  add('--generations', type=int, default=3,
+      help='MJX generations timed after the first (default %(default)s)')
+  add('--devices', type=int, default=os.cpu_count(),
+      help='XLA CPU devices for MJX (default: one per core)')
+  add('--processes', type=int, default=os.cpu_count(),
+      help='processes for (c) (default: one per core)')
+  add('--tables', action='store_true', help='also the scaling tables')
+  add('--table-steps', type=int, default=50,
+      help='control steps per trial in the tables (default %(default)s)')
+  return parser.parse_args()
+
+
+# ------------------------------------------------------- native C MuJoCo
+
+
+class NativeTrial:
+  """The trial in C MuJoCo (float64) with the controller in NumPy: what a
+  user without JAX would write. Built once per process."""
+
+  def __init__(self, body, task, ctrl_spec):
+    from centipede import body as body_lib  # pylint: disable=g-import-not-at-top
+    from centipede import rollout  # pylint: disable=g-import-not-at-top
+    import mujoco  # pylint: disable=g-import-not-at-top
+    import numpy as np  # pylint: disable=g-import-not-at-top
+    self.np, self.mujoco = np, mujoco
+    self.body, self.task, self.ctrl_spec = body, task, ctrl_spec
+    self.compiled = body_lib.compile_body(body)
+    self.model = self.compiled.model
+    self.start = rollout.settled_start(self.compiled, task)
+    self.light = rollout.light_position(self.compiled, self.start, task)
+    self.data = mujoco.MjData(self.model)
+
+  def commands(self, params, angles, velocities):
+    """The shared MLP for every segment: (N, 2) commands in [-1, 1]."""
+    np = self.np
+    w1, b1, w2, b2 = params
+    features = np.stack([np.sin(angles), np.cos(angles),
+                         self.ctrl_spec.velocity_scale * velocities],
+                        axis=-1).reshape(angles.shape[0], 6)
+    padded = np.pad(features, ((1, 1), (0, 0)))
+    n = angles.shape[0]
+    inputs = np.concatenate([padded[:n], padded[1:n + 1], padded[2:]], axis=1)
+    return np.tanh(np.tanh(inputs @ w1 + b1) @ w2 + b2)
+
+  def fitness(self, genome) -> float:
+    np, mujoco = self.np, self.mujoco
+    from centipede import controller  # pylint: disable=g-import-not-at-top
+    params = [np.asarray(p, np.float64)
+              for p in controller.unpack(genome, self.ctrl_spec)]
+    model, data, compiled = self.model, self.data, self.compiled
+    mujoco.mj_copyData(data, model, self.start)
+    total = 0.0
+    for _ in range(self.task.n_steps):
+      commands = self.commands(params, data.qpos[compiled.hip_qpos],
+                               data.qvel[compiled.hip_dof])
+      data.ctrl[compiled.motor] = self.body.torque_limit * commands
+      for _ in range(self.body.substeps):
+        mujoco.mj_step(model, data)
+      if not np.all(np.isfinite(data.qpos)):
+        return float('inf')
+      head = compiled.head_position(data.xipos)
+      total += float(np.linalg.norm(head - self.light))
+    return total
+
+
+_WORKER: NativeTrial | None = None
+
+
+def _init_worker(body, task, ctrl_spec):
+  global _WORKER
+  _WORKER = NativeTrial(body, task, ctrl_spec)
+
+
+def _worker_fitness(genome):
+  return _WORKER.fitness(genome)
+
+
+def time_native(trial: NativeTrial, genomes) -> tuple[list[float], float]:
+  """(fitness per genome, seconds) for (b), one process."""
+  start = time.perf_counter()
+  values = [trial.fitness(genome) for genome in genomes]
+  return values, time.perf_counter() - start
+
+
+def time_native_processes(body, task, ctrl_spec, genomes,
+                          processes: int) -> tuple[list[float], float]:
+  """(fitness per genome, seconds) for (c); the pool starts outside the
+  timing, each worker builds its model once."""
+  context = multiprocessing.get_context('spawn')  # no fork of JAX threads
+  with context.Pool(processes, _init_worker,
+                    (body, task, ctrl_spec)) as pool:
+    pool.map(_worker_fitness, list(genomes[:processes]))  # warm up
+    start = time.perf_counter()
+    values = pool.map(_worker_fitness, list(genomes), chunksize=1)
+    return values, time.perf_counter() - start
+
+
+# ------------------------------------------------------------------- MJX
+
+
+def time_mjx_generation(config, mesh, n_timed: int):
+  """(compile s, first generation s, median later generation s, initial
+  population f32[P, G] as NumPy, its fitness)."""
+  import jax  # pylint: disable=g-import-not-at-top
+  import numpy as np  # pylint: disable=g-import-not-at-top
+  from centipede import controller, ga, parallel, train  # pylint: disable=g-import-not-at-top
+  state = ga.init(jax.random.key(config.seed),
+                  controller.genome_size(config.controller), config.ga)
+  state = jax.device_put(state, parallel.replicated(mesh))
+  run_generation = train.compile_generation(config, mesh)
+  start = time.perf_counter()
+  compiled = run_generation.lower(state).compile()
+  compile_s = time.perf_counter() - start
+  population = np.asarray(state.population)
+  start = time.perf_counter()
+  state, _ = compiled(state)
+  jax.block_until_ready(state)
+  first_s = time.perf_counter() - start
+  first_fitness = np.asarray(state.fitness)
+  times = []
+  for _ in range(n_timed):
+    start = time.perf_counter()
+    state, _ = compiled(state)
+    jax.block_until_ready(state)
+    times.append(time.perf_counter() - start)
+  return compile_s, first_s, statistics.median(times), population, \
+      first_fitness
+
+
+def _config(segments: int, population: int, steps: int):
+  from centipede.config import BodySpec, GASpec, RunConfig, TaskSpec  # pylint: disable=g-import-not-at-top
+  base = GASpec()
+  ga = dataclasses.replace(
+      base, population_size=population,
+      parent_pool=min(base.parent_pool, population),
+      n_random=min(base.n_random, population - base.n_elites))
+  return RunConfig(body=BodySpec(n_segments=segments),
+                   task=TaskSpec(n_steps=steps), ga=ga)
+
+
+def _rate(config, seconds: float) -> float:
+  return (config.ga.population_size * config.task.n_steps
+          * config.body.substeps / seconds)
+
+
+def side_by_side(args, mesh) -> None:
+  import numpy as np  # pylint: disable=g-import-not-at-top
+  from scipy import stats  # pylint: disable=g-import-not-at-top
+  config = _config(args.segments, args.population, args.steps)
+  body, task, ctrl = config.body, config.task, config.controller
+  compile_s, first_s, generation_s, genomes, mjx_fitness = \
+      time_mjx_generation(config, mesh, args.generations)
+  native_values, native_s = time_native(NativeTrial(body, task, ctrl),
+                                        genomes)
+  pool_values, pool_s = time_native_processes(body, task, ctrl, genomes,
+                                              args.processes)
+  same = native_values == pool_values  # same C code, same genomes
+  rates = {'a': _rate(config, generation_s), 'b': _rate(config, native_s),
+           'c': _rate(config, pool_s)}
+  physics = config.ga.population_size * task.n_steps * body.substeps
+  print(f'{body.n_segments} segments, population {config.ga.population_size}, '
+        f'{task.n_steps} control steps x {body.substeps} substeps = '
+        f'{physics} physics steps per generation; solver '
+        f'{body.solver_iterations} iterations, collision proxies '
+        f'{body.collision_proxies}')
+  print(f'(a) MJX generation, {mesh.size} device(s): compile {compile_s:.1f} '
+        f's, first call {first_s:.2f} s, then {generation_s:.3f} s/generation '
+        f'= {rates["a"]:,.0f} steps/s')
+  print(f'(b) native, 1 process:        {native_s:.3f} s/generation = '
+        f'{rates["b"]:,.0f} steps/s')
+  print(f'(c) native, {args.processes} processes:      {pool_s:.3f} '
+        f's/generation = {rates["c"]:,.0f} steps/s')
+  print(f'(b) and (c) fitness bit-identical: {same}')
+  print(f'a/b = {rates["a"] / rates["b"]:.2f}   a/c = '
+        f'{rates["a"] / rates["c"]:.2f}')
+  rho = stats.spearmanr(mjx_fitness, native_values).statistic
+  print(f'MJX (float32) and native (float64) fitness of the same '
+        f'{len(genomes)} genomes: Spearman rho {rho:.3f}, median relative '
+        f'difference {np.median(np.abs(mjx_fitness / native_values - 1)):.2%}')
+  paper = {'a': compile_s + first_s + (PAPER_GENERATIONS - 1) * generation_s,
+           'b': PAPER_GENERATIONS * native_s, 'c': PAPER_GENERATIONS * pool_s}
+  print(f'projected {PAPER_GENERATIONS}-generation run: (a) '
+        f'{paper["a"]:.0f} s incl. compile, (b) {paper["b"]:.0f} s, (c) '
+        f'{paper["c"]:.0f} s')
+
+
+def tables(args, mesh) -> None:
+  print(f'\nscaling, {args.table_steps}-step trials; physics steps/s '
+        f'(MJX generation | native 1 process | native {args.processes} '
+        f'processes), MJX compile s')
+  from centipede import parallel  # pylint: disable=g-import-not-at-top
+  print(f'{"segments":>8} {"population":>10} {"devices":>7} {"MJX":>9} '
+        f'{"native":>9} {"native xP":>9} {"a/c":>5} {"compile":>8}')
+  for segments in (8, 16, 50):
+    for population in (20, 64, 256):
+      config = _config(segments, population, args.table_steps)
+      row_mesh = parallel.population_mesh(min(mesh.size, population))
+      compile_s, _, generation_s, genomes, _ = time_mjx_generation(
+          config, row_mesh, 2)
+      body, task, ctrl = config.body, config.task, config.controller
+      _, native_s = time_native(NativeTrial(body, task, ctrl), genomes)
+      _, pool_s = time_native_processes(body, task, ctrl, genomes,
+                                        args.processes)
+      a, b, c = (_rate(config, s) for s in (generation_s, native_s, pool_s))
+      print(f'{segments:>8} {population:>10} {row_mesh.size:>7} {a:>9,.0f} '
+            f'{b:>9,.0f} {c:>9,.0f} {a / c:>5.2f} {compile_s:>7.1f}s',
+            flush=True)
+
+
+def main() -> None:
+  args = parse_args()
+  from centipede import parallel  # pylint: disable=g-import-not-at-top
+  parallel.request_cpu_devices(args.devices)
+  import jax  # pylint: disable=g-import-not-at-top
+  mesh = parallel.population_mesh(min(args.devices, len(jax.devices())))
+  side_by_side(args, mesh)
+  if args.tables:
+    tables(args, mesh)
+
+
+if __name__ == '__main__':
+  main()

@@ -1,0 +1,75 @@
+"""Sharding the population over devices changes nothing but the speed.
+
+XLA's CPU device count is fixed when JAX starts, so the check runs in a
+subprocess with two forced CPU devices.
+"""
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+
+SCRIPT = r'''
+import sys
+import jax
+import numpy as np
+import centipede
+from centipede import parallel
+from centipede.config import BodySpec, TaskSpec
+
+assert len(jax.devices()) == 2, jax.devices()
+fitness = centipede.make_fitness(BodySpec(n_segments=2), TaskSpec(n_steps=40))
+genomes = jax.random.uniform(jax.random.key(0), (5, centipede.genome_size()),
+                             minval=-1, maxval=1)
+genomes = genomes.at[3].set(np.nan)  # an unstable individual among them
+values, spread = [], []
+for n_devices in (1, 2):
+  sharded = jax.jit(parallel.shard_population(
+      fitness, parallel.population_mesh(n_devices)))
+  result = sharded(genomes)
+  spread.append(len(result.sharding.device_set))  # devices holding the result
+  values.append(np.asarray(result))
+np.savez(sys.argv[1], values=np.stack(values), spread=spread)
+'''
+
+
+def test_two_devices_give_the_same_fitness_as_one(tmp_path):
+  env = {**os.environ,
+         'XLA_FLAGS': '--xla_force_host_platform_device_count=2'}
+  out = tmp_path / 'fitness.npz'
+  done = subprocess.run([sys.executable, '-c', SCRIPT, str(out)],
+                        capture_output=True, text=True, timeout=300, env=env)
+  assert done.returncode == 0, done.stderr
+  saved = np.load(out)
+  assert saved['spread'].tolist() == [1, 2]  # the second run did use both
+  one, two = saved['values']
+  assert one.shape == (5,) and one[3] == np.inf
+  assert np.isfinite(np.delete(one, 3)).all()
+  np.testing.assert_array_equal(one, two)  # bit for bit
+
+
+
+def test_cpu_batches_stay_under_the_deadlock_limit():
+  from centipede import rollout
+  from centipede.config import BodySpec
+  assert rollout.constraint_jacobian_bytes(BodySpec()) == 4 * 128 * 22
+  assert rollout.batch_size(BodySpec()) == 34  # the paper's 10 per device: one
+  assert rollout.batch_size(BodySpec(n_segments=50)) == 1
+  assert rollout.batch_size(BodySpec(collision_proxies=False)) == 17
+
+
+def test_chunked_evaluation_scores_like_one_batch(monkeypatch):
+  import jax
+  import centipede
+  from centipede import rollout
+  from centipede.config import BodySpec, TaskSpec
+  body, task = BodySpec(n_segments=2), TaskSpec(n_steps=20)
+  genomes = jax.random.uniform(jax.random.key(2), (5, centipede.genome_size()),
+                               minval=-1, maxval=1)
+  whole = np.asarray(jax.jit(centipede.make_fitness(body, task))(genomes))
+  monkeypatch.setattr(rollout, 'CPU_BATCH_LIMIT_BYTES',
+                      2 * rollout.constraint_jacobian_bytes(body))
+  assert rollout.batch_size(body) == 2
+  chunked = np.asarray(jax.jit(centipede.make_fitness(body, task))(genomes))
+  np.testing.assert_allclose(chunked, whole, rtol=1e-5)
