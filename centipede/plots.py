@@ -1,0 +1,76 @@
+"""Pictures of a run: the gait diagram (the paper's Fig. 1) and the fitness
+curve, as PNG files. Needs matplotlib (``pip install 'centipede[viz]'``)."""
+
+from __future__ import annotations
+
+import pathlib
+
+import numpy as np
+
+
+def _pyplot():
+  try:
+    import matplotlib  # pylint: disable=g-import-not-at-top
+  except ImportError:
+    raise ImportError("the pictures need matplotlib: pip install "
+                      "'centipede[viz]'") from None
+  matplotlib.use('Agg')  # files only, no screen needed
+  import matplotlib.pyplot as plt  # pylint: disable=g-import-not-at-top
+  return plt
+
+
+def stance_intervals(contact: np.ndarray) -> list[tuple[int, int]]:
+  """(first step, number of steps) of each stance bout of bool[T]."""
+  padded = np.concatenate([[False], np.asarray(contact, bool), [False]])
+  changes = np.flatnonzero(padded[1:] != padded[:-1])
+  return [(int(begin), int(end - begin))
+          for begin, end in zip(changes[::2], changes[1::2])]
+
+
+def gait_diagram(leg_contact: np.ndarray, dt: float, path: pathlib.Path,
+                 title: str = '') -> None:
+  """Writes the gait diagram of bool[T, N, 2] leg contact to a PNG: one row
+  per leg, L1 ... LN then R1 ... RN from the top, a bar where the leg is in
+  stance (its tip on the floor), time in s on the x axis."""
+  plt = _pyplot()
+  n_steps, n_segments, _ = leg_contact.shape
+  rows = [(f'L{i + 1}', leg_contact[:, i, 0]) for i in range(n_segments)]
+  rows += [(f'R{i + 1}', leg_contact[:, i, 1]) for i in range(n_segments)]
+  figure, axes = plt.subplots(
+      figsize=(10, 1.0 + 0.22 * len(rows)), constrained_layout=True)
+  for row, (_, contact) in enumerate(rows):
+    bars = [(begin * dt, length * dt)
+            for begin, length in stance_intervals(contact)]
+    color = 'tab:blue' if row < n_segments else 'tab:orange'
+    axes.broken_barh(bars, (row - 0.4, 0.8), color=color)
+  step = max(1, len(rows) // 40)  # keep labels legible on 50 segments
+  axes.set_yticks(range(0, len(rows), step),
+                  [name for name, _ in rows][::step])
+  axes.set_ylim(len(rows) - 0.5, -0.5)
+  axes.set_xlim(0, n_steps * dt)
+  axes.set_xlabel('time (s)')
+  axes.set_ylabel('leg (bar: tip on the floor)')
+  axes.set_title(title or 'gait diagram')
+  figure.savefig(path, dpi=100)
+  plt.close(figure)
+
+
+def fitness_curve(log_rows: list[dict[str, str]], path: pathlib.Path,
+                  title: str = '') -> None:
+  """Writes best and mean fitness per generation, from log.csv's rows, to a
+  PNG (lower is better; generations with no finite mean are left out)."""
+  plt = _pyplot()
+  generation = np.array([int(row['generation']) for row in log_rows])
+  best = np.array([float(row['best']) for row in log_rows])
+  mean = np.array([float(row['mean']) for row in log_rows])
+  figure, axes = plt.subplots(figsize=(7, 4), constrained_layout=True)
+  finite = np.isfinite(mean)
+  axes.plot(generation[finite], mean[finite], label='mean', color='tab:gray')
+  finite = np.isfinite(best)
+  axes.plot(generation[finite], best[finite], label='best', color='tab:blue')
+  axes.set_xlabel('generation')
+  axes.set_ylabel('fitness: summed distance to the light (lower is better)')
+  axes.set_title(title or 'fitness')
+  axes.legend()
+  figure.savefig(path, dpi=100)
+  plt.close(figure)

@@ -1,0 +1,88 @@
+"""A video of a trial, rendered offscreen with MuJoCo's renderer.
+
+The trial's recorded ``qpos`` is replayed in C MuJoCo (kinematics only, no
+simulation), the camera following the creature, the light drawn as a yellow
+sphere. On a machine without a screen set ``MUJOCO_GL=egl`` (or osmesa).
+Writing MP4 needs imageio with imageio-ffmpeg, GIF imageio alone
+(``pip install 'centipede[viz]'``).
+"""
+
+from __future__ import annotations
+
+import pathlib
+import warnings
+
+import mujoco
+import numpy as np
+
+from centipede import body as body_lib
+from centipede.config import BodySpec
+
+LIGHT_RADIUS = 0.06
+LIGHT_RGBA = np.array([1.0, 0.85, 0.1, 1.0], np.float32)
+
+
+def _imageio():
+  try:
+    import imageio.v2 as imageio  # pylint: disable=g-import-not-at-top
+  except ImportError:
+    raise ImportError("the video needs imageio: pip install "
+                      "'centipede[viz]'") from None
+  return imageio
+
+
+def _add_light_marker(scene: mujoco.MjvScene, position: np.ndarray) -> None:
+  if scene.ngeom >= scene.maxgeom:
+    return
+  mujoco.mjv_initGeom(scene.geoms[scene.ngeom], mujoco.mjtGeom.mjGEOM_SPHERE,
+                      np.full(3, LIGHT_RADIUS), np.asarray(position, float),
+                      np.eye(3).ravel(), LIGHT_RGBA)
+  scene.ngeom += 1
+
+
+def render_frames(spec: BodySpec, qpos: np.ndarray, light: np.ndarray,
+                  every: int = 2, height: int = 360,
+                  width: int = 640) -> np.ndarray:
+  """u8[F, height, width, 3]: every ``every``-th row of qpos f[T, nq] drawn
+  from a camera that follows the torsos' centre, the light at ``light``
+  (3,) shown as a sphere."""
+  model = body_lib.compile_body(spec).model
+  model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
+  model.vis.global_.offheight = max(model.vis.global_.offheight, height)
+  data = mujoco.MjData(model)
+  torsos = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f'seg{i}')
+            for i in range(spec.n_segments)]
+  camera = mujoco.MjvCamera()
+  # From behind and to the right, looking ahead (+x) toward the light.
+  camera.azimuth, camera.elevation = 45.0, -25.0
+  body_length = spec.n_segments * spec.segment_spacing
+  camera.distance = 1.2 + 1.3 * body_length
+  frames = []
+  with mujoco.Renderer(model, height, width) as renderer:
+    for row in qpos[::every]:
+      data.qpos[:] = row
+      mujoco.mj_kinematics(model, data)
+      centre = data.xpos[torsos].mean(axis=0)
+      camera.lookat[:] = centre + 0.3 * (np.asarray(light) - centre)
+      renderer.update_scene(data, camera)
+      _add_light_marker(renderer.scene, light)
+      frames.append(renderer.render())
+  return np.stack(frames)
+
+
+def write_video(frames: np.ndarray, path: pathlib.Path, fps: float) -> None:
+  """Writes u8[F, H, W, 3] frames as an MP4 (H.264) or a GIF, by the
+  path's suffix."""
+  path = pathlib.Path(path)
+  suffix = path.suffix.lower()
+  if suffix not in ('.gif', '.mp4'):
+    raise ValueError(f'video must be .mp4 or .gif, got {path.name!r}')
+  imageio = _imageio()
+  with warnings.catch_warnings():
+    # imageio-ffmpeg starts ffmpeg as a subprocess; JAX warns of any fork.
+    warnings.filterwarnings('ignore', 'os.fork', RuntimeWarning)
+    if suffix == '.gif':
+      imageio.mimsave(path, list(frames), duration=1000 / fps, loop=0)
+    else:
+      imageio.mimsave(path, list(frames), fps=fps, codec='libx264',
+                      quality=6, macro_block_size=8)

@@ -1,0 +1,84 @@
+"""``python -m centipede.view RUN_DIR``: watch the best genome in MuJoCo's
+interactive viewer (needs a screen).
+
+    python -m centipede.view runs/paper
+    python -m centipede.view runs/paper --segments 50
+
+The trial is replayed once in MJX, exactly as ``centipede.evaluate`` does,
+and its recorded motion is then played in a loop at real time until the
+window is closed. On a machine without a screen, use
+``python -m centipede.evaluate RUN_DIR`` for a video instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+from centipede import evaluate
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+  parser = evaluate._Parser(  # pylint: disable=protected-access
+      prog='python -m centipede.view',
+      description='Play a run\'s best genome in MuJoCo\'s viewer.')
+  evaluate.add_replay_flags(parser)
+  return parser.parse_args(argv)
+
+
+def has_screen() -> bool:
+  """Whether a window can open: a display on Linux; assumed elsewhere."""
+  if not sys.platform.startswith('linux'):
+    return True
+  return bool(os.environ.get('DISPLAY') or os.environ.get('WAYLAND_DISPLAY'))
+
+
+def play(replay: evaluate.Replay) -> None:
+  """Replays the trial in MJX, then loops its motion in the viewer."""
+  import mujoco  # pylint: disable=g-import-not-at-top
+  import mujoco.viewer  # pylint: disable=g-import-not-at-top
+  from centipede import body as body_lib  # pylint: disable=g-import-not-at-top
+  from centipede import fitness as fitness_lib  # pylint: disable=g-import-not-at-top
+  config = replay.config
+  fitness, trajectory = fitness_lib.replay(replay.genome, config.body,
+                                           config.task, config.controller)
+  print(f'fitness {fitness:.2f}; close the window to quit', file=sys.stderr)
+  model = body_lib.compile_body(config.body).model
+  data = mujoco.MjData(model)
+  dt = config.body.control_dt
+  with mujoco.viewer.launch_passive(model, data) as viewer:
+    while viewer.is_running():
+      for row in trajectory.qpos:
+        if not viewer.is_running():
+          break
+        start = time.perf_counter()
+        data.qpos[:] = row
+        mujoco.mj_forward(model, data)
+        viewer.sync()
+        time.sleep(max(0.0, dt - (time.perf_counter() - start)))
+
+
+def main(argv: list[str] | None = None) -> int:
+  try:
+    args = parse_args(argv)
+    if not has_screen():
+      raise evaluate.UsageError(
+          'no screen here (DISPLAY is not set); for a video run: '
+          f'python -m centipede.evaluate {args.run_dir}')
+    replay = evaluate.load_replay(args)
+  except (evaluate.UsageError, ValueError) as error:
+    print(f'centipede.view: error: {error}', file=sys.stderr)
+    return 2
+  try:
+    play(replay)
+  except RuntimeError as error:  # the viewer could not open a window
+    print(f'centipede.view: error: the viewer failed: {error}',
+          file=sys.stderr)
+    return 1
+  return 0
+
+
+if __name__ == '__main__':
+  sys.exit(main())

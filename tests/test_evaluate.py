@@ -1,0 +1,128 @@
+"""``python -m centipede.evaluate`` and ``centipede.view`` on a tiny run.
+
+The run directory is made by hand (2 segments, 60 steps, the paper
+baseline's genome, a short log) so that no training is needed; each
+evaluation compiles one batch-of-one trial.
+"""
+
+import json
+import pathlib
+
+import numpy as np
+import pytest
+
+from centipede import evaluate
+from centipede import render
+from centipede import rundir
+from centipede import view
+from centipede.config import BodySpec, RunConfig, TaskSpec
+
+BASELINE = pathlib.Path(__file__).parents[1] / 'experiments' / 'paper_baseline'
+
+
+@pytest.fixture(scope='module')
+def run_dir(tmp_path_factory):
+  path = tmp_path_factory.mktemp('run')
+  rundir.write_config(path, RunConfig(body=BodySpec(n_segments=2),
+                                      task=TaskSpec(n_steps=60)))
+  rundir.save_best_genome(path, np.load(BASELINE / rundir.BEST_GENOME))
+  rundir.write_log(path, [
+      {'generation': str(g), 'best': str(100.0 - g), 'mean': str(110.0 - g),
+       'worst': str(120.0), 'unstable': '0', 'wall_s': str(float(g))}
+      for g in range(5)])
+  return path
+
+
+@pytest.fixture(scope='module')
+def evaluated(run_dir):
+  assert evaluate.main([str(run_dir)]) == 0
+  out = run_dir / 'eval'
+  return out, json.loads((out / 'evaluation.json').read_text())
+
+
+def test_evaluation_json_holds_the_trial_figures(evaluated):
+  _, figures = evaluated
+  assert (figures['n_segments'], figures['n_steps']) == (2, 60)
+  assert np.isfinite(figures['fitness']) and not figures['unstable']
+  assert figures['moved_toward_light_m'] == pytest.approx(
+      figures['start_distance_m'] - figures['final_distance_m'])
+  assert figures['mean_speed_toward_light_m_s'] == pytest.approx(
+      figures['moved_toward_light_m'] / figures['duration_s'])
+  assert figures['duration_s'] == pytest.approx(1.0)
+  assert 0 < figures['body_height_m']['mean'] < 0.2
+  gait = figures['gait']
+  for side in 'LR':
+    assert len(gait[side]['duty_factor']) == 2
+    assert all(0 <= d <= 1 for d in gait[side]['duty_factor'])
+    assert gait[side]['wave']['direction'] in ('retrograde', 'direct', 'none')
+  assert 0 <= gait['torso_contact_fraction'] <= 1
+
+
+def test_pictures_are_png_files(evaluated):
+  out, _ = evaluated
+  for name in ('gait.png', 'fitness.png'):
+    data = (out / name).read_bytes()
+    assert data.startswith(b'\x89PNG\r\n\x1a\n') and len(data) > 5000, name
+
+
+def test_the_video_moves(evaluated):
+  import imageio.v2 as imageio
+  out, _ = evaluated
+  frames = np.stack(imageio.mimread(out / 'trial.mp4'))
+  assert frames.shape[0] == 30 and frames.shape[-1] == 3  # 1 s at 30 fps
+  assert frames.std() > 5  # not a blank picture
+  assert np.abs(frames[0].astype(int) - frames[-1].astype(int)).mean() > 0.5
+
+
+def test_transfer_to_fifty_segments(run_dir):
+  assert evaluate.main([str(run_dir), '--segments', '50', '--steps', '10',
+                        '--video', 'none']) == 0
+  out = run_dir / 'eval-N50'
+  figures = json.loads((out / 'evaluation.json').read_text())
+  assert (figures['n_segments'], figures['n_steps']) == (50, 10)
+  assert len(figures['gait']['R']['duty_factor']) == 50
+  assert np.isfinite(figures['fitness'])
+  assert (out / 'gait.png').stat().st_size > 5000
+  assert not (out / 'trial.mp4').exists()
+
+
+def test_gif_frames_are_written(tmp_path):
+  import imageio.v2 as imageio
+  frames = np.zeros((3, 16, 24, 3), np.uint8)
+  frames[1] = 255
+  render.write_video(frames, tmp_path / 'a.gif', fps=10)
+  read = np.stack(imageio.mimread(tmp_path / 'a.gif'))
+  assert read.shape[0] == 3 and read[1].mean() > read[0].mean()
+  with pytest.raises(ValueError, match=r"video must be .mp4 or .gif, got 'a.avi'"):
+    render.write_video(frames, tmp_path / 'a.avi', fps=10)
+
+
+@pytest.mark.parametrize('make_args, message', [
+    (lambda run, tmp: [str(tmp)], 'no config.json there (not a run directory)'),
+    (lambda run, tmp: [str(run), '--genome', str(tmp / 'none.npy')],
+     'cannot read a genome'),
+    (lambda run, tmp: [str(run), '--segments', '0'],
+     'argument --segments: must be >= 1, got 0'),
+])
+def test_bad_input_is_one_line(run_dir, tmp_path, capsys, make_args, message):
+  assert evaluate.main(make_args(run_dir, tmp_path)) == 2
+  err = capsys.readouterr().err
+  assert err.startswith('centipede.evaluate: error: ') and message in err
+  assert err.count('\n') == 1
+
+
+def test_a_genome_of_the_wrong_length_is_named(run_dir, tmp_path, capsys):
+  np.save(tmp_path / 'short.npy', np.zeros(10, np.float32))
+  assert evaluate.main([str(run_dir), '--genome',
+                        str(tmp_path / 'short.npy')]) == 2
+  assert 'a genome must be float[422], got float32[10]' in capsys.readouterr().err
+
+
+def test_view_without_a_screen_says_so(run_dir, capsys, monkeypatch):
+  monkeypatch.delenv('DISPLAY', raising=False)
+  monkeypatch.delenv('WAYLAND_DISPLAY', raising=False)
+  monkeypatch.setattr(view.sys, 'platform', 'linux')
+  assert view.main([str(run_dir)]) == 2
+  assert capsys.readouterr().err == (
+      'centipede.view: error: no screen here (DISPLAY is not set); for a '
+      f'video run: python -m centipede.evaluate {run_dir}\n')
