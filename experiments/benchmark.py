@@ -15,7 +15,7 @@ paper's run (300 generations), and with --tables how MJX and native cost
 grow with population (20, 64, 256) and segments (8, 16, 50).
 
     python experiments/benchmark.py              # the paper's setting
-    python experiments/benchmark.py --tables     # + scaling (~10 min)
+    python experiments/benchmark.py --tables     # + scaling (~8 min)
 """
 
 from __future__ import annotations
