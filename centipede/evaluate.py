@@ -32,6 +32,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from centipede import cli
 from centipede import fitness as fitness_lib
 from centipede import gait
 from centipede import rollout
@@ -43,27 +44,6 @@ from centipede.controller import genome_size
 VIDEO_FPS = 30.0
 
 
-class UsageError(Exception):
-  """A bad command line or run directory; the message is one line."""
-
-
-class _Parser(argparse.ArgumentParser):
-
-  def error(self, message):
-    raise UsageError(message)
-
-
-def _positive(text: str) -> int:
-  try:
-    value = int(text)
-  except ValueError:
-    raise argparse.ArgumentTypeError(
-        f'must be an integer, got {text!r}') from None
-  if value < 1:
-    raise argparse.ArgumentTypeError(f'must be >= 1, got {value}')
-  return value
-
-
 def add_replay_flags(parser: argparse.ArgumentParser) -> None:
   """RUN_DIR, --genome, --segments and --steps (shared with centipede.view)."""
   add = parser.add_argument
@@ -71,14 +51,14 @@ def add_replay_flags(parser: argparse.ArgumentParser) -> None:
       help='a run directory of python -m centipede.train')
   add('--genome', type=pathlib.Path, metavar='FILE',
       help='a .npy genome to replay instead of RUN_DIR/best_genome.npy')
-  add('--segments', type=_positive, metavar='N',
+  add('--segments', type=cli.at_least(1), metavar='N',
       help="replay on a body of N segments (default: the run's)")
-  add('--steps', type=_positive, metavar='T',
+  add('--steps', type=cli.at_least(1), metavar='T',
       help="control steps of the trial (default: the run's)")
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-  parser = _Parser(prog='python -m centipede.evaluate',
+  parser = cli.Parser(prog='python -m centipede.evaluate',
                    description='Replay a run\'s best genome and measure its '
                                'gait; write metrics, pictures and a video.')
   add_replay_flags(parser)
@@ -107,10 +87,10 @@ def load_replay(args: argparse.Namespace) -> Replay:
   try:
     config = rundir.read_config(run_dir)
   except FileNotFoundError:
-    raise UsageError(f'{run_dir}: no {rundir.CONFIG} there (not a run '
+    raise cli.UsageError(f'{run_dir}: no {rundir.CONFIG} there (not a run '
                      'directory)') from None
   except (ValueError, OSError) as error:
-    raise UsageError(f'{run_dir}: bad {rundir.CONFIG}: {error}') from None
+    raise cli.UsageError(f'{run_dir}: bad {rundir.CONFIG}: {error}') from None
   body, task = config.body, config.task
   if args.segments is not None:
     body = dataclasses.replace(body, n_segments=args.segments)
@@ -120,14 +100,15 @@ def load_replay(args: argparse.Namespace) -> Replay:
   try:
     genome = np.load(genome_path, allow_pickle=False)
   except (OSError, ValueError) as error:
-    raise UsageError(f'{genome_path}: cannot read a genome: {error}') from None
+    raise cli.UsageError(
+        f'{genome_path}: cannot read a genome: {error}') from None
   n_genes = genome_size(config.controller)
   if genome.shape != (n_genes,) or not np.issubdtype(genome.dtype,
                                                      np.floating):
-    raise UsageError(f'{genome_path}: a genome must be float[{n_genes}], '
+    raise cli.UsageError(f'{genome_path}: a genome must be float[{n_genes}], '
                      f'got {genome.dtype}{list(genome.shape)}')
   if not np.all(np.isfinite(genome)):
-    raise UsageError(f'{genome_path}: the genome has non-finite genes')
+    raise cli.UsageError(f'{genome_path}: the genome has non-finite genes')
   return Replay(dataclasses.replace(config, body=body, task=task),
                 genome.astype(np.float32),
                 same_trial=(body == config.body and task == config.task))
@@ -230,7 +211,7 @@ def _check_extras(video: str) -> None:
     try:
       __import__(module)
     except ImportError:
-      raise UsageError(f"{what} need {module}: pip install "
+      raise cli.UsageError(f"{what} need {module}: pip install "
                        "'centipede[viz]'") from None
 
 
@@ -279,11 +260,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
       out.mkdir(parents=True, exist_ok=True)
     except OSError as error:
-      raise UsageError(f'--out {out}: cannot write there: '
+      raise cli.UsageError(f'--out {out}: cannot write there: '
                        f'{error.strerror or error}') from None
-  except (UsageError, ValueError) as error:
-    print(f'centipede.evaluate: error: {error}', file=sys.stderr)
-    return 2
+  except (cli.UsageError, ValueError) as error:
+    return cli.usage_error('centipede.evaluate', error)
   figures = evaluate(args, replay, out)
   print(describe(figures))
   if 'training_fitness' in figures:

@@ -33,6 +33,7 @@ from typing import Callable, NamedTuple
 import jax
 import numpy as np
 
+from centipede import cli
 from centipede import controller
 from centipede import fitness as fitness_lib
 from centipede import ga
@@ -41,6 +42,7 @@ from centipede import rundir
 from centipede.config import RunConfig
 
 PAPER = RunConfig()
+PROG = 'centipede.train'
 # Flags that set the RunConfig: flag -> (section, field).
 CONFIG_FLAGS = {
     'segments': ('body', 'n_segments'),
@@ -51,57 +53,34 @@ CONFIG_FLAGS = {
 }
 
 
-class UsageError(Exception):
-  """A bad command line or run directory; the message is one line."""
-
-
-class _Parser(argparse.ArgumentParser):
-
-  def error(self, message):
-    raise UsageError(message)
-
-
-def _at_least(minimum: int) -> Callable[[str], int]:
-  def parse(text: str) -> int:
-    try:
-      value = int(text)
-    except ValueError:
-      raise argparse.ArgumentTypeError(
-          f'must be an integer, got {text!r}') from None
-    if value < minimum:
-      raise argparse.ArgumentTypeError(f'must be >= {minimum}, got {value}')
-    return value
-  return parse
-
-
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
   """The command line; UsageError for anything argparse rejects."""
-  parser = _Parser(
+  parser = cli.Parser(
       prog='python -m centipede.train',
       description='Evolve a centipede to crawl toward a light (Ojiri et al.). '
                   'The defaults are the paper\'s experiment.')
   add = parser.add_argument
   # Config flags default to None so that --resume can tell given from not.
-  add('--segments', type=_at_least(1), metavar='N',
+  add('--segments', type=cli.at_least(1), metavar='N',
       help=f'body segments (default {PAPER.body.n_segments})')
-  add('--population', type=_at_least(1), metavar='P',
+  add('--population', type=cli.at_least(1), metavar='P',
       help=f'individuals per generation (default {PAPER.ga.population_size})')
-  add('--generations', type=_at_least(1), metavar='G',
+  add('--generations', type=cli.at_least(1), metavar='G',
       help=f'generations to evaluate (default {PAPER.ga.n_generations}); with '
            '--resume, the generation to continue to')
-  add('--steps', type=_at_least(1), metavar='T',
+  add('--steps', type=cli.at_least(1), metavar='T',
       help=f'control steps of 1/60 s per trial (default {PAPER.task.n_steps})')
-  add('--seed', type=_at_least(0), help=f'PRNG seed (default {PAPER.seed})')
+  add('--seed', type=cli.at_least(0), help=f'PRNG seed (default {PAPER.seed})')
   add('--out', type=pathlib.Path, metavar='DIR',
       help='new run directory (default runs/seed<SEED>-<date>-<time>)')
   add('--resume', type=pathlib.Path, metavar='DIR',
       help='continue the run in DIR from its last checkpoint')
-  add('--devices', type=_at_least(1), metavar='D',
+  add('--devices', type=cli.at_least(1), metavar='D',
       help='devices to split the population over (default all, at most one '
            'per individual; on a CPU, one per core)')
   args = parser.parse_args(argv)
   if args.resume is not None and args.out is not None:
-    raise UsageError('give --resume DIR or --out DIR, not both')
+    raise cli.UsageError('give --resume DIR or --out DIR, not both')
   return args
 
 
@@ -122,7 +101,7 @@ def config_from_flags(args: argparse.Namespace,
         sections[section] = dataclasses.replace(sections[section],
                                                 **{field: value})
     except ValueError as error:
-      raise UsageError(f'--{flag} {value}: {error}') from None
+      raise cli.UsageError(f'--{flag} {value}: {error}') from None
   return RunConfig(body=sections['body'], controller=base.controller,
                    task=sections['task'], ga=sections['ga'], seed=seed)
 
@@ -212,16 +191,16 @@ def resolve_config(args: argparse.Namespace) -> RunConfig:
     return config_from_flags(args)
   run_dir = args.resume
   if not (run_dir / rundir.CONFIG).is_file():
-    raise UsageError(f'--resume {run_dir}: no {rundir.CONFIG} there')
+    raise cli.UsageError(f'--resume {run_dir}: no {rundir.CONFIG} there')
   try:
     stored = rundir.read_config(run_dir)
   except (ValueError, OSError) as error:
-    raise UsageError(f'--resume {run_dir}: bad {rundir.CONFIG}: '
+    raise cli.UsageError(f'--resume {run_dir}: bad {rundir.CONFIG}: '
                      f'{error}') from None
   wanted = config_from_flags(args, stored)
   changed = _differences(stored, wanted)
   if changed:
-    raise UsageError(f'--resume {run_dir}: the run was made with another '
+    raise cli.UsageError(f'--resume {run_dir}: the run was made with another '
                      f'config: {"; ".join(changed)}')
   return wanted
 
@@ -243,7 +222,7 @@ def open_run_dir(args: argparse.Namespace, config: RunConfig) -> Start:
       f'seed{config.seed}-{datetime.datetime.now():%Y%m%d-%H%M%S}')
   present = [name for name in rundir.RUN_FILES if (run_dir / name).exists()]
   if present:
-    raise UsageError(f'--out {run_dir} already holds a run ({present[0]}); '
+    raise cli.UsageError(f'--out {run_dir} already holds a run ({present[0]}); '
                      f'continue it with --resume {run_dir} or choose another '
                      '--out')
   _write_config(run_dir, config, '--out')
@@ -254,25 +233,25 @@ def _open_for_resume(run_dir: pathlib.Path, config: RunConfig) -> Start:
   try:
     rows = rundir.read_log(run_dir)
   except (OSError, UnicodeDecodeError, csv.Error) as error:
-    raise UsageError(f'--resume {run_dir}: unreadable {rundir.LOG}: '
+    raise cli.UsageError(f'--resume {run_dir}: unreadable {rundir.LOG}: '
                      f'{error}') from None
   if not (run_dir / rundir.CHECKPOINT).exists():
     if rows:
-      raise UsageError(f'--resume {run_dir}: {rundir.LOG} has {len(rows)} '
+      raise cli.UsageError(f'--resume {run_dir}: {rundir.LOG} has {len(rows)} '
                        f'generations but there is no {rundir.CHECKPOINT}')
     _write_config(run_dir, config, '--resume')  # stopped before generation 0
     return Start(run_dir, None, [])
   try:
     checkpoint = rundir.read_checkpoint(run_dir, config)
   except rundir.CheckpointError as error:
-    raise UsageError(f'--resume {run_dir}: {error}') from None
+    raise cli.UsageError(f'--resume {run_dir}: {error}') from None
   done = int(checkpoint['generation'])
   if config.ga.n_generations < done:
-    raise UsageError(f'--generations {config.ga.n_generations}: the run in '
+    raise cli.UsageError(f'--generations {config.ga.n_generations}: the run in '
                      f'{run_dir} has already evaluated {done}')
   logged = [row.get('generation') for row in rows[:done]]
   if logged != [str(g) for g in range(done)]:
-    raise UsageError(f'--resume {run_dir}: {rundir.LOG} does not hold the '
+    raise cli.UsageError(f'--resume {run_dir}: {rundir.LOG} does not hold the '
                      f'{done} generations of {rundir.CHECKPOINT}')
   _write_config(run_dir, config, '--resume')
   return Start(run_dir, checkpoint, rows[:done])
@@ -283,7 +262,7 @@ def _write_config(run_dir: pathlib.Path, config: RunConfig, flag: str) -> None:
     run_dir.mkdir(parents=True, exist_ok=True)
     rundir.write_config(run_dir, config)
   except OSError as error:
-    raise UsageError(f'{flag} {run_dir}: cannot write there: '
+    raise cli.UsageError(f'{flag} {run_dir}: cannot write there: '
                      f'{error.strerror or error}') from None
 
 
@@ -392,8 +371,8 @@ def main(argv: list[str] | None = None) -> int:
   try:
     args = parse_args(argv)
     config = resolve_config(args)
-  except (UsageError, ValueError) as error:
-    return _usage_error(error)
+  except (cli.UsageError, ValueError) as error:
+    return cli.usage_error(PROG, error)
   # Before JAX touches a device; on a GPU machine this has no effect.
   parallel.request_cpu_devices(
       args.devices or min(os.cpu_count() or 1, config.ga.population_size))
@@ -401,11 +380,11 @@ def main(argv: list[str] | None = None) -> int:
     mesh = parallel.population_mesh(
         args.devices or min(len(jax.devices()), config.ga.population_size))
   except ValueError as error:
-    return _usage_error(f'--devices {args.devices}: {error}')
+    return cli.usage_error(PROG, f'--devices {args.devices}: {error}')
   try:
     start = open_run_dir(args, config)
-  except UsageError as error:
-    return _usage_error(error)
+  except cli.UsageError as error:
+    return cli.usage_error(PROG, error)
   try:
     with StopRequest() as stop:
       summary = train(config, start, mesh, stop)
@@ -425,11 +404,6 @@ def main(argv: list[str] | None = None) -> int:
         f'{summary["final_distance_m"]:.3f} m at the end); wall time '
         f'{_duration(summary["wall_s"])}; files in {start.run_dir}')
   return 0
-
-
-def _usage_error(error) -> int:
-  print(f'centipede.train: error: {error}', file=sys.stderr)
-  return 2
 
 
 if __name__ == '__main__':

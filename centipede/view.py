@@ -17,11 +17,12 @@ import os
 import sys
 import time
 
+from centipede import cli
 from centipede import evaluate
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-  parser = evaluate._Parser(  # pylint: disable=protected-access
+  parser = cli.Parser(
       prog='python -m centipede.view',
       description='Play a run\'s best genome in MuJoCo\'s viewer.')
   evaluate.add_replay_flags(parser)
@@ -64,13 +65,12 @@ def main(argv: list[str] | None = None) -> int:
   try:
     args = parse_args(argv)
     if not has_screen():
-      raise evaluate.UsageError(
+      raise cli.UsageError(
           'no screen here (DISPLAY is not set); for a video run: '
           f'python -m centipede.evaluate {args.run_dir}')
     replay = evaluate.load_replay(args)
-  except (evaluate.UsageError, ValueError) as error:
-    print(f'centipede.view: error: {error}', file=sys.stderr)
-    return 2
+  except (cli.UsageError, ValueError) as error:
+    return cli.usage_error('centipede.view', error)
   try:
     play(replay)
   except RuntimeError as error:  # the viewer could not open a window
