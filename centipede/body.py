@@ -9,7 +9,7 @@ with the floor only. Names are stable, so tools can rely on them:
   joints     root (free), hip_L{i}, hip_R{i}
   actuators  motor_L{i}, motor_R{i}
   geoms      floor, torso{i}, leg_L{i}, leg_R{i}; with collision proxies also
-             belly{i} (torso capsule), foot_L{i}, foot_R{i} (tip spheres)
+             belly{i} (torso proxy), foot_L{i}, foot_R{i} (tip spheres)
   sites      tip_L{i}, tip_R{i} (leg tips)
 
 ``python -m centipede.make_models`` writes the committed ``models/*.xml``.
@@ -73,6 +73,19 @@ def _leg_xml(spec: BodySpec, i: int, side: str, indent: str) -> str:
   return '\n'.join(indent + line for line in lines)
 
 
+def _belly_shape(spec: BodySpec) -> str:
+  """The type and size attributes of a torso's floor-contact proxy."""
+  half = (spec.torso_length / 2, spec.torso_width / 2, spec.torso_height / 2)
+  if spec.torso_proxy == 'ellipsoid':
+    return f'type="ellipsoid" size="{_fmt(*half)}"'
+  reach = half[1] - half[2]
+  # A torso as high as it is wide leaves no capsule axis: use its sphere.
+  if reach <= 1e-6 * half[1]:
+    return f'type="sphere" size="{half[2]:.9g}"'
+  return (f'type="capsule" fromto="{_fmt(0, -reach, 0, 0, reach, 0)}"'
+          f' size="{half[2]:.9g}"')
+
+
 def _segment_open_xml(spec: BodySpec, i: int, indent: str) -> str:
   """The opening of segment i's body (its torso and legs); the caller closes
   it. Segments 1.. are children of the head, each welded to it (no joint):
@@ -91,12 +104,8 @@ def _segment_open_xml(spec: BodySpec, i: int, indent: str) -> str:
       f' mass="{spec.torso_mass:.9g}" material="torso" {torso_contact}/>',
   ]
   if spec.collision_proxies:
-    reach = half[1] - half[2]
-    # A torso as high as it is wide leaves no capsule axis: use its sphere.
-    shape = (f'type="capsule" fromto="{_fmt(0, -reach, 0, 0, reach, 0)}"'
-             if reach > 1e-6 * half[1] else 'type="sphere"')
     lines.append(
-        f'  <geom name="belly{i}" {shape} size="{half[2]:.9g}"'
+        f'  <geom name="belly{i}" {_belly_shape(spec)}'
         f' mass="0" {_CREATURE_CONTACT} group="3"/>'
     )
   body = '\n'.join(indent + line for line in lines)
@@ -131,7 +140,7 @@ def centipede_mjcf(spec: BodySpec = BodySpec()) -> str:
   <!-- {spec} -->
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{spec.timestep:.9g}" iterations="{spec.solver_iterations}"
-          ls_iterations="{spec.linesearch_iterations}" solver="Newton"
+          ls_iterations="{spec.linesearch_iterations}" solver="{spec.solver}"
           integrator="Euler" cone="pyramidal"/>
   <visual>
     <headlight ambient="0.4 0.4 0.4" diffuse="0.6 0.6 0.6"/>

@@ -53,6 +53,10 @@ def _check_nonnegative_reals(spec: Any, *fields: str) -> None:
     _require(spec, field, _is_real(value) and value >= 0, 'a finite number >= 0')
 
 
+TORSO_PROXIES = ('capsule', 'ellipsoid')
+SOLVERS = ('Newton', 'CG')
+
+
 @dataclasses.dataclass(frozen=True)
 class BodySpec:
   """The centipede and the physics it is simulated with (SPEC.md §1, §3).
@@ -83,18 +87,33 @@ class BodySpec:
       has almost no inertia about its own axis, which would make it spin up
       within one physics step).
     friction: sliding friction coefficient between the creature and floor.
-    collision_proxies: if True the floor collides with a capsule across each
-      torso and a sphere at each leg tip, which is cheaper; if False with the
-      torso box and the whole leg capsule. Masses and inertias are the same.
+    collision_proxies: if True the floor collides with a proxy of each torso
+      (see torso_proxy) and a sphere at each leg tip, which is cheaper; if
+      False with the torso box and the whole leg capsule. Masses and inertias
+      are the same.
+    torso_proxy: the torso's floor-contact shape with the collision proxies:
+      'capsule' (across the body, two contact points) or 'ellipsoid'
+      (inscribed in the torso box, one contact point). The ellipsoid makes a
+      trial 17 % faster and ranks random genomes nearly as well (pooled rho
+      0.914 against 0.928; experiments/physics_fidelity.py), but the one run
+      evolved with it moved less in the fine reference physics than in its
+      own (1.67 of 1.93 m; the capsule's run 2.03 of 2.20 m), so it is not
+      the default.
     control_dt: *paper* duration of one control step, s (1/60).
     substeps: physics steps per control step; physics step = control_dt /
       substeps. The default 3 (1/180 s) ranks random genomes as a fine
-      reference does (Spearman rho 0.91-0.94; experiments/physics_fidelity.py).
-    solver_iterations: most constraint-solver (Newton) iterations per step;
-      3 ranks below the fidelity bar (rho 0.89).
+      reference does (pooled Spearman rho 0.928 over 3 x 100 genomes;
+      experiments/physics_fidelity.py); 1/120 s fell below (0.897, seed 0).
+    solver: MuJoCo's constraint solver, 'Newton' or 'CG' (conjugate
+      gradient: no Hessian factorisation per iteration).
+    solver_iterations: most constraint-solver iterations per step. With
+      Newton, 3 still ranks random genomes well (pooled rho 0.931) and is 6 %
+      faster, but a run evolved with the ellipsoid and 3 iterations moved
+      only 1.42 m in the reference physics against 1.81 m in its own; 2
+      falls far below (0.736). CG at 4 iterations ranks below the bar
+      (0.842 / 0.864 on seeds 0 / 1).
     linesearch_iterations: most line-search iterations per solver iteration;
-      4 keeps rho at 0.905 / 0.925 (seeds 0 / 1) and is 17 % faster than 8
-      (0.911 / 0.933); 2 falls below (0.895).
+      4 is 17 % faster than 8 at nearly the same rho; 2 falls below (0.895).
   """
 
   n_segments: int = 8
@@ -112,8 +131,10 @@ class BodySpec:
   hip_armature: float = 1e-4
   friction: float = 1.0
   collision_proxies: bool = True
+  torso_proxy: str = 'capsule'
   control_dt: float = 1.0 / 60.0
   substeps: int = 3
+  solver: str = 'Newton'
   solver_iterations: int = 4
   linesearch_iterations: int = 4
 
@@ -137,6 +158,9 @@ class BodySpec:
         self, 'collision_proxies', isinstance(self.collision_proxies, bool),
         'True or False',
     )
+    _require(self, 'torso_proxy', self.torso_proxy in TORSO_PROXIES,
+             f'one of {TORSO_PROXIES}')
+    _require(self, 'solver', self.solver in SOLVERS, f'one of {SOLVERS}')
     _require(
         self, 'torso_height', self.torso_height <= self.torso_width,
         f'<= torso_width ({self.torso_width}) so the torso capsule fits',

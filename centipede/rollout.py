@@ -206,38 +206,53 @@ def run_trial(sim: Simulation, ctrl_spec: ControllerSpec, task: TaskSpec,
   return trajectory
 
 
-# XLA's CPU runtime deadlocks (every thread waiting, no error, no end) when
-# one vmapped trial batch is too large: seen on a 2-core machine from about
-# half a MiB of constraint Jacobian per batch (8 segments x 64 individuals,
-# 16 x 16, 50 x 10; on one device too, 8 x 256), never below 0.4 MiB
-# (8 x 32, 16 x 10, 2 x 128, 50 x 1). On a CPU the population is therefore
-# run in chunks under this size, one after another; batching gains nothing
-# there. Other backends vmap the whole batch.
+# On a CPU the population is run in chunks, one after another, for two
+# reasons. XLA's CPU runtime deadlocks (every thread waiting, no error, no
+# end) when one vmapped trial batch is too large: seen on a 2-core machine
+# from about half a MiB of constraint Jacobian per batch (8 segments x 64
+# individuals with the capsule torso, 16 x 16, 50 x 10; on one device too,
+# 8 x 256), never below 0.4 MiB (8 x 32, 16 x 10, 2 x 128, 50 x 1). And a
+# batch of about 10 trials is the fastest per trial there (one core, the
+# ellipsoid torso with 3 Newton iterations: at 8 segments 70, 64, 73 and 81
+# us per trial and physics step for 5, 10, 12 and 20 trials, 64 us for 32
+# trials in chunks of 8 against 79 in one batch; at 16 segments 198, 191 and
+# 216 us for 3, 6 and 13). Other backends vmap the whole batch.
 CPU_BATCH_LIMIT_BYTES = 384 * 1024
+CPU_BATCH_TRIALS = 10
 
 
 def constraint_jacobian_bytes(spec: BodySpec) -> int:
   """Bytes of one trial's float32 constraint Jacobian in MJX: 4 pyramidal
-  rows per potential floor contact (4 per segment with the collision
-  proxies, 8 with the full shapes) times the 6 + 2N degrees of freedom."""
-  contacts = (4 if spec.collision_proxies else 8) * spec.n_segments
+  rows per potential floor contact (per segment 2 feet and 1 ellipsoid or 2
+  capsule ends with the collision proxies; 8 with the full shapes) times the
+  6 + 2N degrees of freedom."""
+  if not spec.collision_proxies:
+    per_segment = 8
+  else:
+    per_segment = 2 + (2 if spec.torso_proxy == 'capsule' else 1)
+  contacts = per_segment * spec.n_segments
   return 4 * (4 * contacts) * (6 + 2 * spec.n_segments)
 
 
-def batch_size(spec: BodySpec) -> int | None:
-  """Most trials vmapped together: bounded on a CPU (see
-  CPU_BATCH_LIMIT_BYTES), None (the whole population) elsewhere."""
+def batch_size(spec: BodySpec, n_trials: int) -> int | None:
+  """How many of n_trials to vmap together: on a CPU at most
+  CPU_BATCH_TRIALS and under CPU_BATCH_LIMIT_BYTES of Jacobian, in chunks of
+  nearly equal size (10 trials under a limit of 8 run as 2 x 5, not 8 + 2);
+  None (all at once) on other backends."""
   if jax.default_backend() != 'cpu':
     return None
-  return max(1, CPU_BATCH_LIMIT_BYTES // constraint_jacobian_bytes(spec))
+  by_bytes = CPU_BATCH_LIMIT_BYTES // constraint_jacobian_bytes(spec)
+  limit = max(1, min(CPU_BATCH_TRIALS, by_bytes))
+  chunks = max(1, -(-n_trials // limit))
+  return -(-n_trials // chunks)
 
 
 def run_population(sim: Simulation, ctrl_spec: ControllerSpec, task: TaskSpec,
                    genomes: jax.Array) -> Trajectory:
   """``run_trial`` for each row of genomes f32[P, G]; fields gain axis P.
-  Vmapped in chunks of ``batch_size(sim.spec)`` trials."""
+  Vmapped in chunks of ``batch_size(sim.spec, P)`` trials."""
   trial = lambda g: run_trial(sim, ctrl_spec, task, g)
-  size = batch_size(sim.spec)
+  size = batch_size(sim.spec, genomes.shape[0])
   if size is None or genomes.shape[0] <= size:
     return jax.vmap(trial)(genomes)
   return jax.lax.map(trial, genomes, batch_size=size)

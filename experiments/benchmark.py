@@ -16,6 +16,7 @@ grow with population (20, 64, 256) and segments (8, 16, 50).
 
     python experiments/benchmark.py              # the paper's setting
     python experiments/benchmark.py --tables     # + scaling (~8 min)
+    python experiments/benchmark.py --torso ellipsoid --iterations 3
 """
 
 from __future__ import annotations
@@ -26,6 +27,8 @@ import multiprocessing
 import os
 import statistics
 import time
+
+from centipede.config import TORSO_PROXIES, BodySpec
 
 PAPER_GENERATIONS = 300
 
@@ -42,6 +45,10 @@ def parse_args() -> argparse.Namespace:
       help='XLA CPU devices for MJX (default: one per core)')
   add('--processes', type=int, default=os.cpu_count(),
       help='processes for (c) (default: one per core)')
+  add('--torso', choices=TORSO_PROXIES, default=BodySpec().torso_proxy,
+      help='torso contact proxy (default %(default)s)')
+  add('--iterations', type=int, default=BodySpec().solver_iterations,
+      help='most Newton iterations (default %(default)s)')
   add('--tables', action='store_true', help='also the scaling tables')
   add('--table-steps', type=int, default=50,
       help='control steps per trial in the tables (default %(default)s)')
@@ -165,14 +172,17 @@ def time_mjx_generation(config, mesh, n_timed: int):
       first_fitness
 
 
-def _config(segments: int, population: int, steps: int):
+def _config(segments: int, population: int, steps: int, torso: str,
+            iterations: int):
   from centipede.config import BodySpec, GASpec, RunConfig, TaskSpec  # pylint: disable=g-import-not-at-top
   base = GASpec()
   ga = dataclasses.replace(
       base, population_size=population,
       parent_pool=min(base.parent_pool, population),
       n_random=min(base.n_random, population - base.n_elites))
-  return RunConfig(body=BodySpec(n_segments=segments),
+  body = BodySpec(n_segments=segments, torso_proxy=torso,
+                  solver_iterations=iterations)
+  return RunConfig(body=body,
                    task=TaskSpec(n_steps=steps), ga=ga)
 
 
@@ -184,7 +194,8 @@ def _rate(config, seconds: float) -> float:
 def side_by_side(args, mesh) -> None:
   import numpy as np  # pylint: disable=g-import-not-at-top
   from scipy import stats  # pylint: disable=g-import-not-at-top
-  config = _config(args.segments, args.population, args.steps)
+  config = _config(args.segments, args.population, args.steps, args.torso,
+                   args.iterations)
   body, task, ctrl = config.body, config.task, config.controller
   compile_s, first_s, generation_s, genomes, mjx_fitness = \
       time_mjx_generation(config, mesh, args.generations)
@@ -198,9 +209,9 @@ def side_by_side(args, mesh) -> None:
   physics = config.ga.population_size * task.n_steps * body.substeps
   print(f'{body.n_segments} segments, population {config.ga.population_size}, '
         f'{task.n_steps} control steps x {body.substeps} substeps = '
-        f'{physics} physics steps per generation; solver '
-        f'{body.solver_iterations} iterations, collision proxies '
-        f'{body.collision_proxies}')
+        f'{physics} physics steps per generation; {body.solver} solver, '
+        f'{body.solver_iterations} iterations, torso contact '
+        f'{body.torso_proxy if body.collision_proxies else "box"}')
   print(f'(a) MJX generation, {mesh.size} device(s): compile {compile_s:.1f} '
         f's, first call {first_s:.2f} s, then {generation_s:.3f} s/generation '
         f'= {rates["a"]:,.0f} steps/s')
@@ -231,7 +242,8 @@ def tables(args, mesh) -> None:
         f'{"native":>9} {"native xP":>9} {"a/c":>5} {"compile":>8}')
   for segments in (8, 16, 50):
     for population in (20, 64, 256):
-      config = _config(segments, population, args.table_steps)
+      config = _config(segments, population, args.table_steps, args.torso,
+                       args.iterations)
       row_mesh = parallel.population_mesh(min(mesh.size, population))
       compile_s, _, generation_s, genomes, _ = time_mjx_generation(
           config, row_mesh, 2)

@@ -6,12 +6,17 @@ least 0.9. The reference here is C MuJoCo in float64 with a 1/2400 s step,
 100 Newton iterations and the full collision shapes (torso box, leg capsule);
 the candidates are MJX (float32) settings, the default among them. The script
 also reports what the default costs: the JAX compile time and the time to
-evaluate one population of 20 on this machine.
+evaluate one population of 20 on this machine. With several --seed values
+the verdict is on the rho of all their genomes pooled, which is steadier: on
+100 genomes, rho moves by up to 0.02 between programs that differ only in
+float32 rounding (such as another batch split).
 
     python experiments/physics_fidelity.py                 # default only
+    python experiments/physics_fidelity.py --genomes 100 --seed 0 1 2
     python experiments/physics_fidelity.py --substeps 1 2 4 --proxies both \
         --genomes 100 --ceiling
-    python experiments/physics_fidelity.py --genomes 100 --solver 4:8 2:4 1:2
+    python experiments/physics_fidelity.py --genomes 100 --solver 4:8 2:4 CG:8:4
+    python experiments/physics_fidelity.py --genomes 100 --torso capsule ellipsoid
 """
 
 from __future__ import annotations
@@ -25,10 +30,11 @@ import numpy as np
 from scipy import stats
 
 import centipede
-from centipede.config import BodySpec, TaskSpec
+from centipede import fitness as fitness_lib
+from centipede.config import SOLVERS, TORSO_PROXIES, BodySpec, TaskSpec
 from centipede.reference import run_trial_c
 
-REFERENCE = BodySpec(collision_proxies=False, substeps=40,
+REFERENCE = BodySpec(collision_proxies=False, substeps=40, solver='Newton',
                      solver_iterations=100, linesearch_iterations=50)
 RHO_REQUIRED = 0.9
 
@@ -52,19 +58,75 @@ def time_population(body: BodySpec, task: TaskSpec, genomes: np.ndarray
   return values, compile_s, time.perf_counter() - start
 
 
+def parse_solver(parser: argparse.ArgumentParser,
+                 text: str) -> tuple[str, int, int]:
+  """'[SOLVER:]ITER:LS' -> (solver, iterations, line-search iterations)."""
+  parts = text.split(':')
+  if len(parts) == 2:
+    parts.insert(0, BodySpec().solver)
+  if (len(parts) != 3 or parts[0] not in SOLVERS
+      or not all(part.isdigit() and int(part) > 0 for part in parts[1:])):
+    parser.error(f'--solver {text}: expected [SOLVER:]ITER:LS with SOLVER one '
+                 f'of {SOLVERS} and positive integers, e.g. Newton:4:4')
+  return parts[0], int(parts[1]), int(parts[2])
+
+
+def candidates(proxies: list[bool], torsos: list[str], substeps: list[int],
+               solvers: list[tuple[str, int, int]]) -> list[BodySpec]:
+  """Every combination of the candidate settings; the torso proxy only
+  varies where the collision proxies are on."""
+  bodies = []
+  for proxy in proxies:
+    for torso in (torsos if proxy else [BodySpec().torso_proxy]):
+      for steps in substeps:
+        for solver, iterations, linesearch in solvers:
+          bodies.append(dataclasses.replace(
+              BodySpec(), collision_proxies=proxy, torso_proxy=torso,
+              substeps=steps, solver=solver, solver_iterations=iterations,
+              linesearch_iterations=linesearch))
+  return bodies
+
+
+def report_evolved(path: str, bodies: list[BodySpec], task: TaskSpec) -> None:
+  """Prints an evolved genome's fitness, and how far its head moved along
+  +x, in the reference and in each candidate (MJX, a batch of one): an
+  evolved motion can exploit a cheap setting where random genomes do not."""
+  genome = np.load(path).astype(np.float32)
+  trial = run_trial_c(genome, REFERENCE, task)
+  moved = trial.head_position[-1, 0] - trial.head_position[0, 0]
+  print(f'{path}: reference fitness {trial.fitness:.1f}, moved {moved:.2f} m')
+  for body in bodies:
+    fitness, trajectory = fitness_lib.replay(genome, body, task)
+    moved = trajectory.head_position[-1, 0] - trajectory.head_position[0, 0]
+    print(f'  {body.torso_proxy if body.collision_proxies else "box"} '
+          f'{body.solver}:{body.solver_iterations}:'
+          f'{body.linesearch_iterations} at {body.timestep:.4g} s: fitness '
+          f'{fitness:.1f}, moved {moved:.2f} m', flush=True)
+
+
 def main() -> None:
   parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
   parser.add_argument('--genomes', type=int, default=40,
-                      help='random genomes to rank (default %(default)s)')
-  parser.add_argument('--seed', type=int, default=0)
+                      help='random genomes per seed (default %(default)s)')
+  parser.add_argument('--seed', type=int, nargs='+', default=[0],
+                      help='one set of random genomes per seed; rho is '
+                      'reported per seed and over all of them pooled')
   parser.add_argument('--substeps', type=int, nargs='+',
                       default=[BodySpec().substeps],
                       help='candidate substeps per 1/60 s control step')
-  parser.add_argument('--solver', nargs='+', metavar='ITER:LS',
-                      default=[f'{BodySpec().solver_iterations}:'
+  parser.add_argument('--solver', nargs='+', metavar='[SOLVER:]ITER:LS',
+                      default=[f'{BodySpec().solver}:'
+                               f'{BodySpec().solver_iterations}:'
                                f'{BodySpec().linesearch_iterations}'],
-                      help='candidate most Newton iterations : most line-'
+                      help=f'candidate solver (one of {SOLVERS}, default '
+                      f'{BodySpec().solver}) : most iterations : most line-'
                       'search iterations (default %(default)s)')
+  parser.add_argument('--torso', nargs='+', choices=TORSO_PROXIES,
+                      default=[BodySpec().torso_proxy],
+                      help='candidate torso proxies (default %(default)s)')
+  parser.add_argument('--evolved', nargs='+', default=[], metavar='GENOME',
+                      help='best_genome.npy files of evolved runs: also '
+                      'score each in the reference and in every candidate')
   parser.add_argument('--ceiling', action='store_true',
                       help='also rank with a reference of half its step, to '
                       'show how far the ranking itself is reproducible')
@@ -72,10 +134,12 @@ def main() -> None:
                       default='on' if BodySpec().collision_proxies else 'off',
                       help='collision proxies in the candidates')
   args = parser.parse_args()
+  solvers = [parse_solver(parser, text) for text in args.solver]
 
   task = TaskSpec()
-  genomes = random_genomes(args.seed, args.genomes)
-  print(f'{args.genomes} random genomes (seed {args.seed}), '
+  sets = [random_genomes(seed, args.genomes) for seed in args.seed]
+  genomes = np.concatenate(sets)
+  print(f'{args.genomes} random genomes for each seed {args.seed}, '
         f'{task.n_steps} steps, body of {BodySpec().n_segments} segments')
 
   start = time.perf_counter()
@@ -85,29 +149,40 @@ def main() -> None:
         f'{time.perf_counter() - start:.1f} s; fitness '
         f'{np.min(reference):.0f}..{np.max(reference):.0f}')
 
+  def rhos(values: np.ndarray) -> str:
+    """Spearman rho of values against the reference: per seed, pooled."""
+    parts = [stats.spearmanr(v, r).statistic for v, r in
+             zip(np.split(values, len(sets)), np.split(reference, len(sets)))]
+    if len(sets) > 1:
+      parts.append(stats.spearmanr(values, reference).statistic)
+    return ' '.join(f'{rho:>6.3f}' for rho in parts)
+
   if args.ceiling:
     finer = dataclasses.replace(REFERENCE, substeps=2 * REFERENCE.substeps)
     values = np.array([run_trial_c(g, finer, task).fitness for g in genomes])
-    rho = stats.spearmanr(values, reference).statistic
     print(f'ceiling: reference at step {finer.timestep:.3g} s against the '
-          f'reference: rho {rho:.3f}')
+          f'reference: rho {rhos(values)}')
 
   proxies = {'on': [True], 'off': [False], 'both': [True, False]}[args.proxies]
-  solvers = [tuple(int(n) for n in text.split(':')) for text in args.solver]
-  print(f'{"substeps":>8} {"step (s)":>9} {"proxies":>7} {"iter:ls":>7} '
-        f'{"rho":>6} {"compile":>8} {"run":>7}')
-  for proxy in proxies:
-    for substeps in args.substeps:
-      for iterations, linesearch in solvers:
-        body = dataclasses.replace(
-            BodySpec(), substeps=substeps, collision_proxies=proxy,
-            solver_iterations=iterations, linesearch_iterations=linesearch)
-        values, compile_s, run_s = time_population(body, task, genomes)
-        rho = stats.spearmanr(values, reference).statistic
-        verdict = 'ok' if rho >= RHO_REQUIRED else 'BELOW 0.9'
-        print(f'{substeps:>8} {body.timestep:>9.4g} {str(proxy):>7} '
-              f'{f"{iterations}:{linesearch}":>7} {rho:>6.3f} '
-              f'{compile_s:>7.1f}s {run_s:>6.1f}s  {verdict}', flush=True)
+  columns = ' '.join(f'{f"rho s{seed}":>6}' for seed in args.seed)
+  if len(sets) > 1:
+    columns += f' {"pooled":>6}'
+  print(f'{"substeps":>8} {"step (s)":>9} {"torso":>9} {"solver":>12} '
+        f'{columns} {"compile":>8} {"run":>7}')
+  for body in candidates(proxies, args.torso, args.substeps, solvers):
+    values, compile_s, run_s = time_population(body, task, genomes)
+    rho = stats.spearmanr(values, reference).statistic
+    verdict = 'ok' if rho >= RHO_REQUIRED else 'BELOW 0.9'
+    torso = body.torso_proxy if body.collision_proxies else 'box'
+    solver = (f'{body.solver}:{body.solver_iterations}:'
+              f'{body.linesearch_iterations}')
+    print(f'{body.substeps:>8} {body.timestep:>9.4g} {torso:>9} {solver:>12} '
+          f'{rhos(values)} {compile_s:>7.1f}s {run_s:>6.1f}s  {verdict}',
+          flush=True)
+
+  for path in args.evolved:
+    report_evolved(path, candidates(proxies, args.torso, args.substeps,
+                                    solvers), task)
 
   default = BodySpec()
   population = genomes[:20]

@@ -153,12 +153,34 @@ def test_proxies_change_contact_shapes_not_inertia():
                 == mujoco.mjtGeom.mjGEOM_BOX)
 
 
+def test_torso_proxy_shapes():
+  ellipsoid = body_lib.compile_body(BodySpec(n_segments=2,
+                                             torso_proxy='ellipsoid'))
+  model = ellipsoid.model
+  assert np.all(model.geom_type[ellipsoid.torso_geoms]
+                == mujoco.mjtGeom.mjGEOM_ELLIPSOID)
+  # Inscribed in the torso box: its semi-axes are the box's half sizes.
+  torso_box = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, 'torso0')
+  np.testing.assert_allclose(model.geom_size[ellipsoid.torso_geoms[0]],
+                             model.geom_size[torso_box])
+  capsule = body_lib.compile_body(BodySpec(n_segments=2))  # the default
+  assert np.all(capsule.model.geom_type[capsule.torso_geoms]
+                == mujoco.mjtGeom.mjGEOM_CAPSULE)
+  spec = capsule.spec
+  # Its length spans the torso's width, its radius is half the height.
+  assert capsule.model.geom_size[capsule.torso_geoms[0]][:2] == pytest.approx(
+      [spec.torso_height / 2, (spec.torso_width - spec.torso_height) / 2])
+
+
 def test_physics_setting_reaches_the_model():
   spec = BodySpec(n_segments=2, substeps=5, solver_iterations=7,
                   linesearch_iterations=3)
   model = body_lib.compile_body(spec).model
   assert model.opt.timestep == pytest.approx(1 / 300)
   assert model.opt.iterations == 7 and model.opt.ls_iterations == 3
+  assert model.opt.solver == mujoco.mjtSolver.mjSOL_NEWTON
+  cg = body_lib.compile_body(BodySpec(n_segments=2, solver='CG')).model
+  assert cg.opt.solver == mujoco.mjtSolver.mjSOL_CG
 
 
 @pytest.mark.parametrize('field, value', [
@@ -173,6 +195,8 @@ def test_physics_setting_reaches_the_model():
     ('substeps', 0),
     ('solver_iterations', '4'),
     ('collision_proxies', 'yes'),
+    ('torso_proxy', 'box'),
+    ('solver', 'PGS'),
     ('torso_height', 0.5),  # taller than wide: the torso capsule cannot fit
 ])
 def test_bad_spec_is_rejected_naming_field_and_value(field, value):

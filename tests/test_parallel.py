@@ -50,13 +50,21 @@ def test_two_devices_give_the_same_fitness_as_one(tmp_path):
 
 
 
-def test_cpu_batches_stay_under_the_deadlock_limit():
+def test_cpu_batches_stay_small_and_even():
   from centipede import rollout
   from centipede.config import BodySpec
   assert rollout.constraint_jacobian_bytes(BodySpec()) == 4 * 128 * 22
-  assert rollout.batch_size(BodySpec()) == 34  # the paper's 10 per device: one
-  assert rollout.batch_size(BodySpec(n_segments=50)) == 1
-  assert rollout.batch_size(BodySpec(collision_proxies=False)) == 17
+  ellipsoid = BodySpec(torso_proxy='ellipsoid')
+  assert rollout.constraint_jacobian_bytes(ellipsoid) == 4 * 96 * 22
+  assert rollout.batch_size(BodySpec(), 10) == 10  # the paper's 10 per device
+  assert rollout.batch_size(BodySpec(), 11) == 6  # 2 x 6 rather than 10 + 1
+  assert rollout.batch_size(BodySpec(), 32) == 8
+  assert rollout.batch_size(BodySpec(), 1) == 1
+  # Under the deadlock limit: 1 trial at 50 segments, 17 with full shapes.
+  assert rollout.batch_size(BodySpec(n_segments=50), 10) == 1
+  full = BodySpec(collision_proxies=False)
+  assert rollout.CPU_BATCH_LIMIT_BYTES // rollout.constraint_jacobian_bytes(
+      full) == 17
 
 
 def test_chunked_evaluation_scores_like_one_batch(monkeypatch):
@@ -70,6 +78,6 @@ def test_chunked_evaluation_scores_like_one_batch(monkeypatch):
   whole = np.asarray(jax.jit(centipede.make_fitness(body, task))(genomes))
   monkeypatch.setattr(rollout, 'CPU_BATCH_LIMIT_BYTES',
                       2 * rollout.constraint_jacobian_bytes(body))
-  assert rollout.batch_size(body) == 2
+  assert rollout.batch_size(body, 5) == 2  # chunks of 2, 2 and 1
   chunked = np.asarray(jax.jit(centipede.make_fitness(body, task))(genomes))
   np.testing.assert_allclose(chunked, whole, rtol=1e-5)

@@ -17,7 +17,7 @@ import pytest
 
 from centipede import body
 from centipede import ga
-from centipede.config import BodySpec, GASpec
+from centipede.config import SOLVERS, TORSO_PROXIES, BodySpec, GASpec
 
 # derandomize: the same examples on every run, so CI cannot flake.
 SETTINGS = settings(max_examples=40, deadline=None, derandomize=True,
@@ -51,7 +51,9 @@ def body_specs(draw):
       hip_armature=draw(reals(0.0, 1e-2)),
       friction=draw(reals(0.0, 2.0)),
       collision_proxies=draw(st.booleans()),
+      torso_proxy=draw(st.sampled_from(TORSO_PROXIES)),
       substeps=draw(st.integers(1, 8)),
+      solver=draw(st.sampled_from(SOLVERS)),
       solver_iterations=draw(st.integers(1, 20)),
       linesearch_iterations=draw(st.integers(1, 20)),
   )
@@ -99,12 +101,14 @@ _FIELD_KINDS = {
 
 @st.composite
 def one_bad_field(draw):
-  field = draw(st.sampled_from(sorted(_FIELD_KINDS) + ['leg_tilt_deg',
-                                                       'collision_proxies']))
+  field = draw(st.sampled_from(sorted(_FIELD_KINDS) + [
+      'leg_tilt_deg', 'collision_proxies', 'torso_proxy', 'solver']))
   if field == 'leg_tilt_deg':
     value = draw(st.sampled_from([90.0, -1.0, 180.0, math.nan, 'steep']))
   elif field == 'collision_proxies':
     value = draw(st.sampled_from([1, 0, 'yes', None]))
+  elif field in ('torso_proxy', 'solver'):
+    value = draw(st.sampled_from(['box', 'PGS', 'newton', '', 1, None]))
   else:
     value = draw(st.sampled_from(_BAD_VALUES[_FIELD_KINDS[field]]))
   return field, value

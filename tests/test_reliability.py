@@ -36,16 +36,24 @@ def command(*args):
   return [sys.executable, '-m', 'centipede.train', *args]
 
 
-def wait_for_generation(process, run_dir, generation, timeout=240):
-  """Polls run_dir's checkpoint until it has ``generation`` generations."""
+def signal_at_generation(targets, generation, timeout=240):
+  """Sends each (process, run_dir, signal) its signal as soon as run_dir's
+  checkpoint has ``generation`` generations, polling all of them together
+  (a generation of the tiny run takes a few hundredths of a second)."""
+  pending = list(targets)
   deadline = time.monotonic() + timeout
-  while time.monotonic() < deadline:
-    assert process.poll() is None, process.communicate()
-    done = rundir.checkpoint_generation(run_dir)
-    if done is not None and done >= generation:
-      return
-    time.sleep(0.005)
-  raise TimeoutError(f'{run_dir} never reached generation {generation}')
+  while pending and time.monotonic() < deadline:
+    for target in list(pending):
+      process, run_dir, signum = target
+      assert process.poll() is None, process.communicate()
+      done = rundir.checkpoint_generation(run_dir)
+      if done is not None and done >= generation:
+        process.send_signal(signum)
+        pending.remove(target)
+    time.sleep(0.002)
+  if pending:
+    raise TimeoutError(f'{[t[1] for t in pending]} never reached generation '
+                       f'{generation}')
 
 
 @pytest.fixture(scope='module')
@@ -65,13 +73,10 @@ def runs(tmp_path_factory):
       command(*TINY, '--generations', str(GENERATIONS), '--out',
               str(interrupted)), **pipes)
 
-  wait_for_generation(killed_run, killed, 3)
-  killed_run.send_signal(signal.SIGKILL)
+  signal_at_generation([(killed_run, killed, signal.SIGKILL),
+                        (interrupted_run, interrupted, signal.SIGINT)], 3)
   killed_run.communicate(timeout=60)
   killed_at = rundir.checkpoint_generation(killed)
-
-  wait_for_generation(interrupted_run, interrupted, 3)
-  interrupted_run.send_signal(signal.SIGINT)
   interrupted_out, interrupted_err = interrupted_run.communicate(timeout=120)
 
   assert straight_run.wait(timeout=300) == 0, straight_run.communicate()
