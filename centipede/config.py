@@ -111,7 +111,8 @@ class BodySpec:
       faster, but a run evolved with the ellipsoid and 3 iterations moved
       only 1.42 m in the reference physics against 1.81 m in its own; 2
       falls far below (0.736). CG at 4 iterations ranks below the bar
-      (0.842 / 0.864 on seeds 0 / 1).
+      (0.842 / 0.864 on seeds 0 / 1); at 8 it passes (0.908 / 0.920) and is
+      7 % faster than Newton at 4.
     linesearch_iterations: most line-search iterations per solver iteration;
       4 is 17 % faster than 8 at nearly the same rho; 2 falls below (0.895).
   """
