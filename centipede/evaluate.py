@@ -59,8 +59,9 @@ def add_replay_flags(parser: argparse.ArgumentParser) -> None:
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
   parser = cli.Parser(prog='python -m centipede.evaluate',
-                   description='Replay a run\'s best genome and measure its '
-                               'gait; write metrics, pictures and a video.')
+                      description='Replay a run\'s best genome and measure '
+                                  'its gait; write metrics, pictures and a '
+                                  'video.')
   add_replay_flags(parser)
   parser.add_argument('--out', type=pathlib.Path, metavar='DIR',
                       help='where to write (default RUN_DIR/eval, or '
@@ -73,10 +74,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 @dataclasses.dataclass(frozen=True)
 class Replay:
   """What to replay: the run's config adjusted to the flags, and the genome
-  f32[G]; ``same_trial`` is whether body and trial are the run's own."""
+  f32[G] read from genome_path; ``same_trial`` is whether body and trial are
+  the run's own."""
 
   config: RunConfig
   genome: np.ndarray
+  genome_path: pathlib.Path
   same_trial: bool
 
 
@@ -88,7 +91,7 @@ def load_replay(args: argparse.Namespace) -> Replay:
     config = rundir.read_config(run_dir)
   except FileNotFoundError:
     raise cli.UsageError(f'{run_dir}: no {rundir.CONFIG} there (not a run '
-                     'directory)') from None
+                         'directory)') from None
   except (ValueError, OSError) as error:
     raise cli.UsageError(f'{run_dir}: bad {rundir.CONFIG}: {error}') from None
   body, task = config.body, config.task
@@ -106,11 +109,11 @@ def load_replay(args: argparse.Namespace) -> Replay:
   if genome.shape != (n_genes,) or not np.issubdtype(genome.dtype,
                                                      np.floating):
     raise cli.UsageError(f'{genome_path}: a genome must be float[{n_genes}], '
-                     f'got {genome.dtype}{list(genome.shape)}')
+                         f'got {genome.dtype}{list(genome.shape)}')
   if not np.all(np.isfinite(genome)):
     raise cli.UsageError(f'{genome_path}: the genome has non-finite genes')
   return Replay(dataclasses.replace(config, body=body, task=task),
-                genome.astype(np.float32),
+                genome.astype(np.float32), genome_path,
                 same_trial=(body == config.body and task == config.task))
 
 
@@ -212,7 +215,7 @@ def _check_extras(video: str) -> None:
       __import__(module)
     except ImportError:
       raise cli.UsageError(f"{what} need {module}: pip install "
-                       "'centipede[viz]'") from None
+                           "'centipede[viz]'") from None
 
 
 def evaluate(args: argparse.Namespace, replay: Replay,
@@ -224,7 +227,7 @@ def evaluate(args: argparse.Namespace, replay: Replay,
   fitness, trajectory = fitness_lib.replay(replay.genome, config.body,
                                            config.task, config.controller)
   figures = measure(config, fitness, trajectory)
-  figures['genome'] = str(args.genome or args.run_dir / rundir.BEST_GENOME)
+  figures['genome'] = str(replay.genome_path)
   summary_path = args.run_dir / rundir.SUMMARY
   if replay.same_trial and args.genome is None and summary_path.exists():
     figures['training_fitness'] = json.loads(
@@ -261,7 +264,7 @@ def main(argv: list[str] | None = None) -> int:
       out.mkdir(parents=True, exist_ok=True)
     except OSError as error:
       raise cli.UsageError(f'--out {out}: cannot write there: '
-                       f'{error.strerror or error}') from None
+                           f'{error.strerror or error}') from None
   except (cli.UsageError, ValueError) as error:
     return cli.usage_error('centipede.evaluate', error)
   figures = evaluate(args, replay, out)

@@ -3,11 +3,12 @@
 Everything here is NumPy on one trial's record (``Trajectory.leg_contact``,
 ``torso_contact``). A leg is in *stance* while its tip touches the floor and
 in *swing* otherwise; a swing of a step or two inside a stance is contact
-chatter and counts as stance (``fill_gaps``). A leg's events are its lift-offs (stance -> swing);
-the phase of leg B relative to leg A is where, within A's stride (from one
-of A's lift-offs to the next), B lifts off: 0 = together, 0.5 = halfway
-(antiphase). Phases are averaged on the circle; their *consistency* is the
-length of the mean phase vector (1: always the same lag, 0: no relation).
+chatter and counts as stance (``fill_gaps``). A leg's events are its
+lift-offs (stance -> swing); the phase of leg B relative to leg A is where,
+within A's stride (from one of A's lift-offs to the next), B lifts off:
+0 = together, 0.5 = halfway (antiphase). Phases are averaged on the circle;
+their *consistency* is the length of the mean phase vector (1: always the
+same lag, 0: no relation).
 
 Wave direction, on one side: in a *retrograde* wave the swing travels from
 head to tail (leg i+1 lifts shortly after leg i, the lag of i+1 behind i is
@@ -33,18 +34,25 @@ WAVE_MIN_CONSISTENCY = 0.5
 MAX_GAP_STEPS = 3
 
 
+def bouts(contact: np.ndarray) -> list[tuple[int, int, bool]]:
+  """(begin, end, in_stance) of each bout of one leg's bool[T] contact, in
+  order: steps begin..end-1 all in stance, or all in swing."""
+  contact = np.asarray(contact, bool)
+  changes = np.flatnonzero(contact[1:] != contact[:-1]) + 1
+  edges = np.concatenate([[0], changes, [contact.size]]).tolist()
+  return [(begin, end, bool(contact[begin]))
+          for begin, end in zip(edges[:-1], edges[1:]) if end > begin]
+
+
 def fill_gaps(contact: np.ndarray, max_gap: int = MAX_GAP_STEPS) -> np.ndarray:
   """bool[T, ...] contact with every swing of at most ``max_gap`` steps
   between two stances of the same leg turned into stance (axis 0 is time)."""
   contact = np.array(contact, bool)
   flat = contact.reshape(contact.shape[0], -1)
   for leg in range(flat.shape[1]):
-    column = flat[:, leg]
-    changes = np.flatnonzero(column[1:] != column[:-1]) + 1
-    edges = np.concatenate([[0], changes, [column.size]])
-    for begin, end in zip(edges[1:-2], edges[2:-1]):  # interior bouts
-      if not column[begin] and end - begin <= max_gap:
-        column[begin:end] = True
+    for begin, end, stance in bouts(flat[:, leg])[1:-1]:  # interior bouts
+      if not stance and end - begin <= max_gap:
+        flat[begin:end, leg] = True
   return flat.reshape(contact.shape)
 
 
@@ -52,12 +60,9 @@ def runs(contact: np.ndarray) -> tuple[list[int], list[int]]:
   """Lengths, in steps, of the complete stance and swing bouts of one leg's
   bool[T] contact record; the bouts cut by the trial's start or end are
   left out, since their length is unknown."""
-  contact = np.asarray(contact, bool)
-  changes = np.flatnonzero(contact[1:] != contact[:-1]) + 1
-  edges = np.concatenate([[0], changes, [contact.size]])
   stance, swing = [], []
-  for begin, end in zip(edges[1:-2], edges[2:-1]):  # interior bouts only
-    (stance if contact[begin] else swing).append(int(end - begin))
+  for begin, end, in_stance in bouts(contact)[1:-1]:  # interior bouts only
+    (stance if in_stance else swing).append(end - begin)
   return stance, swing
 
 

@@ -7,6 +7,8 @@ import pathlib
 
 import numpy as np
 
+from centipede import gait
+
 
 def _pyplot():
   try:
@@ -21,10 +23,8 @@ def _pyplot():
 
 def stance_intervals(contact: np.ndarray) -> list[tuple[int, int]]:
   """(first step, number of steps) of each stance bout of bool[T]."""
-  padded = np.concatenate([[False], np.asarray(contact, bool), [False]])
-  changes = np.flatnonzero(padded[1:] != padded[:-1])
-  return [(int(begin), int(end - begin))
-          for begin, end in zip(changes[::2], changes[1::2])]
+  return [(begin, end - begin)
+          for begin, end, stance in gait.bouts(contact) if stance]
 
 
 def gait_diagram(leg_contact: np.ndarray, dt: float, path: pathlib.Path,

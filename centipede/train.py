@@ -196,12 +196,12 @@ def resolve_config(args: argparse.Namespace) -> RunConfig:
     stored = rundir.read_config(run_dir)
   except (ValueError, OSError) as error:
     raise cli.UsageError(f'--resume {run_dir}: bad {rundir.CONFIG}: '
-                     f'{error}') from None
+                         f'{error}') from None
   wanted = config_from_flags(args, stored)
   changed = _differences(stored, wanted)
   if changed:
     raise cli.UsageError(f'--resume {run_dir}: the run was made with another '
-                     f'config: {"; ".join(changed)}')
+                         f'config: {"; ".join(changed)}')
   return wanted
 
 
@@ -222,9 +222,9 @@ def open_run_dir(args: argparse.Namespace, config: RunConfig) -> Start:
       f'seed{config.seed}-{datetime.datetime.now():%Y%m%d-%H%M%S}')
   present = [name for name in rundir.RUN_FILES if (run_dir / name).exists()]
   if present:
-    raise cli.UsageError(f'--out {run_dir} already holds a run ({present[0]}); '
-                     f'continue it with --resume {run_dir} or choose another '
-                     '--out')
+    raise cli.UsageError(
+        f'--out {run_dir} already holds a run ({present[0]}); continue it '
+        f'with --resume {run_dir} or choose another --out')
   _write_config(run_dir, config, '--out')
   return Start(run_dir, None, [])
 
@@ -234,11 +234,11 @@ def _open_for_resume(run_dir: pathlib.Path, config: RunConfig) -> Start:
     rows = rundir.read_log(run_dir)
   except (OSError, UnicodeDecodeError, csv.Error) as error:
     raise cli.UsageError(f'--resume {run_dir}: unreadable {rundir.LOG}: '
-                     f'{error}') from None
+                         f'{error}') from None
   if not (run_dir / rundir.CHECKPOINT).exists():
     if rows:
       raise cli.UsageError(f'--resume {run_dir}: {rundir.LOG} has {len(rows)} '
-                       f'generations but there is no {rundir.CHECKPOINT}')
+                           f'generations but there is no {rundir.CHECKPOINT}')
     _write_config(run_dir, config, '--resume')  # stopped before generation 0
     return Start(run_dir, None, [])
   try:
@@ -248,11 +248,11 @@ def _open_for_resume(run_dir: pathlib.Path, config: RunConfig) -> Start:
   done = int(checkpoint['generation'])
   if config.ga.n_generations < done:
     raise cli.UsageError(f'--generations {config.ga.n_generations}: the run in '
-                     f'{run_dir} has already evaluated {done}')
+                         f'{run_dir} has already evaluated {done}')
   logged = [row.get('generation') for row in rows[:done]]
   if logged != [str(g) for g in range(done)]:
     raise cli.UsageError(f'--resume {run_dir}: {rundir.LOG} does not hold the '
-                     f'{done} generations of {rundir.CHECKPOINT}')
+                         f'{done} generations of {rundir.CHECKPOINT}')
   _write_config(run_dir, config, '--resume')
   return Start(run_dir, checkpoint, rows[:done])
 
@@ -263,7 +263,7 @@ def _write_config(run_dir: pathlib.Path, config: RunConfig, flag: str) -> None:
     rundir.write_config(run_dir, config)
   except OSError as error:
     raise cli.UsageError(f'{flag} {run_dir}: cannot write there: '
-                     f'{error.strerror or error}') from None
+                         f'{error.strerror or error}') from None
 
 
 class StopRequest:

@@ -102,6 +102,15 @@ def test_torso_contact_fraction_counts_steps_with_any_torso_down():
       pytest.approx(150 / T)
 
 
+def test_bouts_split_the_record_into_stance_and_swing():
+  from centipede import plots
+  contact = np.array([1, 1, 0, 0, 0, 1, 0], bool)
+  assert gait.bouts(contact) == [(0, 2, True), (2, 5, False), (5, 6, True),
+                                 (6, 7, False)]
+  assert gait.bouts(np.zeros(0, bool)) == []
+  assert plots.stance_intervals(contact) == [(0, 2), (5, 1)]
+
+
 def test_bouts_cut_by_the_trial_are_left_out():
   contact = np.array([1, 1, 0, 0, 0, 1, 1, 1, 1, 0], bool)
   assert gait.runs(contact) == ([4], [3])
