@@ -9,6 +9,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 SCRIPT = r'''
 import sys
@@ -65,6 +66,21 @@ def test_cpu_batches_stay_small_and_even():
   full = BodySpec(collision_proxies=False)
   assert rollout.CPU_BATCH_LIMIT_BYTES // rollout.constraint_jacobian_bytes(
       full) == 17
+
+
+@pytest.mark.parametrize('proxies, torso', [(True, 'capsule'),
+                                           (True, 'ellipsoid'),
+                                           (False, 'capsule')])
+def test_jacobian_size_matches_mjx(proxies, torso):
+  """constraint_jacobian_bytes restates the contact count of each shape;
+  MJX's own constraint Jacobian must agree."""
+  from mujoco import mjx
+  from centipede import body as body_lib
+  from centipede import rollout
+  from centipede.config import BodySpec
+  spec = BodySpec(n_segments=2, collision_proxies=proxies, torso_proxy=torso)
+  jacobian = mjx.make_data(body_lib.compile_body(spec).model)._impl.efc_J
+  assert rollout.constraint_jacobian_bytes(spec) == jacobian.nbytes
 
 
 def test_chunked_evaluation_scores_like_one_batch(monkeypatch):
