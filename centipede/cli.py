@@ -1,4 +1,5 @@
-"""What the commands (train, evaluate, view) share: one-line usage errors.
+"""What the commands (train, evaluate, view) share: one-line usage errors
+and the on-disk cache of compiled programs.
 
 A bad command line or run directory raises ``UsageError``; the command
 prints it as ``<command>: error: <message>`` and exits with status 2,
@@ -8,8 +9,12 @@ never with a traceback.
 from __future__ import annotations
 
 import argparse
+import os
+import pathlib
 import sys
-from typing import Callable
+from typing import Callable, Mapping
+
+import jax
 
 USAGE_STATUS = 2
 
@@ -43,3 +48,39 @@ def usage_error(command: str, error) -> int:
   """Prints ``<command>: error: <error>`` to stderr; returns the status 2."""
   print(f'{command}: error: {error}', file=sys.stderr)
   return USAGE_STATUS
+
+
+CACHE_ENV = 'JAX_COMPILATION_CACHE_DIR'
+
+
+def default_cache_dir(environ: Mapping[str, str] = os.environ) -> pathlib.Path:
+  """$XDG_CACHE_HOME/centipede/jax, or ~/.cache/centipede/jax."""
+  base = environ.get('XDG_CACHE_HOME') or pathlib.Path.home() / '.cache'
+  return pathlib.Path(base) / 'centipede' / 'jax'
+
+
+def use_compile_cache(environ: Mapping[str, str] = os.environ) -> str | None:
+  """Turns on JAX's persistent compilation cache for this process, so that a
+  rerun of the same configuration loads its compiled programs instead of
+  compiling them again (the same executable, so the same results bit for
+  bit). Call it before the first compile.
+
+  A JAX_COMPILATION_CACHE_DIR the user set wins (JAX reads it itself);
+  otherwise the cache lives in default_cache_dir(). If that directory cannot
+  be made or written, the run goes on without the cache.
+  JAX_ENABLE_COMPILATION_CACHE=false turns the cache off either way.
+
+  Returns:
+    The cache directory in use, or None when there is none.
+  """
+  if CACHE_ENV in environ:
+    return environ[CACHE_ENV] or None
+  path = default_cache_dir(environ)
+  try:
+    path.mkdir(parents=True, exist_ok=True)
+  except OSError:
+    return None
+  if not os.access(path, os.W_OK | os.X_OK):
+    return None
+  jax.config.update('jax_compilation_cache_dir', str(path))
+  return str(path)

@@ -267,6 +267,7 @@ def main(argv: list[str] | None = None) -> int:
                            f'{error.strerror or error}') from None
   except (cli.UsageError, ValueError) as error:
     return cli.usage_error('centipede.evaluate', error)
+  cli.use_compile_cache()
   figures = evaluate(args, replay, out)
   print(describe(figures))
   if 'training_fitness' in figures:

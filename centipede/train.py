@@ -300,8 +300,12 @@ def compile_generation(config: RunConfig, mesh):
       mesh)
   step = ga.make_step(fitness, config.ga)
   state_sharding = parallel.replicated(mesh)
-  return jax.jit(lambda state: step(ga.generation_key(state), state),
-                 in_shardings=state_sharding, out_shardings=state_sharding)
+
+  def run_generation(state):
+    return step(ga.generation_key(state), state)
+
+  return jax.jit(run_generation, in_shardings=state_sharding,
+                 out_shardings=state_sharding)
 
 
 def train(config: RunConfig, start: Start, mesh,
@@ -385,6 +389,7 @@ def main(argv: list[str] | None = None) -> int:
     start = open_run_dir(args, config)
   except cli.UsageError as error:
     return cli.usage_error(PROG, error)
+  cli.use_compile_cache()
   try:
     with StopRequest() as stop:
       summary = train(config, start, mesh, stop)

@@ -71,6 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     replay = evaluate.load_replay(args)
   except (cli.UsageError, ValueError) as error:
     return cli.usage_error('centipede.view', error)
+  cli.use_compile_cache()
   try:
     play(replay)
   except RuntimeError as error:  # the viewer could not open a window

@@ -4,7 +4,8 @@ On the same body, the same genomes and the same physics settings, measures:
 
   (a) the MJX GA generation (``centipede.train.compile_generation``: breed
       and evaluate the population, one compiled call) with the population
-      sharded over the devices; compile time reported apart;
+      sharded over the devices; the compile reported apart (tracing, XLA,
+      and loading it from JAX's persistent cache, as a rerun does);
   (b) native MuJoCo: ``mujoco.mj_step`` with the same controller in NumPy,
       one individual after another in a Python loop, one process;
   (c) (b) spread over processes, one per core.
@@ -26,7 +27,9 @@ import dataclasses
 import multiprocessing
 import os
 import statistics
+import tempfile
 import time
+from typing import NamedTuple
 
 from centipede.config import TORSO_PROXIES, BodySpec
 
@@ -143,9 +146,24 @@ def time_native_processes(body, task, ctrl_spec, genomes,
 # ------------------------------------------------------------------- MJX
 
 
-def time_mjx_generation(config, mesh, n_timed: int):
-  """(compile s, first generation s, median later generation s, initial
-  population f32[P, G] as NumPy, its fitness)."""
+class Compile(NamedTuple):
+  """Seconds to trace and lower the generation, to compile it with XLA, and
+  to load that compiled program from the persistent cache instead (None
+  where not measured)."""
+  trace: float
+  xla: float
+  from_cache: float | None
+
+  @property
+  def total(self) -> float:
+    return self.trace + self.xla
+
+
+def time_mjx_generation(config, mesh, n_timed: int, reload: bool = True):
+  """(Compile, first generation s, median later generation s, initial
+  population f32[P, G] as NumPy, its fitness). With ``reload`` it also times
+  loading the program from the persistent compilation cache, which must be
+  on (main puts it in a temporary directory)."""
   import jax  # pylint: disable=g-import-not-at-top
   import numpy as np  # pylint: disable=g-import-not-at-top
   from centipede import controller, ga, parallel, train  # pylint: disable=g-import-not-at-top
@@ -154,8 +172,19 @@ def time_mjx_generation(config, mesh, n_timed: int):
   state = jax.device_put(state, parallel.replicated(mesh))
   run_generation = train.compile_generation(config, mesh)
   start = time.perf_counter()
-  compiled = run_generation.lower(state).compile()
-  compile_s = time.perf_counter() - start
+  lowered = run_generation.lower(state)
+  lowered_at = time.perf_counter()
+  compiled = lowered.compile()  # a cache miss: compiles, then stores
+  compiled_at = time.perf_counter()
+  from_cache = None
+  if reload:  # as a rerun would: trace again, then find it in the cache
+    jax.clear_caches()
+    relowered = run_generation.lower(state)
+    reload_start = time.perf_counter()
+    relowered.compile()
+    from_cache = time.perf_counter() - reload_start
+  compile_s = Compile(lowered_at - start, compiled_at - lowered_at,
+                      from_cache)
   population = np.asarray(state.population)
   start = time.perf_counter()
   state, _ = compiled(state)
@@ -212,9 +241,11 @@ def side_by_side(args, mesh) -> None:
         f'{physics} physics steps per generation; {body.solver} solver, '
         f'{body.solver_iterations} iterations, torso contact '
         f'{body.torso_proxy if body.collision_proxies else "box"}')
-  print(f'(a) MJX generation, {mesh.size} device(s): compile {compile_s:.1f} '
-        f's, first call {first_s:.2f} s, then {generation_s:.3f} s/generation '
-        f'= {rates["a"]:,.0f} steps/s')
+  print(f'(a) MJX generation, {mesh.size} device(s): compile '
+        f'{compile_s.total:.1f} s (trace {compile_s.trace:.1f} s + XLA '
+        f'{compile_s.xla:.1f} s, or {compile_s.from_cache:.1f} s from the '
+        f'persistent cache), first call {first_s:.2f} s, then '
+        f'{generation_s:.3f} s/generation = {rates["a"]:,.0f} steps/s')
   print(f'(b) native, 1 process:        {native_s:.3f} s/generation = '
         f'{rates["b"]:,.0f} steps/s')
   print(f'(c) native, {args.processes} processes:      {pool_s:.3f} '
@@ -226,11 +257,12 @@ def side_by_side(args, mesh) -> None:
   print(f'MJX (float32) and native (float64) fitness of the same '
         f'{len(genomes)} genomes: Spearman rho {rho:.3f}, median relative '
         f'difference {np.median(np.abs(mjx_fitness / native_values - 1)):.2%}')
-  paper = {'a': compile_s + first_s + (PAPER_GENERATIONS - 1) * generation_s,
-           'b': PAPER_GENERATIONS * native_s, 'c': PAPER_GENERATIONS * pool_s}
+  run_s = first_s + (PAPER_GENERATIONS - 1) * generation_s
+  cached_s = compile_s.trace + compile_s.from_cache + run_s
   print(f'projected {PAPER_GENERATIONS}-generation run: (a) '
-        f'{paper["a"]:.0f} s incl. compile, (b) {paper["b"]:.0f} s, (c) '
-        f'{paper["c"]:.0f} s')
+        f'{compile_s.total + run_s:.0f} s incl. compile ({cached_s:.0f} s '
+        f'with the compile cached), (b) {PAPER_GENERATIONS * native_s:.0f} s, '
+        f'(c) {PAPER_GENERATIONS * pool_s:.0f} s')
 
 
 def tables(args, mesh) -> None:
@@ -246,14 +278,14 @@ def tables(args, mesh) -> None:
                        args.iterations)
       row_mesh = parallel.population_mesh(min(mesh.size, population))
       compile_s, _, generation_s, genomes, _ = time_mjx_generation(
-          config, row_mesh, 2)
+          config, row_mesh, 2, reload=False)
       body, task, ctrl = config.body, config.task, config.controller
       _, native_s = time_native(NativeTrial(body, task, ctrl), genomes)
       _, pool_s = time_native_processes(body, task, ctrl, genomes,
                                         args.processes)
       a, b, c = (_rate(config, s) for s in (generation_s, native_s, pool_s))
       print(f'{segments:>8} {population:>10} {row_mesh.size:>7} {a:>9,.0f} '
-            f'{b:>9,.0f} {c:>9,.0f} {a / c:>5.2f} {compile_s:>7.1f}s',
+            f'{b:>9,.0f} {c:>9,.0f} {a / c:>5.2f} {compile_s.total:>7.1f}s',
             flush=True)
 
 
@@ -263,9 +295,13 @@ def main() -> None:
   parallel.request_cpu_devices(args.devices)
   import jax  # pylint: disable=g-import-not-at-top
   mesh = parallel.population_mesh(min(args.devices, len(jax.devices())))
-  side_by_side(args, mesh)
-  if args.tables:
-    tables(args, mesh)
+  # A cache of its own, so that the cold compile is measured on every run.
+  with tempfile.TemporaryDirectory() as cache:
+    jax.config.update('jax_compilation_cache_dir', cache)
+    jax.config.update('jax_persistent_cache_min_compile_time_secs', 0)
+    side_by_side(args, mesh)
+    if args.tables:
+      tables(args, mesh)
 
 
 if __name__ == '__main__':

@@ -7,7 +7,18 @@ import numpy as np
 import pytest
 
 import centipede
+from centipede import cli
 from centipede.config import BodySpec, TaskSpec
+
+
+@pytest.fixture(scope='session', autouse=True)
+def compile_cache(tmp_path_factory):
+  """A compilation cache of the session's own for every command the tests run
+  (in subprocesses, which inherit it), so that none touches the user's."""
+  with pytest.MonkeyPatch.context() as patch:
+    patch.setenv(cli.CACHE_ENV, str(tmp_path_factory.mktemp('jax-cache')))
+    yield
+
 
 # A 3-segment body over the paper's full 500-step trial: small enough to
 # compile in seconds, long enough for the paper's fitness to mean something.

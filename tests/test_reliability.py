@@ -4,8 +4,10 @@ checkpoints, occupied or unwritable directories, unstable physics.
 The ``runs`` fixture runs the real command on a tiny body (2 segments,
 population 6, 30 steps) in three processes at once: straight to 24
 generations; to 20, killed with SIGKILL after a few generations, then
-resumed to 24; and to 24, stopped with SIGINT after a few. Each process
-compiles its own step, so this module takes about a minute and a half.
+resumed to 24; and to 24, stopped with SIGINT after a few. The three
+compile the same step at once, into the commands' compile cache in its
+default place; the resume loads it from there. The module takes a little
+over a minute.
 """
 
 import dataclasses
@@ -22,6 +24,7 @@ import jax
 import numpy as np
 import pytest
 
+from centipede import cli
 from centipede import ga
 from centipede import rundir
 from centipede import train
@@ -63,7 +66,12 @@ def runs(tmp_path_factory):
   base = tmp_path_factory.mktemp('runs')
   straight, killed, interrupted = (base / name for name in
                                    ('straight', 'killed', 'interrupted'))
-  pipes = dict(stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+  # The commands' own compile cache, in its default place under this home.
+  env = {name: value for name, value in os.environ.items()
+         if name != cli.CACHE_ENV}
+  env['XDG_CACHE_HOME'] = str(base / 'cache-home')
+  pipes = dict(stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+               env=env)
   straight_run = subprocess.Popen(
       command(*TINY, '--generations', str(GENERATIONS), '--out',
               str(straight)), **pipes)
@@ -80,12 +88,16 @@ def runs(tmp_path_factory):
   interrupted_out, interrupted_err = interrupted_run.communicate(timeout=120)
 
   assert straight_run.wait(timeout=300) == 0, straight_run.communicate()
+  cached = sorted(path.name.split('-')[0] for path in
+                  cli.default_cache_dir(env).glob('*-cache'))
+  # JAX_LOG_COMPILES makes JAX say which programs came from the cache.
   resumed = subprocess.run(
       command('--resume', str(killed), '--generations', str(GENERATIONS)),
-      capture_output=True, text=True, timeout=300)
+      capture_output=True, text=True, timeout=300,
+      env={**env, 'JAX_LOG_COMPILES': '1'})
   assert resumed.returncode == 0, resumed.stderr
   return dict(straight=straight, killed=killed, killed_at=killed_at,
-              resumed=resumed, interrupted=interrupted,
+              cached=cached, resumed=resumed, interrupted=interrupted,
               interrupted_process=(interrupted_run.returncode,
                                    interrupted_out, interrupted_err))
 
@@ -119,6 +131,16 @@ def test_a_killed_run_resumes_bit_identical_to_an_uninterrupted_one(runs):
   assert (f'resuming at generation {runs["killed_at"]}'
           in runs['resumed'].stderr)
   assert not list(killed.glob('.*.tmp'))  # a kill mid-write leaves none
+
+
+def test_the_resumed_run_loaded_its_compiled_step_from_the_cache(runs):
+  # The first runs compiled the generation step and the summary's replay
+  # into the default cache; the resume loaded both instead of compiling
+  # them, and still ended bit-identical to the straight run (test above).
+  assert runs['cached'] == ['jit_run_generation', 'jit_trial']
+  err = runs['resumed'].stderr
+  for program in runs['cached']:
+    assert f"Persistent compilation cache hit for '{program}'" in err
 
 
 def test_ctrl_c_keeps_the_checkpoint_and_says_how_to_resume(runs):

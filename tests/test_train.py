@@ -10,6 +10,7 @@ import sys
 import numpy as np
 import pytest
 
+from centipede import cli
 from centipede import rundir
 from centipede import train
 from centipede.config import ControllerSpec, GASpec, RunConfig
@@ -99,3 +100,30 @@ def test_log_numbers_are_float32_exact():
   assert np.float32(row['best']) == value
   assert rundir.log_row(Metrics(0, np.inf, np.inf, np.inf, 6, np.inf),
                         0.0)['best'] == 'inf'
+
+
+def test_compile_cache_goes_under_the_user_cache_home(tmp_path):
+  assert cli.default_cache_dir({'XDG_CACHE_HOME': str(tmp_path)}) == (
+      tmp_path / 'centipede' / 'jax')
+  home = cli.default_cache_dir({})
+  assert home.parts[-3:] == ('.cache', 'centipede', 'jax')
+
+
+@pytest.mark.parametrize('environ, expected', [
+    ({cli.CACHE_ENV: '/somewhere/else'}, '/somewhere/else'),
+    ({cli.CACHE_ENV: ''}, None),  # the user turned it off
+])
+def test_a_cache_dir_the_user_set_wins(environ, expected):
+  import jax
+  before = jax.config.jax_compilation_cache_dir
+  assert cli.use_compile_cache(environ) == expected
+  assert jax.config.jax_compilation_cache_dir == before
+
+
+def test_an_unwritable_cache_home_means_no_cache(tmp_path):
+  import jax
+  before = jax.config.jax_compilation_cache_dir
+  not_a_dir = tmp_path / 'file'
+  not_a_dir.write_text('')
+  assert cli.use_compile_cache({'XDG_CACHE_HOME': str(not_a_dir)}) is None
+  assert jax.config.jax_compilation_cache_dir == before
