@@ -18,6 +18,7 @@ grow with population (20, 64, 256) and segments (8, 16, 50).
     python experiments/benchmark.py              # the paper's setting
     python experiments/benchmark.py --tables     # + scaling (~8 min)
     python experiments/benchmark.py --torso ellipsoid --iterations 3
+    python experiments/benchmark.py --substeps 2
 """
 
 from __future__ import annotations
@@ -52,6 +53,8 @@ def parse_args() -> argparse.Namespace:
       help='torso contact proxy (default %(default)s)')
   add('--iterations', type=int, default=BodySpec().solver_iterations,
       help='most Newton iterations (default %(default)s)')
+  add('--substeps', type=int, default=BodySpec().substeps,
+      help='physics steps per control step (default %(default)s)')
   add('--tables', action='store_true', help='also the scaling tables')
   add('--table-steps', type=int, default=50,
       help='control steps per trial in the tables (default %(default)s)')
@@ -201,16 +204,19 @@ def time_mjx_generation(config, mesh, n_timed: int, reload: bool = True):
       first_fitness
 
 
-def _config(segments: int, population: int, steps: int, torso: str,
-            iterations: int):
+def _config(segments: int, population: int, steps: int,
+            physics: argparse.Namespace):
+  """The run of that size with the physics flags (--torso, --iterations,
+  --substeps) of ``physics``."""
   from centipede.config import BodySpec, GASpec, RunConfig, TaskSpec  # pylint: disable=g-import-not-at-top
   base = GASpec()
   ga = dataclasses.replace(
       base, population_size=population,
       parent_pool=min(base.parent_pool, population),
       n_random=min(base.n_random, population - base.n_elites))
-  body = BodySpec(n_segments=segments, torso_proxy=torso,
-                  solver_iterations=iterations)
+  body = BodySpec(n_segments=segments, torso_proxy=physics.torso,
+                  solver_iterations=physics.iterations,
+                  substeps=physics.substeps)
   return RunConfig(body=body,
                    task=TaskSpec(n_steps=steps), ga=ga)
 
@@ -223,8 +229,7 @@ def _rate(config, seconds: float) -> float:
 def side_by_side(args, mesh) -> None:
   import numpy as np  # pylint: disable=g-import-not-at-top
   from scipy import stats  # pylint: disable=g-import-not-at-top
-  config = _config(args.segments, args.population, args.steps, args.torso,
-                   args.iterations)
+  config = _config(args.segments, args.population, args.steps, args)
   body, task, ctrl = config.body, config.task, config.controller
   compile_s, first_s, generation_s, genomes, mjx_fitness = \
       time_mjx_generation(config, mesh, args.generations)
@@ -274,8 +279,7 @@ def tables(args, mesh) -> None:
         f'{"native":>9} {"native xP":>9} {"a/c":>5} {"compile":>8}')
   for segments in (8, 16, 50):
     for population in (20, 64, 256):
-      config = _config(segments, population, args.table_steps, args.torso,
-                       args.iterations)
+      config = _config(segments, population, args.table_steps, args)
       row_mesh = parallel.population_mesh(min(mesh.size, population))
       compile_s, _, generation_s, genomes, _ = time_mjx_generation(
           config, row_mesh, 2, reload=False)
