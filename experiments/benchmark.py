@@ -208,7 +208,7 @@ def _config(segments: int, population: int, steps: int,
             physics: argparse.Namespace):
   """The run of that size with the physics flags (--torso, --iterations,
   --substeps) of ``physics``."""
-  from centipede.config import BodySpec, GASpec, RunConfig, TaskSpec  # pylint: disable=g-import-not-at-top
+  from centipede.config import GASpec, RunConfig, TaskSpec  # pylint: disable=g-import-not-at-top
   base = GASpec()
   ga = dataclasses.replace(
       base, population_size=population,

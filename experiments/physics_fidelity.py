@@ -87,6 +87,14 @@ def candidates(proxies: list[bool], torsos: list[str], substeps: list[int],
   return bodies
 
 
+def torso_and_solver(body: BodySpec) -> tuple[str, str]:
+  """How a candidate's torso contact and solver are printed: ('capsule',
+  'Newton:4:4'); the torso is 'box' without the collision proxies."""
+  torso = body.torso_proxy if body.collision_proxies else 'box'
+  return torso, (f'{body.solver}:{body.solver_iterations}:'
+                 f'{body.linesearch_iterations}')
+
+
 def report_evolved(path: str, bodies: list[BodySpec], task: TaskSpec) -> None:
   """Prints an evolved genome's fitness, and how far its head moved along
   +x, in the reference and in each candidate (MJX, a batch of one): an
@@ -98,9 +106,8 @@ def report_evolved(path: str, bodies: list[BodySpec], task: TaskSpec) -> None:
   for body in bodies:
     fitness, trajectory = fitness_lib.replay(genome, body, task)
     moved = trajectory.head_position[-1, 0] - trajectory.head_position[0, 0]
-    print(f'  {body.torso_proxy if body.collision_proxies else "box"} '
-          f'{body.solver}:{body.solver_iterations}:'
-          f'{body.linesearch_iterations} at {body.timestep:.4g} s: fitness '
+    torso, solver = torso_and_solver(body)
+    print(f'  {torso} {solver} at {body.timestep:.4g} s: fitness '
           f'{fitness:.1f}, moved {moved:.2f} m', flush=True)
 
 
@@ -169,20 +176,18 @@ def main() -> None:
     columns += f' {"pooled":>6}'
   print(f'{"substeps":>8} {"step (s)":>9} {"torso":>9} {"solver":>12} '
         f'{columns} {"compile":>8} {"run":>7}')
-  for body in candidates(proxies, args.torso, args.substeps, solvers):
+  bodies = candidates(proxies, args.torso, args.substeps, solvers)
+  for body in bodies:
     values, compile_s, run_s = time_population(body, task, genomes)
     rho = stats.spearmanr(values, reference).statistic
     verdict = 'ok' if rho >= RHO_REQUIRED else 'BELOW 0.9'
-    torso = body.torso_proxy if body.collision_proxies else 'box'
-    solver = (f'{body.solver}:{body.solver_iterations}:'
-              f'{body.linesearch_iterations}')
+    torso, solver = torso_and_solver(body)
     print(f'{body.substeps:>8} {body.timestep:>9.4g} {torso:>9} {solver:>12} '
           f'{rhos(values)} {compile_s:>7.1f}s {run_s:>6.1f}s  {verdict}',
           flush=True)
 
   for path in args.evolved:
-    report_evolved(path, candidates(proxies, args.torso, args.substeps,
-                                    solvers), task)
+    report_evolved(path, bodies, task)
 
   default = BodySpec()
   population = genomes[:20]
