@@ -39,10 +39,12 @@ def command(*args):
   return [sys.executable, '-m', 'centipede.train', *args]
 
 
-def signal_at_generation(targets, generation, timeout=240):
+def signal_at_generation(targets, generation, timeout=900):
   """Sends each (process, run_dir, signal) its signal as soon as run_dir's
   checkpoint has ``generation`` generations, polling all of them together
-  (a generation of the tiny run takes a few hundredths of a second)."""
+  (a generation of the tiny run takes a few hundredths of a second). The
+  timeouts here and in ``runs`` only stop a hung run: on a loaded machine
+  the three concurrent compiles alone can take minutes."""
   pending = list(targets)
   deadline = time.monotonic() + timeout
   while pending and time.monotonic() < deadline:
@@ -83,17 +85,17 @@ def runs(tmp_path_factory):
 
   signal_at_generation([(killed_run, killed, signal.SIGKILL),
                         (interrupted_run, interrupted, signal.SIGINT)], 3)
-  killed_run.communicate(timeout=60)
+  killed_run.communicate(timeout=600)
   killed_at = rundir.checkpoint_generation(killed)
-  interrupted_out, interrupted_err = interrupted_run.communicate(timeout=120)
+  interrupted_out, interrupted_err = interrupted_run.communicate(timeout=600)
 
-  assert straight_run.wait(timeout=300) == 0, straight_run.communicate()
+  assert straight_run.wait(timeout=900) == 0, straight_run.communicate()
   cached = sorted(path.name.split('-')[0] for path in
                   cli.default_cache_dir(env).glob('*-cache'))
   # JAX_LOG_COMPILES makes JAX say which programs came from the cache.
   resumed = subprocess.run(
       command('--resume', str(killed), '--generations', str(GENERATIONS)),
-      capture_output=True, text=True, timeout=300,
+      capture_output=True, text=True, timeout=900,
       env={**env, 'JAX_LOG_COMPILES': '1'})
   assert resumed.returncode == 0, resumed.stderr
   return dict(straight=straight, killed=killed, killed_at=killed_at,
@@ -137,9 +139,12 @@ def test_the_resumed_run_loaded_its_compiled_step_from_the_cache(runs):
   # The first runs compiled the generation step and the summary's replay
   # into the default cache; the resume loaded both instead of compiling
   # them, and still ended bit-identical to the straight run (test above).
-  assert runs['cached'] == ['jit_run_generation', 'jit_trial']
+  # Whatever else the cache holds depends on compile times: JAX keeps only
+  # programs that took over a second to compile, which small ones do on a
+  # busy machine.
   err = runs['resumed'].stderr
-  for program in runs['cached']:
+  for program in ('jit_run_generation', 'jit_trial'):
+    assert program in runs['cached']
     assert f"Persistent compilation cache hit for '{program}'" in err
 
 
