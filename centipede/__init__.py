@@ -7,21 +7,23 @@ The public building blocks:
     trial = centipede.make_trial(body)            # ... -> (f32[P], Trajectory)
     step = centipede.ga.make_step(fitness, centipede.GASpec())  # a generation
 
-and the commands ``python -m centipede.train`` (the paper's evolution),
+the library behind the commands (``centipede.evolution.run``: a training
+run with callbacks; ``centipede.analysis``: what a trial shows), and the
+commands ``python -m centipede.train`` (the paper's evolution),
 ``python -m centipede.evaluate`` (gait metrics, pictures, video, transfer to
-other body lengths) and ``python -m centipede.view`` (the interactive viewer).
+other bodies) and ``python -m centipede.view`` (the interactive viewer).
 """
 
 import os
-import sys
 
-# Without an X or Wayland display MuJoCo's default (GLFW) cannot render;
-# offscreen EGL can. MuJoCo reads this when it is imported, so it goes first.
-if (sys.platform.startswith('linux') and not os.environ.get('DISPLAY')
-    and not os.environ.get('WAYLAND_DISPLAY')):
+from centipede.screen import has_screen
+
+# Without a screen MuJoCo's default (GLFW) cannot render; offscreen EGL can.
+# MuJoCo reads this when it is imported, so it goes first.
+if not has_screen():
   os.environ.setdefault('MUJOCO_GL', 'egl')
 
-# pylint: disable=g-import-not-at-top,wrong-import-position
+
 from centipede import ga
 from centipede.body import centipede_mjcf
 from centipede.body import compile_body

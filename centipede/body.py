@@ -1,7 +1,7 @@
 """The centipede as MJCF, and the compiled MuJoCo model with its index maps.
 
-``centipede_mjcf(spec)`` writes the model of SPEC.md §1: N box torsos welded
-into one rigid chain under a free root joint, two legs per segment on
+``centipede_mjcf(spec)`` writes the model of docs/spec.md §1: N box torsos
+welded into one rigid chain under a free root joint, two legs per segment on
 unlimited hinges about the lateral axis, one torque motor per leg and contact
 with the floor only. Names are stable, so tools can rely on them:
 
@@ -179,6 +179,7 @@ class CompiledBody:
     hip_qpos: (N, 2) qpos addresses of hip_L{i}, hip_R{i}.
     hip_dof: (N, 2) dof addresses of the same hinges.
     motor: (N, 2) actuator ids of motor_L{i}, motor_R{i}.
+    torso_bodies: (N,) body ids of seg{i}.
     head_bodies: (3,) ids of seg0, leg_L0 and leg_R0, the head segment.
     head_mass_fraction: (3,) f32 masses of those bodies over their sum.
     leg_geoms: (N, 2) id of the geom by which each leg meets the floor.
@@ -191,6 +192,7 @@ class CompiledBody:
   hip_qpos: np.ndarray
   hip_dof: np.ndarray
   motor: np.ndarray
+  torso_bodies: np.ndarray
   head_bodies: np.ndarray
   head_mass_fraction: np.ndarray
   leg_geoms: np.ndarray
@@ -208,16 +210,20 @@ def compile_body(spec: BodySpec = BodySpec()) -> CompiledBody:
   model = mujoco.MjModel.from_xml_string(centipede_mjcf(spec))
 
   def ids(obj: mujoco.mjtObj, pattern: str) -> np.ndarray:
-    return np.array(
+    """(N, 2) ids of the pattern's left and right parts, or (N,) ids if the
+    pattern names no side."""
+    found = np.array(
         [[mujoco.mj_name2id(model, obj, pattern.format(side=s, i=i))
           for s in SIDES] for i in range(spec.n_segments)]
     )
+    return found if '{side}' in pattern else found[:, 0]
 
   hips = ids(mujoco.mjtObj.mjOBJ_JOINT, 'hip_{side}{i}')
   leg_geom = 'foot_{side}{i}' if spec.collision_proxies else 'leg_{side}{i}'
   torso_geom = 'belly{i}' if spec.collision_proxies else 'torso{i}'
-  body = lambda name: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
-  head_bodies = np.array([body('seg0'), body('leg_L0'), body('leg_R0')])
+  head_bodies = np.array([
+      mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
+      for name in ('seg0', 'leg_L0', 'leg_R0')])
   head_masses = model.body_mass[head_bodies]
   return CompiledBody(
       spec=spec,
@@ -225,13 +231,10 @@ def compile_body(spec: BodySpec = BodySpec()) -> CompiledBody:
       hip_qpos=model.jnt_qposadr[hips],
       hip_dof=model.jnt_dofadr[hips],
       motor=ids(mujoco.mjtObj.mjOBJ_ACTUATOR, 'motor_{side}{i}'),
+      torso_bodies=ids(mujoco.mjtObj.mjOBJ_BODY, 'seg{i}'),
       head_bodies=head_bodies,
       head_mass_fraction=(head_masses / head_masses.sum()).astype(np.float32),
       leg_geoms=ids(mujoco.mjtObj.mjOBJ_GEOM, leg_geom),
-      torso_geoms=np.array([
-          mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM,
-                            torso_geom.format(i=i))
-          for i in range(spec.n_segments)
-      ]),
+      torso_geoms=ids(mujoco.mjtObj.mjOBJ_GEOM, torso_geom),
       floor_geom=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, 'floor'),
   )

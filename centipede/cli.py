@@ -1,5 +1,5 @@
-"""What the commands (train, evaluate, view) share: one-line usage errors
-and the on-disk cache of compiled programs.
+"""What the commands (train, evaluate, view) share: one-line usage errors,
+the config flags and the on-disk cache of compiled programs.
 
 A bad command line or run directory raises ``UsageError``; the command
 prints it as ``<command>: error: <message>`` and exits with status 2,
@@ -9,12 +9,16 @@ never with a traceback.
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable, Mapping
+import json
 import os
 import pathlib
 import sys
-from typing import Callable, Mapping
+from typing import Any
 
 import jax
+
+from centipede.config import RunConfig
 
 USAGE_STATUS = 2
 
@@ -42,6 +46,57 @@ def at_least(minimum: int) -> Callable[[str], int]:
       raise argparse.ArgumentTypeError(f'must be >= {minimum}, got {value}')
     return value
   return parse
+
+
+def add_config_flags(parser: argparse.ArgumentParser) -> None:
+  """--config FILE and --set PATH=VALUE (repeatable)."""
+  parser.add_argument(
+      '--config', type=pathlib.Path, metavar='FILE',
+      help='a RunConfig as JSON, whole or partial (what it leaves out keeps '
+           'its value); see --print-config of centipede.train')
+  parser.add_argument(
+      '--set', action='append', default=[], metavar='SECTION.FIELD=VALUE',
+      help='set one config field, e.g. body.n_segments=3 or '
+           'task.n_steps=300; repeatable, applied last')
+
+
+def read_config_file(path: pathlib.Path, base: RunConfig) -> RunConfig:
+  """base with the JSON config in ``path`` over it; UsageError naming the
+  file and what is wrong."""
+  try:
+    data = json.loads(path.read_text())
+  except OSError as error:
+    raise UsageError(f'--config {path}: cannot read it: '
+                     f'{error.strerror or error}') from None
+  except ValueError as error:  # JSON syntax, or not UTF-8
+    raise UsageError(f'--config {path}: not JSON: {error}') from None
+  try:
+    return RunConfig.from_dict(data, base=base)
+  except ValueError as error:
+    raise UsageError(f'--config {path}: {error}') from None
+
+
+def apply_config_flags(args: argparse.Namespace, base: RunConfig,
+                       shorthands: Mapping[str, tuple[str, Any]] = {},
+                       ) -> RunConfig:
+  """base, then the --config file, then each shorthand flag given
+  (flag -> (config path, value or None)), then each --set; UsageError naming
+  the flag whose value is bad."""
+  config = base
+  if args.config is not None:
+    config = read_config_file(args.config, config)
+  for flag, (path, value) in shorthands.items():
+    if value is not None:
+      try:
+        config = config.replace(path, value)
+      except ValueError as error:
+        raise UsageError(f'--{flag} {value}: {error}') from None
+  for assignment in args.set:
+    try:
+      config = config.with_assignment(assignment)
+    except ValueError as error:
+      raise UsageError(f'--set {error}') from None
+  return config
 
 
 def usage_error(command: str, error) -> int:

@@ -1,17 +1,24 @@
-"""Every default of the project, in three frozen dataclasses.
+"""Every default of the project, in frozen dataclasses.
 
 ``BodySpec`` is the creature and its physics setting, ``ControllerSpec`` the
-shared segment network, ``TaskSpec`` the trial and its fitness. Fields marked
-*paper* are fixed facts of Ojiri et al.; the others are choices (SPEC.md) that
-a user may change. Every spec checks itself on construction and raises
-``ValueError`` naming the bad field and value, so a bad setting fails before
-any model is built or any JAX code is traced.
+shared segment network, ``TaskSpec`` the trial and its fitness, ``GASpec``
+the genetic algorithm, and ``RunConfig`` all four and a seed. Fields marked
+*paper* are fixed facts of Ojiri et al.; the others are choices
+(docs/spec.md) that a user may change. Every spec checks itself on
+construction and raises ``ValueError`` naming the bad field and value, so a
+bad setting fails before any model is built or any JAX code is traced.
+
+A run can be configured without code: ``RunConfig.from_dict`` reads a whole
+or partial JSON config over a base, and ``RunConfig.with_assignment`` sets
+one field from ``section.field=value`` text, typed from the dataclasses.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import fractions
 import math
+import typing
 from typing import Any
 
 
@@ -50,7 +57,8 @@ def _check_positive_reals(spec: Any, *fields: str) -> None:
 def _check_nonnegative_reals(spec: Any, *fields: str) -> None:
   for field in fields:
     value = getattr(spec, field)
-    _require(spec, field, _is_real(value) and value >= 0, 'a finite number >= 0')
+    _require(spec, field, _is_real(value) and value >= 0,
+             'a finite number >= 0')
 
 
 TORSO_PROXIES = ('capsule', 'ellipsoid')
@@ -59,7 +67,7 @@ SOLVERS = ('Newton', 'CG')
 
 @dataclasses.dataclass(frozen=True)
 class BodySpec:
-  """The centipede and the physics it is simulated with (SPEC.md §1, §3).
+  """The centipede and the physics it is simulated with (docs/spec.md §1, §3).
 
   Segment 0 is the head; the body axis is +x, segment i sits at
   x = -i * segment_spacing. Each segment is a box torso with a left (+y) and a
@@ -93,28 +101,20 @@ class BodySpec:
       are the same.
     torso_proxy: the torso's floor-contact shape with the collision proxies:
       'capsule' (across the body, two contact points) or 'ellipsoid'
-      (inscribed in the torso box, one contact point). The ellipsoid makes a
-      trial 17 % faster and ranks random genomes nearly as well (pooled rho
-      0.914 against 0.928; experiments/physics_fidelity.py), but the one run
-      evolved with it moved less in the fine reference physics than in its
-      own (1.67 of 1.93 m; the capsule's run 2.03 of 2.20 m), so it is not
-      the default.
+      (inscribed in the torso box, one contact point, cheaper). Both pass
+      the physics ranking check, but motions evolved with the ellipsoid
+      transfer worse to the fine reference physics, so the capsule is the
+      default (docs/physics.md).
     control_dt: *paper* duration of one control step, s (1/60).
     substeps: physics steps per control step; physics step = control_dt /
-      substeps. The default 3 (1/180 s) ranks random genomes as a fine
-      reference does (pooled Spearman rho 0.928 over 3 x 100 genomes;
-      experiments/physics_fidelity.py); 1/120 s fell below (0.897, seed 0).
+      substeps. The default 3 (1/180 s) is the coarsest step that passes
+      the physics ranking check (docs/physics.md).
     solver: MuJoCo's constraint solver, 'Newton' or 'CG' (conjugate
       gradient: no Hessian factorisation per iteration).
-    solver_iterations: most constraint-solver iterations per step. With
-      Newton, 3 still ranks random genomes well (pooled rho 0.931) and is 6 %
-      faster, but a run evolved with the ellipsoid and 3 iterations moved
-      only 1.42 m in the reference physics against 1.81 m in its own; 2
-      falls far below (0.736). CG at 4 iterations ranks below the bar
-      (0.842 / 0.864 on seeds 0 / 1); at 8 it passes (0.908 / 0.920) and is
-      7 % faster than Newton at 4.
-    linesearch_iterations: most line-search iterations per solver iteration;
-      4 is 17 % faster than 8 at nearly the same rho; 2 falls below (0.895).
+    solver_iterations: most constraint-solver iterations per step; fewer is
+      faster and less faithful (docs/physics.md has what each count gave).
+    linesearch_iterations: most line-search iterations per solver
+      iteration; the default 4 is the fewest that passes the ranking check.
   """
 
   n_segments: int = 8
@@ -183,7 +183,7 @@ class BodySpec:
 
 @dataclasses.dataclass(frozen=True)
 class ControllerSpec:
-  """The network every segment shares (SPEC.md §2).
+  """The network every segment shares (docs/spec.md §2).
 
   Attributes:
     n_hidden: *paper* hidden tanh units (20); 18 inputs and 2 outputs are fixed
@@ -203,7 +203,7 @@ class ControllerSpec:
 
 @dataclasses.dataclass(frozen=True)
 class TaskSpec:
-  """The trial and its fitness (SPEC.md §3).
+  """The trial and its fitness (docs/spec.md §3).
 
   Attributes:
     n_steps: *paper* control steps in one trial (500 of 1/60 s).
@@ -235,7 +235,7 @@ def _check_probabilities(spec: Any, *fields: str) -> None:
 
 @dataclasses.dataclass(frozen=True)
 class GASpec:
-  """The real-coded genetic algorithm (SPEC.md §4).
+  """The real-coded genetic algorithm (docs/spec.md §4).
 
   Each generation the next population is, in this order: the n_elites best
   unchanged; population_size - n_elites - n_random children of parents drawn
@@ -260,7 +260,7 @@ class GASpec:
       choice, the paper gives none: 0.1, a twentieth of the initial range
       [-1, 1], nudges a weight rather than replacing it.
     init_range: initial and new random genes are uniform in
-      [-init_range, init_range] (SPEC.md: 1).
+      [-init_range, init_range] (1).
   """
 
   population_size: int = 20
@@ -298,8 +298,48 @@ class GASpec:
     return self.population_size - self.n_elites - self.n_random
 
 
-_SECTIONS = {'body': BodySpec, 'controller': ControllerSpec, 'task': TaskSpec,
-             'ga': GASpec}
+SECTIONS = {'body': BodySpec, 'controller': ControllerSpec, 'task': TaskSpec,
+            'ga': GASpec}
+# What a resumed run may change: it may be extended, nothing else.
+RESUMABLE = frozenset({'ga.n_generations'})
+
+
+def _parse_bool(text: str) -> bool:
+  lowered = text.strip().lower()
+  if lowered not in ('true', 'false'):
+    raise ValueError(f'expected true or false, got {text!r}')
+  return lowered == 'true'
+
+
+def _parse_int(text: str) -> int:
+  try:
+    return int(text)
+  except ValueError:
+    raise ValueError(f'expected an integer, got {text!r}') from None
+
+
+def _parse_float(text: str) -> float:
+  try:
+    if '/' in text:  # a fraction such as 1/60
+      return float(fractions.Fraction(text.strip()))
+    return float(text)
+  except (ValueError, ZeroDivisionError):
+    raise ValueError(f'expected a number, got {text!r}') from None
+
+
+_PARSERS = {bool: _parse_bool, int: _parse_int, float: _parse_float, str: str}
+
+
+def _field_types(cls: type) -> dict[str, type]:
+  return typing.get_type_hints(cls)
+
+
+def _from_json(value: Any, kind: type) -> Any:
+  """A JSON value for a field of ``kind``: a float field takes an integer as
+  a float; everything else is left to the spec's own check."""
+  if kind is float and _is_int(value):
+    return float(value)
+  return value
 
 
 @dataclasses.dataclass(frozen=True)
@@ -309,6 +349,9 @@ class RunConfig:
   Attributes:
     body, controller, task, ga: the specs above.
     seed: the run's PRNG seed (an integer >= 0).
+
+  A field is named by its path: ``seed``, or ``section.field`` such as
+  ``body.n_segments`` (``field_paths`` lists them all).
   """
 
   body: BodySpec = dataclasses.field(default_factory=BodySpec)
@@ -318,48 +361,138 @@ class RunConfig:
   seed: int = 0
 
   def __post_init__(self):
-    for name, cls in _SECTIONS.items():
+    for name, cls in SECTIONS.items():
       _require(self, name, isinstance(getattr(self, name), cls),
                f'a {cls.__name__}')
     _require(self, 'seed', _is_int(self.seed) and self.seed >= 0,
              'an integer >= 0')
 
+  @staticmethod
+  def field_paths() -> list[str]:
+    """Every field's path, section by section, then 'seed'."""
+    return [f'{name}.{field.name}' for name, cls in SECTIONS.items()
+            for field in dataclasses.fields(cls)] + ['seed']
+
+  def get(self, path: str) -> Any:
+    """The value of the field at ``path`` (ValueError if there is none)."""
+    section, field = _split_path(path)
+    return getattr(getattr(self, section) if section else self, field)
+
+  def replace(self, path: str, value: Any) -> RunConfig:
+    """A copy with the field at ``path`` set to ``value``; ValueError from
+    the spec's own check if the value is not valid there."""
+    section, field = _split_path(path)
+    if section is None:
+      return dataclasses.replace(self, seed=value)
+    return dataclasses.replace(self, **{section: dataclasses.replace(
+        getattr(self, section), **{field: value})})
+
+  def with_assignment(self, assignment: str) -> RunConfig:
+    """A copy with one field set from text, ``section.field=value`` (or
+    ``seed=value``), the value parsed by the field's type: integers, numbers
+    (a fraction such as 1/60 too), true/false, or text.
+
+    Raises:
+      ValueError: naming the assignment, for a bad key or value.
+    """
+    path, sign, text = assignment.partition('=')
+    path = path.strip()
+    try:
+      if not sign:
+        raise ValueError('expected section.field=value')
+      section, field = _split_path(path)
+      kind = _field_types(SECTIONS[section] if section else RunConfig)[field]
+      return self.replace(path, _PARSERS[kind](text.strip()))
+    except ValueError as error:
+      raise ValueError(f'{assignment}: {error}') from None
+
   def to_dict(self) -> dict[str, Any]:
     """A JSON-ready dict; ``from_dict`` inverts it exactly."""
     return dataclasses.asdict(self)
 
-  def differences(self, other: RunConfig) -> list[str]:
-    """'section.field: mine vs theirs' for every setting that differs."""
-    mine, theirs = self.to_dict(), other.to_dict()
-    out = []
-    for name in (*_SECTIONS, 'seed'):
-      if name == 'seed':
-        pairs = [('seed', mine['seed'], theirs['seed'])]
-      else:
-        pairs = [(f'{name}.{field}', value, theirs[name][field])
-                 for field, value in mine[name].items()]
-      out += [f'{path} {a!r} vs {b!r}' for path, a, b in pairs if a != b]
-    return out
+  def differing_paths(self, other: RunConfig) -> list[str]:
+    """The paths of the fields whose values differ, in field_paths order."""
+    return [path for path in self.field_paths()
+            if self.get(path) != other.get(path)]
+
+  def differences(self, other: RunConfig,
+                  paths: list[str] | None = None) -> list[str]:
+    """'path mine vs theirs' for every field that differs (or for
+    ``paths``, from differing_paths)."""
+    if paths is None:
+      paths = self.differing_paths(other)
+    return [f'{path} {self.get(path)!r} vs {other.get(path)!r}'
+            for path in paths]
+
+  def same_run_differences(self, other: RunConfig) -> list[str]:
+    """``differences`` in every field but those a resume may change
+    (RESUMABLE): empty exactly when ``other`` continues this run."""
+    return self.differences(other, [
+        path for path in self.differing_paths(other)
+        if path not in RESUMABLE])
 
   @classmethod
-  def from_dict(cls, data: dict[str, Any]) -> RunConfig:
-    """The config written by ``to_dict``; ValueError names any unknown or
-    missing section or field (a default that changed between versions must
-    not change a stored run silently)."""
-    expected = set(_SECTIONS) | {'seed'}
-    if set(data) != expected:
-      raise ValueError(
-          f'run config sections must be {sorted(expected)}: unknown '
-          f'{sorted(set(data) - expected)}, missing '
-          f'{sorted(expected - set(data))}')
-    sections = {}
-    for name, spec_cls in _SECTIONS.items():
-      fields = data[name]
-      expected = {field.name for field in dataclasses.fields(spec_cls)}
-      if not isinstance(fields, dict) or set(fields) != expected:
-        given = set(fields) if isinstance(fields, dict) else set()
-        raise ValueError(
-            f'run config section {name!r}: unknown fields '
-            f'{sorted(given - expected)}, missing {sorted(expected - given)}')
-      sections[name] = spec_cls(**fields)
-    return cls(seed=data['seed'], **sections)
+  def from_dict(cls, data: Any, base: RunConfig | None = None) -> RunConfig:
+    """The config a JSON dict describes.
+
+    Without ``base`` the dict must be whole, as ``to_dict`` writes it (a
+    stored run must not take a default that changed between versions); with
+    ``base`` it may be partial, and what it leaves out is base's.
+
+    Raises:
+      ValueError: naming any unknown section or field, any missing one
+        (without base), or a value the spec refuses.
+    """
+    if not isinstance(data, dict):
+      raise ValueError(f'a run config must be a JSON object, got {data!r}')
+    names = set(SECTIONS) | {'seed'}
+    _check_names('run config', 'section', set(data), names, base is None)
+    config = base or cls()
+    for name, spec_cls in SECTIONS.items():
+      if name in data:
+        config = dataclasses.replace(config, **{name: _section_from_dict(
+            name, spec_cls, data[name], getattr(config, name), base is None)})
+    if 'seed' in data:
+      config = dataclasses.replace(config, seed=data['seed'])
+    return config
+
+
+def _check_names(where: str, kind: str, given: set[str], expected: set[str],
+                 whole: bool) -> None:
+  """ValueError naming the unknown names in ``given`` and, if it must be
+  ``whole``, the missing ones."""
+  problems = []
+  if given - expected:
+    problems.append(f'unknown {kind} {", ".join(sorted(given - expected))}')
+  if whole and expected - given:
+    problems.append(f'missing {kind} {", ".join(sorted(expected - given))}')
+  if problems:
+    raise ValueError(f'{where}: {"; ".join(problems)} (expected '
+                     f'{", ".join(sorted(expected))})')
+
+
+def _split_path(path: str) -> tuple[str | None, str]:
+  """'section.field' -> (section, field); 'seed' -> (None, 'seed')."""
+  if path == 'seed':
+    return None, 'seed'
+  section, _, field = path.partition('.')
+  if section not in SECTIONS:
+    raise ValueError(f'unknown setting {path!r}: a path is seed or '
+                     f'section.field with a section of {sorted(SECTIONS)}')
+  fields = [f.name for f in dataclasses.fields(SECTIONS[section])]
+  if field not in fields:
+    raise ValueError(f'unknown setting {path!r}: {section} has {fields}')
+  return section, field
+
+
+def _section_from_dict(name: str, spec_cls: type, fields: Any, base: Any,
+                       whole: bool) -> Any:
+  if not isinstance(fields, dict):
+    raise ValueError(f'run config section {name!r} must be a JSON object, '
+                     f'got {fields!r}')
+  types = _field_types(spec_cls)
+  _check_names(f'run config section {name!r}', 'field', set(fields),
+               set(types), whole)
+  return dataclasses.replace(base, **{
+      field: _from_json(value, types[field])
+      for field, value in fields.items()})

@@ -3,10 +3,14 @@
     python -m centipede.evaluate runs/paper                  # the run's body
     python -m centipede.evaluate runs/paper --segments 50    # the transfer
     python -m centipede.evaluate runs/paper --genome other.npy --video gif
+    python -m centipede.evaluate runs/paper --set body.friction=0.5
 
-Replays the run's best genome (or ``--genome``) in the run's trial, on the
-run's body or on one of ``--segments`` segments, and writes to ``--out``
-(default RUN_DIR/eval, or RUN_DIR/eval-N<N> for another body):
+Replays the run's best genome (or ``--genome``) in the run's trial, or in
+another: ``--segments`` and ``--steps``, a ``--config`` file and ``--set``
+may change the body and the task (not the controller, GA or seed), and
+writes to ``--out`` (default RUN_DIR/eval; RUN_DIR/eval-N50 for 50
+segments, eval-T1000 for 1000 steps, with -custom added for any other
+change):
 
     evaluation.json   fitness, distance moved toward the light, speeds, body
                       height, leg rotation and the gait metrics (gait.py)
@@ -29,9 +33,9 @@ import pathlib
 import sys
 from typing import Any
 
-import mujoco
 import numpy as np
 
+from centipede import analysis
 from centipede import cli
 from centipede import fitness as fitness_lib
 from centipede import gait
@@ -44,8 +48,13 @@ from centipede.controller import genome_size
 VIDEO_FPS = 30.0
 
 
+# What evaluate's config flags may change: the trial, not what made the genome.
+TRIAL_SECTIONS = ('body', 'task')
+
+
 def add_replay_flags(parser: argparse.ArgumentParser) -> None:
-  """RUN_DIR, --genome, --segments and --steps (shared with centipede.view)."""
+  """RUN_DIR, --genome, --segments, --steps, --config and --set (shared with
+  centipede.view)."""
   add = parser.add_argument
   add('run_dir', type=pathlib.Path, metavar='RUN_DIR',
       help='a run directory of python -m centipede.train')
@@ -55,6 +64,7 @@ def add_replay_flags(parser: argparse.ArgumentParser) -> None:
       help="replay on a body of N segments (default: the run's)")
   add('--steps', type=cli.at_least(1), metavar='T',
       help="control steps of the trial (default: the run's)")
+  cli.add_config_flags(parser)
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -65,7 +75,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
   add_replay_flags(parser)
   parser.add_argument('--out', type=pathlib.Path, metavar='DIR',
                       help='where to write (default RUN_DIR/eval, or '
-                           'RUN_DIR/eval-N<N> with --segments)')
+                           'eval-N<N>, eval-T<T>, eval-custom for another '
+                           'trial)')
   parser.add_argument('--video', choices=('mp4', 'gif', 'none'),
                       default='mp4', help='video format (default mp4)')
   return parser.parse_args(argv)
@@ -74,13 +85,33 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 @dataclasses.dataclass(frozen=True)
 class Replay:
   """What to replay: the run's config adjusted to the flags, and the genome
-  f32[G] read from genome_path; ``same_trial`` is whether body and trial are
-  the run's own."""
+  f32[G] read from genome_path; ``run_config`` is the run's own."""
 
   config: RunConfig
   genome: np.ndarray
   genome_path: pathlib.Path
-  same_trial: bool
+  run_config: RunConfig
+
+  @property
+  def same_trial(self) -> bool:
+    """Whether body and task are the run's own."""
+    return self.config == self.run_config
+
+
+def replay_config(args: argparse.Namespace, run_config: RunConfig) -> RunConfig:
+  """The run's config with the flags' changes to its body and task;
+  UsageError naming any change elsewhere."""
+  config = cli.apply_config_flags(args, run_config, {
+      'segments': ('body.n_segments', args.segments),
+      'steps': ('task.n_steps', args.steps)})
+  elsewhere = run_config.differences(config, [
+      path for path in run_config.differing_paths(config)
+      if path.partition('.')[0] not in TRIAL_SECTIONS])
+  if elsewhere:
+    raise cli.UsageError(
+        f'only the trial ({", ".join(s + ".*" for s in TRIAL_SECTIONS)}) '
+        f'can change in a replay: {"; ".join(elsewhere)}')
+  return config
 
 
 def load_replay(args: argparse.Namespace) -> Replay:
@@ -88,120 +119,43 @@ def load_replay(args: argparse.Namespace) -> Replay:
   missing or wrong."""
   run_dir = args.run_dir
   try:
-    config = rundir.read_config(run_dir)
-  except FileNotFoundError:
-    raise cli.UsageError(f'{run_dir}: no {rundir.CONFIG} there (not a run '
-                         'directory)') from None
-  except (ValueError, OSError) as error:
-    raise cli.UsageError(f'{run_dir}: bad {rundir.CONFIG}: {error}') from None
-  body, task = config.body, config.task
-  if args.segments is not None:
-    body = dataclasses.replace(body, n_segments=args.segments)
-  if args.steps is not None:
-    task = dataclasses.replace(task, n_steps=args.steps)
+    run_config = rundir.read_config(run_dir)
+  except rundir.RunDirError as error:
+    raise cli.UsageError(f'{run_dir}: {error}') from None
+  config = replay_config(args, run_config)
   genome_path = args.genome or run_dir / rundir.BEST_GENOME
   try:
     genome = np.load(genome_path, allow_pickle=False)
   except (OSError, ValueError) as error:
     raise cli.UsageError(
         f'{genome_path}: cannot read a genome: {error}') from None
-  n_genes = genome_size(config.controller)
+  n_genes = genome_size(run_config.controller)
   if genome.shape != (n_genes,) or not np.issubdtype(genome.dtype,
                                                      np.floating):
     raise cli.UsageError(f'{genome_path}: a genome must be float[{n_genes}], '
                          f'got {genome.dtype}{list(genome.shape)}')
   if not np.all(np.isfinite(genome)):
     raise cli.UsageError(f'{genome_path}: the genome has non-finite genes')
-  return Replay(dataclasses.replace(config, body=body, task=task),
-                genome.astype(np.float32), genome_path,
-                same_trial=(body == config.body and task == config.task))
+  return Replay(config, genome.astype(np.float32), genome_path, run_config)
 
 
-def torso_heights(config: RunConfig, qpos: np.ndarray) -> np.ndarray:
-  """f[T, N]: each torso centre's height above the floor, m, for the
-  recorded qpos f[T, nq] (C MuJoCo kinematics)."""
-  model = compile_body(config.body).model
-  data = mujoco.MjData(model)
-  torsos = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f'seg{i}')
-            for i in range(config.body.n_segments)]
-  heights = np.empty((qpos.shape[0], len(torsos)))
-  for t, row in enumerate(qpos):
-    data.qpos[:] = row
-    mujoco.mj_kinematics(model, data)
-    heights[t] = data.xpos[torsos, 2]
-  return heights
-
-
-def measure(config: RunConfig, fitness: float,
-            trajectory: rollout.Trajectory) -> dict[str, Any]:
-  """The figures of one replayed trial (numpy Trajectory, leading axis T)."""
-  dt = config.body.control_dt
-  duration = config.task.n_steps * dt
-  moved = config.task.light_distance - float(trajectory.light_distance[-1])
-  path = np.linalg.norm(np.diff(trajectory.head_position, axis=0), axis=1)
-  heights = torso_heights(config, trajectory.qpos).mean(axis=1)
-  turns = (trajectory.leg_angles[-1] - trajectory.leg_angles[0]) / (2 * np.pi)
-  speeds = np.abs(np.diff(trajectory.leg_angles, axis=0)) / dt
-  return {
-      'n_segments': config.body.n_segments,
-      'n_steps': config.task.n_steps,
-      'duration_s': duration,
-      'fitness': fitness,
-      'unstable': bool(trajectory.unstable[-1]),
-      'start_distance_m': config.task.light_distance,
-      'final_distance_m': float(trajectory.light_distance[-1]),
-      'moved_toward_light_m': moved,
-      'mean_speed_toward_light_m_s': moved / duration,
-      'mean_head_speed_m_s': float(path.sum() / duration),
-      'body_height_m': {'mean': float(heights.mean()),
-                        'std': float(heights.std())},
-      'leg_turns': {'mean': float(turns.mean()),
-                    'min': float(turns.min()), 'max': float(turns.max())},
-      'leg_angular_speed_rad_s': float(speeds.mean()),
-      'gait': gait.gait_metrics(trajectory.leg_contact,
-                                trajectory.torso_contact, dt),
-  }
-
-
-def describe(figures: dict[str, Any]) -> str:
-  """A few lines for people, from ``measure``'s figures."""
-  g = figures['gait']
-  side = lambda name: (  # noqa: E731
-      f"{name} {g[name]['wave']['direction']}"
-      + (f" (lag {g[name]['wave']['mean_lag']:+.2f}, consistency "
-         f"{g[name]['wave']['consistency']:.2f})"
-         if g[name]['wave']['mean_lag'] is not None else ''))
-  pairs = [pair for pair in g['left_right'] if pair is not None]
-  left_right = 'none measurable'
-  if pairs:
-    mean, consistency = gait.circular_mean(
-        np.array([pair['phase'] for pair in pairs]))
-    left_right = f'{mean:.2f} (consistency {consistency:.2f})'
-  duty = np.mean(g['L']['duty_factor'] + g['R']['duty_factor'])
-  periods = [p for p in g['L']['stride_period_s'] + g['R']['stride_period_s']
-             if p is not None]
-  stride = f'{np.mean(periods):.2f} s' if periods else 'none'
-  return '\n'.join([
-      f"{figures['n_segments']} segments, {figures['n_steps']} steps: fitness "
-      f"{figures['fitness']:.2f}; the head moved "
-      f"{figures['moved_toward_light_m']:.3f} m toward the light "
-      f"({figures['mean_speed_toward_light_m_s']:.3f} m/s)"
-      + (' [unstable]' if figures['unstable'] else ''),
-      f'gait: duty factor {duty:.2f}, stride {stride}, wave {side("L")}, '
-      f'{side("R")}; left-right phase {left_right}',
-      f"torso on the floor {100 * g['torso_contact_fraction']:.0f} % of the "
-      f"time; body height {1000 * figures['body_height_m']['mean']:.1f} ± "
-      f"{1000 * figures['body_height_m']['std']:.1f} mm; legs turn "
-      f"{figures['leg_turns']['mean']:.1f} times "
-      f"({figures['leg_angular_speed_rad_s']:.1f} rad/s)",
-  ])
+# Changes that name the default output directory: eval-N50, eval-T1000.
+_NAMED_CHANGES = {'body.n_segments': 'N', 'task.n_steps': 'T'}
 
 
 def _default_out(args: argparse.Namespace, replay: Replay) -> pathlib.Path:
+  """RUN_DIR/eval, with -N<segments> and -T<steps> where those differ from
+  the run's and -custom where anything else does."""
   if args.out is not None:
     return args.out
-  suffix = ('' if args.segments is None
-            else f'-N{replay.config.body.n_segments}')
+  suffix, rest = '', replay.run_config
+  for path, letter in _NAMED_CHANGES.items():
+    value = replay.config.get(path)
+    if value != rest.get(path):
+      suffix += f'-{letter}{value}'
+      rest = rest.replace(path, value)
+  if rest != replay.config:
+    suffix += '-custom'
   return args.run_dir / f'eval{suffix}'
 
 
@@ -226,8 +180,10 @@ def evaluate(args: argparse.Namespace, replay: Replay,
   config = replay.config
   fitness, trajectory = fitness_lib.replay(replay.genome, config.body,
                                            config.task, config.controller)
-  figures = measure(config, fitness, trajectory)
+  figures = analysis.measure(config, fitness, trajectory)
   figures['genome'] = str(replay.genome_path)
+  figures['trial'] = {section: config.to_dict()[section]
+                      for section in TRIAL_SECTIONS}
   summary_path = args.run_dir / rundir.SUMMARY
   if replay.same_trial and args.genome is None and summary_path.exists():
     figures['training_fitness'] = json.loads(
@@ -269,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
     return cli.usage_error('centipede.evaluate', error)
   cli.use_compile_cache()
   figures = evaluate(args, replay, out)
-  print(describe(figures))
+  print(analysis.describe(figures))
   if 'training_fitness' in figures:
     print(f"(the training log scored this genome "
           f"{figures['training_fitness']:.2f}; see the module docstring for "

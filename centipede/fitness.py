@@ -4,15 +4,15 @@
     scores = jax.jit(fitness)(genomes)        # f32[P, 422] -> f32[P]
 
 The fitness of an individual is the sum over the trial's control steps of the
-distance from its head segment's centre of mass to the light (SPEC.md §3);
-lower is better. A trial whose physics diverges scores +inf, never NaN.
+distance from its head segment's centre of mass to the light (docs/spec.md
+§3); lower is better. A trial whose physics diverges scores +inf, never NaN.
 ``fitness`` closes over constant model arrays only, so it may be called inside
 another ``jit``, ``vmap`` or ``lax.scan``.
 """
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import jax
 import jax.numpy as jnp
@@ -22,6 +22,8 @@ from centipede import controller
 from centipede import rollout
 from centipede.config import BodySpec, ControllerSpec, TaskSpec
 
+# fitness(genomes f32[P, G]) -> f32[P], lower is better: what make_fitness
+# builds and what the GA (and any other optimiser) calls.
 FitnessFn = Callable[[jax.Array], jax.Array]
 TrialFn = Callable[[jax.Array], tuple[jax.Array, rollout.Trajectory]]
 

@@ -1,4 +1,4 @@
-"""The paper's real-coded genetic algorithm in pure JAX (SPEC.md §4).
+"""The paper's real-coded genetic algorithm in pure JAX (docs/spec.md §4).
 
 Operators are small pure functions, key first, on one individual; ``breed``
 vmaps them over the population. The whole generation (breed, evaluate, keep
@@ -10,6 +10,12 @@ into one compiled call:
     for _ in range(300):
       state, metrics = step(ga.generation_key(state), state)
 
+The same generation is also ``ask`` then ``tell``, for a fitness that is not
+JAX (the C-MuJoCo reference, a user's own):
+
+    population = ga.ask(ga.generation_key(state), state, spec)
+    state, metrics = ga.tell(state, population, my_fitness(population))
+
 Fitness is minimised. NaN fitness is stored and ranked as +inf (worst).
 Static settings (GASpec, the fitness function) are closed over; only the
 state is traced.
@@ -18,14 +24,15 @@ state is traced.
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable, NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import jax
 import jax.numpy as jnp
 
 from centipede.config import GASpec
 
-FitnessFn = Callable[[jax.Array], jax.Array]
+if TYPE_CHECKING:
+  from centipede.fitness import FitnessFn
 
 
 @jax.tree_util.register_dataclass
@@ -101,7 +108,8 @@ def roulette(key: jax.Array, pool_fitness: jax.Array) -> jax.Array:
   usable = jnp.isfinite(pool_fitness) & (pool_fitness > 0)
   weights = jnp.where(usable, 1.0 / jnp.where(usable, pool_fitness, 1.0), 0.0)
   weights = jnp.where(weights.sum() > 0, weights, 1.0)
-  return jax.random.choice(key, pool_fitness.shape[0], p=weights / weights.sum())
+  return jax.random.choice(key, pool_fitness.shape[0],
+                           p=weights / weights.sum())
 
 
 def two_point_crossover(key: jax.Array, first: jax.Array,
@@ -196,12 +204,52 @@ def generation_key(state: GAState) -> jax.Array:
   return jax.random.fold_in(state.key, state.generation)
 
 
-def make_step(fitness_fn: FitnessFn, spec: GASpec = GASpec()):
-  """Builds ``step(key, state) -> (state, Metrics)``, one generation.
+def ask(key: jax.Array, state: GAState,
+        spec: GASpec = GASpec()) -> jax.Array:
+  """f32[P, G]: the population to evaluate next. Before the first
+  evaluation (generation 0) the state's initial population, later the next
+  generation bred from the evaluated one with ``key``."""
+  bred = breed(key, state.population, state.fitness, spec)
+  return jnp.where(state.generation == 0, state.population, bred)
 
-  The first call (generation 0) evaluates the initial population; every
-  later call breeds the next population from the evaluated one with ``key``,
-  then evaluates it. Jit the result; it traces once per run.
+
+def tell(state: GAState, population: jax.Array,
+         fitness: jax.Array) -> tuple[GAState, Metrics]:
+  """The state after evaluating ``population`` (from ``ask``) to ``fitness``
+  f32[P] (lower is better; NaN is stored as +inf), and that generation's
+  Metrics. Pure JAX: jit it, or call it on host arrays."""
+  fitness = jnp.asarray(fitness, jnp.float32)
+  fitness = jnp.where(jnp.isnan(fitness), jnp.inf, fitness)
+  best = jnp.argmin(fitness)
+  improved = fitness[best] < state.best_fitness
+  best_fitness = jnp.where(improved, fitness[best], state.best_fitness)
+  finite = jnp.isfinite(fitness)
+  n_finite = finite.sum()
+  metrics = Metrics(
+      generation=state.generation,
+      best=fitness[best],
+      mean=jnp.where(n_finite > 0,
+                     jnp.where(finite, fitness, 0).sum() / n_finite,
+                     jnp.inf),
+      worst=jnp.where(n_finite > 0,
+                      jnp.where(finite, fitness, -jnp.inf).max(), jnp.inf),
+      n_unstable=fitness.shape[0] - n_finite,
+      best_so_far=best_fitness,
+  )
+  new_state = state.replace(
+      population=population,
+      fitness=fitness,
+      best_genome=jnp.where(improved, population[best], state.best_genome),
+      best_fitness=best_fitness,
+      generation=state.generation + 1,
+  )
+  return new_state, metrics
+
+
+def make_step(fitness_fn: FitnessFn, spec: GASpec = GASpec()):
+  """Builds ``step(key, state) -> (state, Metrics)``, one generation:
+  ``ask``, evaluate with fitness_fn, ``tell``. Jit the result; it traces
+  once per run.
 
   Args:
     fitness_fn: f32[P, G] -> f32[P], lower is better (NaN counts as +inf).
@@ -209,33 +257,7 @@ def make_step(fitness_fn: FitnessFn, spec: GASpec = GASpec()):
   """
 
   def step(key: jax.Array, state: GAState) -> tuple[GAState, Metrics]:
-    bred = breed(key, state.population, state.fitness, spec)
-    population = jnp.where(state.generation == 0, state.population, bred)
-    fitness = jnp.asarray(fitness_fn(population), jnp.float32)
-    fitness = jnp.where(jnp.isnan(fitness), jnp.inf, fitness)
-    best = jnp.argmin(fitness)
-    improved = fitness[best] < state.best_fitness
-    best_fitness = jnp.where(improved, fitness[best], state.best_fitness)
-    finite = jnp.isfinite(fitness)
-    n_finite = finite.sum()
-    metrics = Metrics(
-        generation=state.generation,
-        best=fitness[best],
-        mean=jnp.where(n_finite > 0,
-                       jnp.where(finite, fitness, 0).sum() / n_finite,
-                       jnp.inf),
-        worst=jnp.where(n_finite > 0,
-                        jnp.where(finite, fitness, -jnp.inf).max(), jnp.inf),
-        n_unstable=fitness.shape[0] - n_finite,
-        best_so_far=best_fitness,
-    )
-    new_state = state.replace(
-        population=population,
-        fitness=fitness,
-        best_genome=jnp.where(improved, population[best], state.best_genome),
-        best_fitness=best_fitness,
-        generation=state.generation + 1,
-    )
-    return new_state, metrics
+    population = ask(key, state, spec)
+    return tell(state, population, fitness_fn(population))
 
   return step

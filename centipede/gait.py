@@ -19,6 +19,7 @@ without a consistent lag.
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Any
 
@@ -41,7 +42,7 @@ def bouts(contact: np.ndarray) -> list[tuple[int, int, bool]]:
   changes = np.flatnonzero(contact[1:] != contact[:-1]) + 1
   edges = np.concatenate([[0], changes, [contact.size]]).tolist()
   return [(begin, end, bool(contact[begin]))
-          for begin, end in zip(edges[:-1], edges[1:]) if end > begin]
+          for begin, end in itertools.pairwise(edges) if end > begin]
 
 
 def fill_gaps(contact: np.ndarray, max_gap: int = MAX_GAP_STEPS) -> np.ndarray:

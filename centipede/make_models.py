@@ -1,16 +1,19 @@
-"""Writes the committed MJCF files: ``python -m centipede.make_models``.
+"""Writes the committed MJCF files: ``python -m centipede.make_models [DIR]``.
 
-``models/centipede_8.xml`` (the paper's training body) and
-``models/centipede_50.xml`` (its transfer body) are ``centipede_mjcf`` of the
-default spec; tests/test_body.py fails if they drift from the generator.
+``centipede_8.xml`` (the paper's training body) and ``centipede_50.xml`` (its
+transfer body) are ``centipede_mjcf`` of the default spec. Without DIR they
+go to ``models/`` of the repository, which must then be the current
+directory; from any other place (an installed package) give DIR.
+tests/test_body.py fails if the committed files drift from the generator.
 """
 
 from __future__ import annotations
 
-import argparse
 import pathlib
-from typing import Sequence
+import sys
+from collections.abc import Sequence
 
+from centipede import cli
 from centipede.body import centipede_mjcf
 from centipede.config import BodySpec
 
@@ -18,12 +21,12 @@ MODEL_FILES = (
     ('centipede_8.xml', BodySpec(n_segments=8)),
     ('centipede_50.xml', BodySpec(n_segments=50)),
 )
-# The repository's models/ folder (this package is installed editable).
-MODELS_DIR = pathlib.Path(__file__).resolve().parent.parent / 'models'
+PROG = 'centipede.make_models'
 
 
-def write_models(out_dir: pathlib.Path = MODELS_DIR) -> list[pathlib.Path]:
-  """Writes every entry of MODEL_FILES into ``out_dir``; returns the paths."""
+def write_models(out_dir: pathlib.Path) -> list[pathlib.Path]:
+  """Writes every entry of MODEL_FILES into ``out_dir`` (made if needed);
+  returns the paths."""
   out_dir.mkdir(parents=True, exist_ok=True)
   paths = []
   for name, spec in MODEL_FILES:
@@ -33,16 +36,42 @@ def write_models(out_dir: pathlib.Path = MODELS_DIR) -> list[pathlib.Path]:
   return paths
 
 
-def main(argv: Sequence[str] | None = None) -> None:
-  parser = argparse.ArgumentParser(
+def repository_models(cwd: pathlib.Path) -> pathlib.Path | None:
+  """cwd/models if cwd is this project's repository (its pyproject.toml
+  names the centipede project), else None."""
+  pyproject = cwd / 'pyproject.toml'
+  if not pyproject.is_file():
+    return None
+  if 'name = "centipede"' not in pyproject.read_text():
+    return None
+  return cwd / 'models'
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+  parser = cli.Parser(
       prog='python -m centipede.make_models',
-      description='Regenerate the committed MJCF models from the defaults.')
-  parser.add_argument('--out', type=pathlib.Path, default=MODELS_DIR,
-                      help='directory to write into (default: %(default)s)')
-  args = parser.parse_args(argv)
-  for path in write_models(args.out):
+      description='Write the MJCF models of the default body (8 and 50 '
+                  'segments).')
+  parser.add_argument(
+      'out_dir', nargs='?', type=pathlib.Path, metavar='DIR',
+      help="directory to write into (default: the repository's models/, "
+           'when run from the repository)')
+  try:
+    args = parser.parse_args(argv)
+    out_dir = args.out_dir or repository_models(pathlib.Path.cwd())
+    if out_dir is None:
+      raise cli.UsageError('not run from the centipede repository: give the '
+                           'directory to write into')
+    paths = write_models(out_dir)
+  except cli.UsageError as error:
+    return cli.usage_error(PROG, error)
+  except OSError as error:
+    return cli.usage_error(PROG, f'{out_dir}: cannot write there: '
+                           f'{error.strerror or error}')
+  for path in paths:
     print(f'wrote {path}')
+  return 0
 
 
 if __name__ == '__main__':
-  main()
+  sys.exit(main())

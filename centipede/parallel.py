@@ -5,18 +5,21 @@ sharding its batch axis: ``shard_population`` wraps any ``f32[P, G] ->
 f32[P]`` function so that, inside ``jit``, XLA runs each device's share of
 the population on that device. On a CPU, XLA can present each core as a
 device (``request_cpu_devices``), which is how a multi-core machine gets all
-its cores used; on a GPU machine the same code uses the GPUs.
+its cores used; on a GPU machine the same code uses the GPUs. Within a
+device, ``batch_size`` says how many trials to vmap at once.
 """
 
 from __future__ import annotations
 
 import os
-from typing import Callable
+from collections.abc import Callable
 
 import jax
 import jax.numpy as jnp
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 import numpy as np
+
+from centipede.config import BodySpec
 
 AXIS = 'population'
 _CPU_DEVICES_FLAG = '--xla_force_host_platform_device_count'
@@ -74,3 +77,38 @@ def shard_population(fitness_fn: Callable[[jax.Array], jax.Array],
 
   return sharded
 
+
+# On a CPU each device runs its share of the population in chunks, one after
+# another, for two reasons: XLA's CPU runtime deadlocks (every thread
+# waiting, no error) when one vmapped trial batch's constraint Jacobians
+# pass about half a MiB, and a batch of about 10 trials is the fastest per
+# trial there (docs/performance.md has the measurements). Other backends
+# vmap the whole batch.
+CPU_BATCH_LIMIT_BYTES = 384 * 1024
+CPU_BATCH_TRIALS = 10
+
+
+def constraint_jacobian_bytes(spec: BodySpec) -> int:
+  """Bytes of one trial's float32 constraint Jacobian in MJX: 4 pyramidal
+  rows per potential floor contact (per segment 2 feet and 1 ellipsoid or 2
+  capsule ends with the collision proxies; 8 with the full shapes) times the
+  6 + 2N degrees of freedom."""
+  if not spec.collision_proxies:
+    per_segment = 8
+  else:
+    per_segment = 2 + (2 if spec.torso_proxy == 'capsule' else 1)
+  contacts = per_segment * spec.n_segments
+  return 4 * (4 * contacts) * (6 + 2 * spec.n_segments)
+
+
+def batch_size(spec: BodySpec, n_trials: int) -> int | None:
+  """How many of n_trials to vmap together: on a CPU at most
+  CPU_BATCH_TRIALS and under CPU_BATCH_LIMIT_BYTES of Jacobian, in chunks of
+  nearly equal size (10 trials under a limit of 8 run as 2 x 5, not 8 + 2);
+  None (all at once) on other backends."""
+  if jax.default_backend() != 'cpu':
+    return None
+  by_bytes = CPU_BATCH_LIMIT_BYTES // constraint_jacobian_bytes(spec)
+  limit = max(1, min(CPU_BATCH_TRIALS, by_bytes))
+  chunks = max(1, -(-n_trials // limit))
+  return -(-n_trials // chunks)

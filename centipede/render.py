@@ -46,12 +46,11 @@ def render_frames(spec: BodySpec, qpos: np.ndarray, light: np.ndarray,
   """u8[F, height, width, 3]: every ``every``-th row of qpos f[T, nq] drawn
   from a camera that follows the torsos' centre, the light at ``light``
   (3,) shown as a sphere."""
-  model = body_lib.compile_body(spec).model
+  compiled = body_lib.compile_body(spec)
+  model = compiled.model
   model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
   model.vis.global_.offheight = max(model.vis.global_.offheight, height)
   data = mujoco.MjData(model)
-  torsos = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f'seg{i}')
-            for i in range(spec.n_segments)]
   camera = mujoco.MjvCamera()
   # From behind and to the right, looking ahead (+x) toward the light.
   camera.azimuth, camera.elevation = 45.0, -25.0
@@ -62,7 +61,7 @@ def render_frames(spec: BodySpec, qpos: np.ndarray, light: np.ndarray,
     for row in qpos[::every]:
       data.qpos[:] = row
       mujoco.mj_kinematics(model, data)
-      centre = data.xpos[torsos].mean(axis=0)
+      centre = data.xpos[compiled.torso_bodies].mean(axis=0)
       camera.lookat[:] = centre + 0.3 * (np.asarray(light) - centre)
       renderer.update_scene(data, camera)
       _add_light_marker(renderer.scene, light)

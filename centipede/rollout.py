@@ -3,7 +3,8 @@
 ``Simulation`` is built once in plain Python (MJCF -> MjModel -> mjx.Model);
 ``run_trial`` is pure: it scans ``control_step`` over the trial, each control
 step computing the controller's torques from the hip states and advancing the
-physics by ``BodySpec.substeps`` MJX steps. ``run_population`` vmaps it.
+physics by ``BodySpec.substeps`` MJX steps. ``run_population`` vmaps it
+(on a CPU in chunks: ``parallel.batch_size``).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import numpy as np
 
 from centipede import body as body_lib
 from centipede import controller
+from centipede import parallel
 from centipede.config import BodySpec, ControllerSpec, TaskSpec
 
 # mujoco.mjx prints "Failed to import warp" when the optional GPU backend is
@@ -134,6 +136,13 @@ def floor_contacts(sim: Simulation,
   return by_geom[sim.compiled.leg_geoms], by_geom[sim.compiled.torso_geoms]
 
 
+def has_diverged(qpos, qvel, max_speed: float):
+  """Whether a state has left the physics: a non-finite position, or a
+  generalised speed of max_speed or more. NumPy or JAX arrays (bool)."""
+  xp = controller.array_namespace(qpos, qvel)
+  return ~(xp.all(xp.isfinite(qpos)) & xp.all(xp.abs(qvel) < max_speed))
+
+
 def _physics_step(sim: Simulation, data: mjx.Data) -> mjx.Data:
   return jax.lax.fori_loop(0, sim.spec.substeps,
                            lambda _, d: mjx.step(sim.model, d), data)
@@ -161,9 +170,7 @@ def control_step(sim: Simulation, ctrl_spec: ControllerSpec, task: TaskSpec,
   ctrl = jnp.zeros(sim.compiled.model.nu).at[sim.compiled.motor].set(
       sim.spec.torque_limit * commands)
   data = _physics_step(sim, data.replace(ctrl=ctrl))
-  diverged = ~(jnp.all(jnp.isfinite(data.qpos))
-               & jnp.all(jnp.abs(data.qvel) < task.max_speed))
-  unstable = unstable | diverged
+  unstable = unstable | has_diverged(data.qpos, data.qvel, task.max_speed)
   # A diverged state is replaced by the start so that later steps stay cheap
   # and finite; the flag makes the trial's fitness +inf regardless.
   data = data.where(unstable, sim.start)
@@ -206,53 +213,15 @@ def run_trial(sim: Simulation, ctrl_spec: ControllerSpec, task: TaskSpec,
   return trajectory
 
 
-# On a CPU the population is run in chunks, one after another, for two
-# reasons. XLA's CPU runtime deadlocks (every thread waiting, no error, no
-# end) when one vmapped trial batch is too large: seen on a 2-core machine
-# from about half a MiB of constraint Jacobian per batch (8 segments x 64
-# individuals with the capsule torso, 16 x 16, 50 x 10; on one device too,
-# 8 x 256), never below 0.4 MiB (8 x 32, 16 x 10, 2 x 128, 50 x 1). And a
-# batch of about 10 trials is the fastest per trial there (one core, the
-# ellipsoid torso with 3 Newton iterations: at 8 segments 70, 64, 73 and 81
-# us per trial and physics step for 5, 10, 12 and 20 trials, 64 us for 32
-# trials in chunks of 8 against 79 in one batch; at 16 segments 198, 191 and
-# 216 us for 3, 6 and 13). Other backends vmap the whole batch.
-CPU_BATCH_LIMIT_BYTES = 384 * 1024
-CPU_BATCH_TRIALS = 10
-
-
-def constraint_jacobian_bytes(spec: BodySpec) -> int:
-  """Bytes of one trial's float32 constraint Jacobian in MJX: 4 pyramidal
-  rows per potential floor contact (per segment 2 feet and 1 ellipsoid or 2
-  capsule ends with the collision proxies; 8 with the full shapes) times the
-  6 + 2N degrees of freedom."""
-  if not spec.collision_proxies:
-    per_segment = 8
-  else:
-    per_segment = 2 + (2 if spec.torso_proxy == 'capsule' else 1)
-  contacts = per_segment * spec.n_segments
-  return 4 * (4 * contacts) * (6 + 2 * spec.n_segments)
-
-
-def batch_size(spec: BodySpec, n_trials: int) -> int | None:
-  """How many of n_trials to vmap together: on a CPU at most
-  CPU_BATCH_TRIALS and under CPU_BATCH_LIMIT_BYTES of Jacobian, in chunks of
-  nearly equal size (10 trials under a limit of 8 run as 2 x 5, not 8 + 2);
-  None (all at once) on other backends."""
-  if jax.default_backend() != 'cpu':
-    return None
-  by_bytes = CPU_BATCH_LIMIT_BYTES // constraint_jacobian_bytes(spec)
-  limit = max(1, min(CPU_BATCH_TRIALS, by_bytes))
-  chunks = max(1, -(-n_trials // limit))
-  return -(-n_trials // chunks)
-
-
 def run_population(sim: Simulation, ctrl_spec: ControllerSpec, task: TaskSpec,
                    genomes: jax.Array) -> Trajectory:
   """``run_trial`` for each row of genomes f32[P, G]; fields gain axis P.
-  Vmapped in chunks of ``batch_size(sim.spec, P)`` trials."""
-  trial = lambda g: run_trial(sim, ctrl_spec, task, g)
-  size = batch_size(sim.spec, genomes.shape[0])
+  Vmapped in chunks of ``parallel.batch_size(sim.spec, P)`` trials."""
+
+  def trial(genome):
+    return run_trial(sim, ctrl_spec, task, genome)
+
+  size = parallel.batch_size(sim.spec, genomes.shape[0])
   if size is None or genomes.shape[0] <= size:
     return jax.vmap(trial)(genomes)
   return jax.lax.map(trial, genomes, batch_size=size)

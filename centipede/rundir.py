@@ -12,6 +12,10 @@ A run directory holds:
 
 Every file is written to a temporary name and renamed into place, so a run
 killed at any moment leaves the previous version of each file whole.
+
+``create`` opens a new run directory and ``resume`` an existing one; both
+check everything before they change a file, and raise ``RunDirError`` with
+a one-line message when the directory cannot serve.
 """
 
 from __future__ import annotations
@@ -21,7 +25,9 @@ import io
 import json
 import os
 import pathlib
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
+from typing import NamedTuple
 import zipfile
 
 import jax
@@ -60,12 +66,31 @@ def _number(value: Any) -> str:
   return f'{float(value):.9g}'
 
 
+class RunDirError(ValueError):
+  """A run directory that cannot serve; the message is one line."""
+
+
+class RunExists(RunDirError):
+  """A new run was asked for in a directory that already holds one."""
+
+
+class CheckpointError(RunDirError):
+  """A checkpoint that cannot be read, or that belongs to another run."""
+
+
 def write_config(run_dir: pathlib.Path, config: RunConfig) -> None:
   write_json(run_dir, CONFIG, config.to_dict())
 
 
 def read_config(run_dir: pathlib.Path) -> RunConfig:
-  return RunConfig.from_dict(json.loads((run_dir / CONFIG).read_text()))
+  """The run's stored config; RunDirError if there is none or it is bad."""
+  path = run_dir / CONFIG
+  if not path.is_file():
+    raise RunDirError(f'no {CONFIG} there (not a run directory)')
+  try:
+    return RunConfig.from_dict(json.loads(path.read_text()))
+  except (ValueError, OSError) as error:
+    raise RunDirError(f'bad {CONFIG}: {error}') from None
 
 
 def write_json(run_dir: pathlib.Path, name: str, data: dict[str, Any]) -> None:
@@ -75,10 +100,6 @@ def write_json(run_dir: pathlib.Path, name: str, data: dict[str, Any]) -> None:
 _STATE_ARRAYS = ('population', 'fitness', 'best_genome', 'best_fitness',
                  'generation')
 _CHECKPOINT_ARRAYS = (*_STATE_ARRAYS, 'key_data', 'key_impl', 'config')
-
-
-class CheckpointError(ValueError):
-  """A checkpoint that cannot be read, or that belongs to another run."""
 
 
 def save_checkpoint(run_dir: pathlib.Path, state: GAState,
@@ -115,8 +136,7 @@ def read_checkpoint(run_dir: pathlib.Path,
     made_with = RunConfig.from_dict(json.loads(str(arrays['config'])))
   except (ValueError, TypeError) as error:
     raise CheckpointError(f'{CHECKPOINT} holds a bad config: {error}') from None
-  changed = [difference for difference in made_with.differences(config)
-             if not difference.startswith('ga.n_generations ')]
+  changed = made_with.same_run_differences(config)
   if changed:
     raise CheckpointError(
         f'{CHECKPOINT} was made for another run than {CONFIG} describes '
@@ -195,3 +215,76 @@ def write_log(run_dir: pathlib.Path, rows: list[dict[str, str]]) -> None:
   writer.writeheader()
   writer.writerows(rows)
   _write_text(run_dir / LOG, text.getvalue())
+
+
+# ------------------------------------------------ opening a run directory
+
+
+class Start(NamedTuple):
+  """Where a run starts: its directory, the checkpoint's arrays to continue
+  from (None: a new run from the seed) and the log rows kept."""
+  run_dir: pathlib.Path
+  checkpoint: dict[str, np.ndarray] | None
+  log_rows: list[dict[str, str]]
+
+
+def create(run_dir: pathlib.Path, config: RunConfig) -> Start:
+  """A new run in ``run_dir`` (made if needed): writes config.json there.
+
+  Raises:
+    RunExists: if the directory already holds any run file; nothing is
+      changed.
+    RunDirError: if the directory cannot be written.
+  """
+  present = [name for name in RUN_FILES if (run_dir / name).exists()]
+  if present:
+    raise RunExists(f'already holds a run ({present[0]})')
+  _write_config_there(run_dir, config)
+  return Start(run_dir, None, [])
+
+
+def resume(run_dir: pathlib.Path, config: RunConfig) -> Start:
+  """The run in ``run_dir`` continued with ``config``, which may differ from
+  the stored one only where a resume may (``RunConfig.same_run_differences``:
+  more generations). Checks the config, the log and the checkpoint, then
+  rewrites config.json.
+
+  Raises:
+    RunDirError: naming what is wrong (another config, an unreadable or
+      short log, a damaged or foreign checkpoint, fewer generations than
+      already evaluated); nothing is changed.
+  """
+  changed = read_config(run_dir).same_run_differences(config)
+  if changed:
+    raise RunDirError(f'the run was made with another config (the run\'s vs '
+                      f'the one asked for): {"; ".join(changed)}')
+  try:
+    rows = read_log(run_dir)
+  except (OSError, UnicodeDecodeError, csv.Error) as error:
+    raise RunDirError(f'unreadable {LOG}: {error}') from None
+  if not (run_dir / CHECKPOINT).exists():
+    if rows:
+      raise RunDirError(f'{LOG} has {len(rows)} generations but there is no '
+                        f'{CHECKPOINT}')
+    _write_config_there(run_dir, config)  # stopped before generation 0
+    return Start(run_dir, None, [])
+  checkpoint = read_checkpoint(run_dir, config)
+  done = int(checkpoint['generation'])
+  if config.ga.n_generations < done:
+    raise RunDirError(f'the run has already evaluated {done} generations, '
+                      f'more than ga.n_generations {config.ga.n_generations}')
+  logged = [row.get('generation') for row in rows[:done]]
+  if logged != [str(g) for g in range(done)]:
+    raise RunDirError(f'{LOG} does not hold the {done} generations of '
+                      f'{CHECKPOINT}')
+  _write_config_there(run_dir, config)
+  return Start(run_dir, checkpoint, rows[:done])
+
+
+def _write_config_there(run_dir: pathlib.Path, config: RunConfig) -> None:
+  try:
+    run_dir.mkdir(parents=True, exist_ok=True)
+    write_config(run_dir, config)
+  except OSError as error:
+    raise RunDirError(
+        f'cannot write there: {error.strerror or error}') from None

@@ -13,12 +13,12 @@ window is closed. On a machine without a screen, use
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 
 from centipede import cli
 from centipede import evaluate
+from centipede.screen import has_screen
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -27,13 +27,6 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
       description='Play a run\'s best genome in MuJoCo\'s viewer.')
   evaluate.add_replay_flags(parser)
   return parser.parse_args(argv)
-
-
-def has_screen() -> bool:
-  """Whether a window can open: a display on Linux; assumed elsewhere."""
-  if not sys.platform.startswith('linux'):
-    return True
-  return bool(os.environ.get('DISPLAY') or os.environ.get('WAYLAND_DISPLAY'))
 
 
 def play(replay: evaluate.Replay) -> None:

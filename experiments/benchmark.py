@@ -2,12 +2,14 @@
 
 On the same body, the same genomes and the same physics settings, measures:
 
-  (a) the MJX GA generation (``centipede.train.compile_generation``: breed
-      and evaluate the population, one compiled call) with the population
-      sharded over the devices; the compile reported apart (tracing, XLA,
-      and loading it from JAX's persistent cache, as a rerun does);
-  (b) native MuJoCo: ``mujoco.mj_step`` with the same controller in NumPy,
-      one individual after another in a Python loop, one process;
+  (a) the MJX GA generation (``centipede.evolution.compile_generation``:
+      breed and evaluate the population, one compiled call) with the
+      population sharded over the devices; the compile reported apart
+      (tracing, XLA, and loading it from JAX's persistent cache, as a rerun
+      does);
+  (b) native MuJoCo: ``centipede.reference``, ``mujoco.mj_step`` with the
+      same controller in NumPy, one individual after another in a Python
+      loop, one process;
   (c) (b) spread over processes, one per core.
 
 It prints physics steps per second for each (population x control steps x
@@ -33,6 +35,7 @@ import time
 from typing import NamedTuple
 
 from centipede.config import TORSO_PROXIES, BodySpec
+from centipede.reference import CReference
 
 PAPER_GENERATIONS = 300
 
@@ -64,72 +67,21 @@ def parse_args() -> argparse.Namespace:
 # ------------------------------------------------------- native C MuJoCo
 
 
-class NativeTrial:
-  """The trial in C MuJoCo (float64) with the controller in NumPy: what a
-  user without JAX would write. Built once per process."""
-
-  def __init__(self, body, task, ctrl_spec):
-    from centipede import body as body_lib  # pylint: disable=g-import-not-at-top
-    from centipede import rollout  # pylint: disable=g-import-not-at-top
-    import mujoco  # pylint: disable=g-import-not-at-top
-    import numpy as np  # pylint: disable=g-import-not-at-top
-    self.np, self.mujoco = np, mujoco
-    self.body, self.task, self.ctrl_spec = body, task, ctrl_spec
-    self.compiled = body_lib.compile_body(body)
-    self.model = self.compiled.model
-    self.start = rollout.settled_start(self.compiled, task)
-    self.light = rollout.light_position(self.compiled, self.start, task)
-    self.data = mujoco.MjData(self.model)
-
-  def commands(self, params, angles, velocities):
-    """The shared MLP for every segment: (N, 2) commands in [-1, 1]."""
-    np = self.np
-    w1, b1, w2, b2 = params
-    features = np.stack([np.sin(angles), np.cos(angles),
-                         self.ctrl_spec.velocity_scale * velocities],
-                        axis=-1).reshape(angles.shape[0], 6)
-    padded = np.pad(features, ((1, 1), (0, 0)))
-    n = angles.shape[0]
-    inputs = np.concatenate([padded[:n], padded[1:n + 1], padded[2:]], axis=1)
-    return np.tanh(np.tanh(inputs @ w1 + b1) @ w2 + b2)
-
-  def fitness(self, genome) -> float:
-    np, mujoco = self.np, self.mujoco
-    from centipede import controller  # pylint: disable=g-import-not-at-top
-    params = [np.asarray(p, np.float64)
-              for p in controller.unpack(genome, self.ctrl_spec)]
-    model, data, compiled = self.model, self.data, self.compiled
-    mujoco.mj_copyData(data, model, self.start)
-    total = 0.0
-    for _ in range(self.task.n_steps):
-      commands = self.commands(params, data.qpos[compiled.hip_qpos],
-                               data.qvel[compiled.hip_dof])
-      data.ctrl[compiled.motor] = self.body.torque_limit * commands
-      for _ in range(self.body.substeps):
-        mujoco.mj_step(model, data)
-      if not np.all(np.isfinite(data.qpos)):
-        return float('inf')
-      head = compiled.head_position(data.xipos)
-      total += float(np.linalg.norm(head - self.light))
-    return total
-
-
-_WORKER: NativeTrial | None = None
+_WORKER: list[CReference] = []  # each pool process's own, built once
 
 
 def _init_worker(body, task, ctrl_spec):
-  global _WORKER
-  _WORKER = NativeTrial(body, task, ctrl_spec)
+  _WORKER.append(CReference(body, task, ctrl_spec))
 
 
 def _worker_fitness(genome):
-  return _WORKER.fitness(genome)
+  return _WORKER[0].run(genome).fitness
 
 
-def time_native(trial: NativeTrial, genomes) -> tuple[list[float], float]:
+def time_native(trial: CReference, genomes) -> tuple[list[float], float]:
   """(fitness per genome, seconds) for (b), one process."""
   start = time.perf_counter()
-  values = [trial.fitness(genome) for genome in genomes]
+  values = [trial.run(genome).fitness for genome in genomes]
   return values, time.perf_counter() - start
 
 
@@ -169,11 +121,11 @@ def time_mjx_generation(config, mesh, n_timed: int, reload: bool = True):
   on (main puts it in a temporary directory)."""
   import jax  # pylint: disable=g-import-not-at-top
   import numpy as np  # pylint: disable=g-import-not-at-top
-  from centipede import controller, ga, parallel, train  # pylint: disable=g-import-not-at-top
+  from centipede import controller, evolution, ga, parallel  # pylint: disable=g-import-not-at-top
   state = ga.init(jax.random.key(config.seed),
                   controller.genome_size(config.controller), config.ga)
   state = jax.device_put(state, parallel.replicated(mesh))
-  run_generation = train.compile_generation(config, mesh)
+  run_generation = evolution.compile_generation(config, mesh)
   start = time.perf_counter()
   lowered = run_generation.lower(state)
   lowered_at = time.perf_counter()
@@ -233,7 +185,7 @@ def side_by_side(args, mesh) -> None:
   body, task, ctrl = config.body, config.task, config.controller
   compile_s, first_s, generation_s, genomes, mjx_fitness = \
       time_mjx_generation(config, mesh, args.generations)
-  native_values, native_s = time_native(NativeTrial(body, task, ctrl),
+  native_values, native_s = time_native(CReference(body, task, ctrl),
                                         genomes)
   pool_values, pool_s = time_native_processes(body, task, ctrl, genomes,
                                               args.processes)
@@ -284,7 +236,7 @@ def tables(args, mesh) -> None:
       compile_s, _, generation_s, genomes, _ = time_mjx_generation(
           config, row_mesh, 2, reload=False)
       body, task, ctrl = config.body, config.task, config.controller
-      _, native_s = time_native(NativeTrial(body, task, ctrl), genomes)
+      _, native_s = time_native(CReference(body, task, ctrl), genomes)
       _, pool_s = time_native_processes(body, task, ctrl, genomes,
                                         args.processes)
       a, b, c = (_rate(config, s) for s in (generation_s, native_s, pool_s))

@@ -74,7 +74,7 @@ def main() -> None:
   compiled = search.lower(key).compile()
   compile_s = time.perf_counter() - start
   start = time.perf_counter()
-  mean, history = jax.block_until_ready(compiled(key))
+  _, history = jax.block_until_ready(compiled(key))
   run_s = time.perf_counter() - start
 
   print(f'evolution strategy on {args.segments} segments, {args.steps} steps: '

@@ -1,6 +1,6 @@
 """Does the default physics setting rank individuals as a fine reference does?
 
-SPEC.md §3 accepts a physics setting only if, over random genomes, the
+docs/spec.md §3 accepts a physics setting only if, over random genomes, the
 Spearman rank correlation between its fitness and a fine reference's is at
 least 0.9. The reference here is C MuJoCo in float64 with a 1/2400 s step,
 100 Newton iterations and the full collision shapes (torso box, leg capsule);
@@ -16,7 +16,8 @@ float32 rounding (such as another batch split).
     python experiments/physics_fidelity.py --substeps 1 2 4 --proxies both \
         --genomes 100 --ceiling
     python experiments/physics_fidelity.py --genomes 100 --solver 4:8 2:4 CG:8:4
-    python experiments/physics_fidelity.py --genomes 100 --torso capsule ellipsoid
+    python experiments/physics_fidelity.py --genomes 100 \
+        --torso capsule ellipsoid
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from scipy import stats
 import centipede
 from centipede import fitness as fitness_lib
 from centipede.config import SOLVERS, TORSO_PROXIES, BodySpec, TaskSpec
-from centipede.reference import run_trial_c
+from centipede.reference import CReference, run_trial_c
 
 REFERENCE = BodySpec(collision_proxies=False, substeps=40, solver='Newton',
                      solver_iterations=100, linesearch_iterations=50)
@@ -150,7 +151,8 @@ def main() -> None:
         f'{task.n_steps} steps, body of {BodySpec().n_segments} segments')
 
   start = time.perf_counter()
-  reference = np.array([run_trial_c(g, REFERENCE, task).fitness for g in genomes])
+  fine = CReference(REFERENCE, task)
+  reference = np.array([fine.run(genome).fitness for genome in genomes])
   print(f'reference: C MuJoCo float64, step {REFERENCE.timestep:.3g} s, '
         f'{REFERENCE.solver_iterations} iterations, full shapes: '
         f'{time.perf_counter() - start:.1f} s; fitness '
@@ -159,14 +161,16 @@ def main() -> None:
   def rhos(values: np.ndarray) -> str:
     """Spearman rho of values against the reference: per seed, pooled."""
     parts = [stats.spearmanr(v, r).statistic for v, r in
-             zip(np.split(values, len(sets)), np.split(reference, len(sets)))]
+             zip(np.split(values, len(sets)), np.split(reference, len(sets)),
+                 strict=True)]
     if len(sets) > 1:
       parts.append(stats.spearmanr(values, reference).statistic)
     return ' '.join(f'{rho:>6.3f}' for rho in parts)
 
   if args.ceiling:
     finer = dataclasses.replace(REFERENCE, substeps=2 * REFERENCE.substeps)
-    values = np.array([run_trial_c(g, finer, task).fitness for g in genomes])
+    ceiling = CReference(finer, task)
+    values = np.array([ceiling.run(genome).fitness for genome in genomes])
     print(f'ceiling: reference at step {finer.timestep:.3g} s against the '
           f'reference: rho {rhos(values)}')
 

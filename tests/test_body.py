@@ -219,9 +219,27 @@ def test_committed_models_match_generator(name, spec):
 def test_write_models(tmp_path):
   paths = make_models.write_models(tmp_path)
   assert [p.name for p in paths] == [n for n, _ in make_models.MODEL_FILES]
-  for path, (_, spec) in zip(paths, make_models.MODEL_FILES):
+  for path, (_, spec) in zip(paths, make_models.MODEL_FILES, strict=True):
     model = mujoco.MjModel.from_xml_path(str(path))
     assert model.nu == 2 * spec.n_segments
+
+
+def test_make_models_writes_into_a_given_directory(tmp_path, capsys):
+  assert make_models.main([str(tmp_path / 'out')]) == 0
+  assert sorted(path.name for path in (tmp_path / 'out').iterdir()) == sorted(
+      name for name, _ in make_models.MODEL_FILES)
+  assert capsys.readouterr().out.count('wrote ') == 2
+
+
+def test_make_models_defaults_to_the_repository_models(tmp_path, capsys,
+                                                       monkeypatch):
+  assert make_models.repository_models(REPO_MODELS.parent) == REPO_MODELS
+  monkeypatch.chdir(tmp_path)  # as from an installed package, elsewhere
+  assert make_models.main([]) == 2
+  assert capsys.readouterr().err == (
+      'centipede.make_models: error: not run from the centipede repository: '
+      'give the directory to write into\n')
+  assert not list(tmp_path.iterdir())
 
 
 def test_spec_replace_keeps_validation():

@@ -103,6 +103,19 @@ def test_jit_equals_eager():
   np.testing.assert_allclose(eager, jitted, rtol=1e-6, atol=1e-7)
 
 
+def test_numpy_inputs_run_the_same_controller_in_numpy():
+  """The C reference drives MuJoCo with NumPy arrays: the same function then
+  computes in NumPy, and agrees with JAX to float32 rounding."""
+  genome = np.asarray(_random(11, (422,)))
+  angles = np.asarray(_random(12, (5, 2)))
+  velocities = np.asarray(_random(13, (5, 2)))
+  in_numpy = controller.leg_commands(genome, angles, velocities)
+  assert isinstance(in_numpy, np.ndarray) and in_numpy.dtype == np.float32
+  in_jax = controller.leg_commands(jnp.asarray(genome), angles, velocities)
+  assert isinstance(in_jax, jax.Array)
+  np.testing.assert_allclose(in_numpy, in_jax, rtol=1e-5, atol=1e-6)
+
+
 def test_bad_controller_spec():
   with pytest.raises(ValueError, match=r'ControllerSpec\.n_hidden .*0'):
     ControllerSpec(n_hidden=0)

@@ -7,6 +7,7 @@ evaluation compiles one batch-of-one trial.
 
 import json
 import pathlib
+import sys
 
 import numpy as np
 import pytest
@@ -77,13 +78,31 @@ def test_the_video_moves(evaluated):
 def test_transfer_to_fifty_segments(run_dir):
   assert evaluate.main([str(run_dir), '--segments', '50', '--steps', '10',
                         '--video', 'none']) == 0
-  out = run_dir / 'eval-N50'
+  out = run_dir / 'eval-N50-T10'
   figures = json.loads((out / 'evaluation.json').read_text())
   assert (figures['n_segments'], figures['n_steps']) == (50, 10)
   assert len(figures['gait']['R']['duty_factor']) == 50
   assert np.isfinite(figures['fitness'])
   assert (out / 'gait.png').stat().st_size > 5000
   assert not (out / 'trial.mp4').exists()
+
+
+def test_config_overrides_change_the_replayed_trial(run_dir):
+  assert evaluate.main([str(run_dir), '--steps', '10', '--set',
+                        'body.friction=0.5', '--video', 'none']) == 0
+  figures = json.loads(
+      (run_dir / 'eval-T10-custom' / 'evaluation.json').read_text())
+  assert figures['trial']['body']['friction'] == 0.5
+  assert figures['trial']['body']['n_segments'] == 2  # the run's own
+  assert figures['n_steps'] == 10
+
+
+def test_a_replay_refuses_to_change_what_made_the_genome(run_dir, capsys):
+  assert evaluate.main([str(run_dir), '--set', 'ga.population_size=8',
+                        '--set', 'controller.n_hidden=5']) == 2
+  assert capsys.readouterr().err == (
+      'centipede.evaluate: error: only the trial (body.*, task.*) can change '
+      'in a replay: controller.n_hidden 20 vs 5; ga.population_size 20 vs 8\n')
 
 
 def test_gif_frames_are_written(tmp_path):
@@ -121,7 +140,7 @@ def test_a_genome_of_the_wrong_length_is_named(run_dir, tmp_path, capsys):
 def test_view_without_a_screen_says_so(run_dir, capsys, monkeypatch):
   monkeypatch.delenv('DISPLAY', raising=False)
   monkeypatch.delenv('WAYLAND_DISPLAY', raising=False)
-  monkeypatch.setattr(view.sys, 'platform', 'linux')
+  monkeypatch.setattr(sys, 'platform', 'linux')
   assert view.main([str(run_dir)]) == 2
   assert capsys.readouterr().err == (
       'centipede.view: error: no screen here (DISPLAY is not set); for a '

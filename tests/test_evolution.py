@@ -10,7 +10,7 @@ import numpy as np
 
 import centipede
 from centipede import ga
-from centipede import train
+from centipede import evolution
 from centipede.config import GASpec, TaskSpec
 
 BODY = centipede.BodySpec(n_segments=2)
@@ -22,7 +22,7 @@ def test_a_short_evolution_improves_the_best_fitness():
   step = ga.make_step(centipede.make_fitness(BODY, TASK), SPEC)
   run_generation = jax.jit(lambda state: step(ga.generation_key(state), state))
   history = []
-  state = train.evolve(
+  state = evolution.evolve(
       run_generation, ga.init(jax.random.key(0), centipede.genome_size(), SPEC),
       12, lambda state, metrics, seconds: history.append(metrics))
 

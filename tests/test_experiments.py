@@ -36,18 +36,18 @@ def test_the_evolution_strategy_runs_the_fitness_inside_one_jit():
   assert len(set(history[:, 0].tolist())) == 3
 
 
-def test_the_native_baseline_scores_like_the_c_reference():
-  """The benchmark's NumPy controller + mj_step loop is the same trial as
-  centipede.reference (whose controller runs in JAX)."""
-  from centipede.reference import run_trial_c
+def test_the_native_baseline_times_the_c_reference():
+  """The benchmark's (b) runs centipede.reference's trial, one genome after
+  another, and returns each genome's fitness with the time."""
+  from centipede.reference import CReference, run_trial_c
   benchmark = load('benchmark')
   body = centipede.BodySpec(n_segments=2)
   task = centipede.TaskSpec(n_steps=40)
-  trial = benchmark.NativeTrial(body, task, centipede.ControllerSpec())
-  genome = np.asarray(jax.random.uniform(
-      jax.random.key(1), (centipede.genome_size(),), minval=-1, maxval=1))
-  native = trial.fitness(genome)
-  reference = run_trial_c(genome, body, task).fitness
-  assert np.isfinite(native) and native > 0
-  # float64 vs float32 controller inputs: equal to rounding, not bit for bit.
-  np.testing.assert_allclose(native, reference, rtol=1e-4)
+  genomes = np.asarray(jax.random.uniform(
+      jax.random.key(1), (2, centipede.genome_size()), minval=-1, maxval=1))
+  values, seconds = benchmark.time_native(
+      CReference(body, task, centipede.ControllerSpec()), genomes)
+  assert seconds > 0
+  assert values == [run_trial_c(genome, body, task).fitness
+                    for genome in genomes]
+  assert values[0] != values[1] and np.isfinite(values).all()

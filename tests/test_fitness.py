@@ -108,7 +108,7 @@ def test_full_torque_turns_the_legs_and_lifts_the_body(small_result):
   turns = (traj.leg_angles[SPIN, -1] - traj.leg_angles[SPIN, 0]) / (2 * np.pi)
   assert np.all(turns > 3)
   carried = ~np.any(traj.torso_contact[SPIN, 60:], axis=-1)
-  assert 0.05 < np.mean(carried)
+  assert np.mean(carried) > 0.05
   assert abs(fit[SPIN] - fit[ZERO]) > 5.0
 
 

@@ -1,4 +1,4 @@
-"""GA invariants (SPEC.md §4) on cheap stand-in fitness functions.
+"""GA invariants (docs/spec.md §4) on cheap stand-in fitness functions.
 
 The operators never look at the physics, so these tests drive them with
 closed-form fitness (the sphere function) and populations whose genes name
@@ -8,6 +8,7 @@ one was copied from.
 """
 
 import dataclasses
+import itertools
 
 import jax
 import jax.numpy as jnp
@@ -65,7 +66,7 @@ def run(paper_step):
 
 def test_elite_is_bit_identical_in_the_next_generation(run):
   states, _ = run
-  for before, after in zip(states[1:], states[2:]):
+  for before, after in itertools.pairwise(states[1:]):
     best = int(np.argmin(before.fitness))
     np.testing.assert_array_equal(after.population[0],
                                   before.population[best])
@@ -309,3 +310,60 @@ def test_the_paper_defaults():
           PAPER.parent_pool, PAPER.n_children, PAPER.n_random) == (
               20, 300, 1, 5, 15, 4)
   assert (PAPER.crossover_rate, PAPER.mutation_rate) == (0.95, 0.1)
+
+
+# ------------------------------------------------------------------ ask/tell
+
+
+def test_ask_then_tell_is_the_compiled_step(run):
+  """The same run driven by ask, the fitness and tell as three calls ends
+  where the one-call make_step run ended (XLA may fuse the one call
+  differently, so equal to float32 rounding)."""
+  states, metrics = run
+  ask, tell = jax.jit(ga.ask, static_argnums=2), jax.jit(ga.tell)
+  state = ga.init(jax.random.key(0), N_GENES, PAPER)
+  for generation in range(10):
+    population = ask(ga.generation_key(state), state, PAPER)
+    state, told = tell(state, population, sphere(population))
+    assert int(told.generation) == generation
+    np.testing.assert_allclose(float(told.best),
+                               float(metrics[generation].best), rtol=1e-5)
+  np.testing.assert_allclose(state.population, states[-1].population,
+                             rtol=1e-5, atol=1e-6)
+  np.testing.assert_allclose(state.best_fitness, states[-1].best_fitness,
+                             rtol=1e-5)
+
+
+def test_the_first_ask_is_the_initial_population_and_later_ones_breed():
+  state = ga.init(jax.random.key(5), N_GENES, PAPER)
+  first = ga.ask(jax.random.key(1), state, PAPER)
+  np.testing.assert_array_equal(first, state.population)
+  state, _ = ga.tell(state, first, sphere(first))
+  second = ga.ask(jax.random.key(1), state, PAPER)
+  assert second.shape == first.shape
+  np.testing.assert_array_equal(second[0], first[int(np.argmin(sphere(first)))])
+  assert not np.array_equal(second[1:], first[1:])
+
+
+def test_the_c_reference_can_drive_the_paper_ga():
+  """Any fitness can drive the GA through ask/tell: here C MuJoCo on a tiny
+  body, one genome at a time."""
+  from centipede.config import BodySpec, TaskSpec
+  from centipede.controller import genome_size
+  from centipede.reference import CReference
+  spec = dataclasses.replace(PAPER, population_size=6, parent_pool=3,
+                             n_random=1)
+  reference = CReference(BodySpec(n_segments=2), TaskSpec(n_steps=20))
+  state = ga.init(jax.random.key(0), genome_size(), spec)
+  history = []
+  for _ in range(3):
+    population = np.asarray(ga.ask(ga.generation_key(state), state, spec))
+    scores = [reference.run(genome).fitness for genome in population]
+    state, metrics = ga.tell(state, population, np.array(scores, np.float32))
+    history.append(metrics)
+  assert int(state.generation) == 3
+  best_so_far = [float(m.best_so_far) for m in history]
+  assert best_so_far == sorted(best_so_far, reverse=True)
+  assert float(state.best_fitness) == min(float(m.best) for m in history)
+  assert float(state.best_fitness) == pytest.approx(
+      reference.run(np.asarray(state.best_genome)).fitness, rel=1e-6)

@@ -11,6 +11,8 @@ import sys
 import numpy as np
 import pytest
 
+from centipede import parallel
+
 SCRIPT = r'''
 import sys
 import jax
@@ -50,21 +52,19 @@ def test_two_devices_give_the_same_fitness_as_one(tmp_path):
   np.testing.assert_array_equal(one, two)  # bit for bit
 
 
-
 def test_cpu_batches_stay_small_and_even():
-  from centipede import rollout
   from centipede.config import BodySpec
-  assert rollout.constraint_jacobian_bytes(BodySpec()) == 4 * 128 * 22
+  assert parallel.constraint_jacobian_bytes(BodySpec()) == 4 * 128 * 22
   ellipsoid = BodySpec(torso_proxy='ellipsoid')
-  assert rollout.constraint_jacobian_bytes(ellipsoid) == 4 * 96 * 22
-  assert rollout.batch_size(BodySpec(), 10) == 10  # the paper's 10 per device
-  assert rollout.batch_size(BodySpec(), 11) == 6  # 2 x 6 rather than 10 + 1
-  assert rollout.batch_size(BodySpec(), 32) == 8
-  assert rollout.batch_size(BodySpec(), 1) == 1
+  assert parallel.constraint_jacobian_bytes(ellipsoid) == 4 * 96 * 22
+  assert parallel.batch_size(BodySpec(), 10) == 10  # the paper's 10 per device
+  assert parallel.batch_size(BodySpec(), 11) == 6  # 2 x 6 rather than 10 + 1
+  assert parallel.batch_size(BodySpec(), 32) == 8
+  assert parallel.batch_size(BodySpec(), 1) == 1
   # Under the deadlock limit: 1 trial at 50 segments, 17 with full shapes.
-  assert rollout.batch_size(BodySpec(n_segments=50), 10) == 1
+  assert parallel.batch_size(BodySpec(n_segments=50), 10) == 1
   full = BodySpec(collision_proxies=False)
-  assert rollout.CPU_BATCH_LIMIT_BYTES // rollout.constraint_jacobian_bytes(
+  assert parallel.CPU_BATCH_LIMIT_BYTES // parallel.constraint_jacobian_bytes(
       full) == 17
 
 
@@ -76,24 +76,22 @@ def test_jacobian_size_matches_mjx(proxies, torso):
   MJX's own constraint Jacobian must agree."""
   from mujoco import mjx
   from centipede import body as body_lib
-  from centipede import rollout
   from centipede.config import BodySpec
   spec = BodySpec(n_segments=2, collision_proxies=proxies, torso_proxy=torso)
   jacobian = mjx.make_data(body_lib.compile_body(spec).model)._impl.efc_J
-  assert rollout.constraint_jacobian_bytes(spec) == jacobian.nbytes
+  assert parallel.constraint_jacobian_bytes(spec) == jacobian.nbytes
 
 
 def test_chunked_evaluation_scores_like_one_batch(monkeypatch):
   import jax
   import centipede
-  from centipede import rollout
   from centipede.config import BodySpec, TaskSpec
   body, task = BodySpec(n_segments=2), TaskSpec(n_steps=20)
   genomes = jax.random.uniform(jax.random.key(2), (5, centipede.genome_size()),
                                minval=-1, maxval=1)
   whole = np.asarray(jax.jit(centipede.make_fitness(body, task))(genomes))
-  monkeypatch.setattr(rollout, 'CPU_BATCH_LIMIT_BYTES',
-                      2 * rollout.constraint_jacobian_bytes(body))
-  assert rollout.batch_size(body, 5) == 2  # chunks of 2, 2 and 1
+  monkeypatch.setattr(parallel, 'CPU_BATCH_LIMIT_BYTES',
+                      2 * parallel.constraint_jacobian_bytes(body))
+  assert parallel.batch_size(body, 5) == 2  # chunks of 2, 2 and 1
   chunked = np.asarray(jax.jit(centipede.make_fitness(body, task))(genomes))
   np.testing.assert_allclose(chunked, whole, rtol=1e-5)

@@ -101,8 +101,9 @@ _FIELD_KINDS = {
 
 @st.composite
 def one_bad_field(draw):
-  field = draw(st.sampled_from(sorted(_FIELD_KINDS) + [
-      'leg_tilt_deg', 'collision_proxies', 'torso_proxy', 'solver']))
+  field = draw(st.sampled_from([
+      *sorted(_FIELD_KINDS), 'leg_tilt_deg', 'collision_proxies',
+      'torso_proxy', 'solver']))
   if field == 'leg_tilt_deg':
     value = draw(st.sampled_from([90.0, -1.0, 180.0, math.nan, 'steep']))
   elif field == 'collision_proxies':

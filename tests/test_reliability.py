@@ -11,6 +11,7 @@ over a minute.
 """
 
 import dataclasses
+import itertools
 import json
 import os
 import pathlib
@@ -173,7 +174,7 @@ def test_run_files_hold_the_config_log_and_summary(runs):
   assert (config.body.n_segments, config.ga.population_size,
           config.ga.n_generations, config.task.n_steps) == (2, 6, 24, 30)
   best = [float(row['best']) for row in rundir.read_log(straight)]
-  assert all(later <= earlier for earlier, later in zip(best, best[1:]))
+  assert all(later <= earlier for earlier, later in itertools.pairwise(best))
   for row in rundir.read_log(straight):
     assert float(row['best']) <= float(row['mean']) <= float(row['worst'])
   summary = json.loads((straight / rundir.SUMMARY).read_text())
@@ -273,16 +274,17 @@ def test_resume_refuses_flags_that_differ_from_the_run(finished, capsys):
   before = snapshot(finished)
   err = refusal(capsys, ['--resume', str(finished), '--segments', '3',
                          '--seed', '5'])
-  assert ('the run was made with another config: --segments 3 (the run has '
-          '2); --seed 5 (the run has 0)' in err)
+  assert ("the run was made with another config (the run's vs the one "
+          'asked for): body.n_segments 2 vs 3; seed 0 vs 5' in err)
   assert snapshot(finished) == before
 
 
 def test_resume_refuses_to_go_back(finished, capsys):
   before = snapshot(finished)
   err = refusal(capsys, ['--resume', str(finished), '--generations', '3'])
-  assert err == (f'centipede.train: error: --generations 3: the run in '
-                 f'{finished} has already evaluated {GENERATIONS}\n')
+  assert err == (f'centipede.train: error: --resume {finished}: the run has '
+                 f'already evaluated {GENERATIONS} generations, more than '
+                 'ga.n_generations 3\n')
   assert snapshot(finished) == before
 
 
@@ -297,7 +299,8 @@ def test_resume_refuses_a_log_that_misses_generations(finished, capsys):
 
 def test_resume_refuses_a_directory_without_a_run(tmp_path, capsys):
   err = refusal(capsys, ['--resume', str(tmp_path)])
-  assert f'--resume {tmp_path}: no config.json there' in err
+  assert (f'--resume {tmp_path}: no config.json there (not a run directory)'
+          in err)
   assert not list(tmp_path.iterdir())
 
 
@@ -315,7 +318,7 @@ def test_a_run_stopped_before_its_first_generation_starts_afresh(tmp_path):
   rundir.write_config(tmp_path, config)
   args = train.parse_args(['--resume', str(tmp_path)])
   start = train.open_run_dir(args, train.resolve_config(args))
-  assert start == train.Start(tmp_path, None, [])
+  assert start == rundir.Start(tmp_path, None, [])
 
 
 @pytest.mark.parametrize('name', rundir.RUN_FILES)
@@ -325,8 +328,8 @@ def test_refuses_an_out_directory_that_holds_a_run(finished, capsys, name):
       (finished / other).unlink(missing_ok=True)
   before = snapshot(finished)
   err = refusal(capsys, ['--out', str(finished)])
-  assert (f'--out {finished} already holds a run ({name}); continue it with '
-          f'--resume {finished} or choose another --out') in err
+  assert (f'--out {finished}: already holds a run ({name}); continue it '
+          f'with --resume {finished} or choose another --out') in err
   assert snapshot(finished) == before
 
 

@@ -89,7 +89,7 @@ def test_config_round_trips_and_refuses_unknown_fields():
   assert RunConfig.from_dict(json.loads(json.dumps(config.to_dict()))) == config
   data = config.to_dict()
   data['ga']['elitism'] = True
-  with pytest.raises(ValueError, match=r"section 'ga': unknown fields \['elitism'\]"):
+  with pytest.raises(ValueError, match=r"section 'ga': unknown field elitism "):
     RunConfig.from_dict(data)
 
 
@@ -127,3 +127,108 @@ def test_an_unwritable_cache_home_means_no_cache(tmp_path):
   not_a_dir.write_text('')
   assert cli.use_compile_cache({'XDG_CACHE_HOME': str(not_a_dir)}) is None
   assert jax.config.jax_compilation_cache_dir == before
+
+
+# ------------------------------------------------- --config, --set, printing
+
+
+def printed_config(capsys, *argv) -> dict:
+  assert train.main([*argv, '--print-config']) == 0
+  return json.loads(capsys.readouterr().out)
+
+
+def write_json(path, data):
+  path.write_text(json.dumps(data))
+  return path
+
+
+def test_a_partial_config_file_keeps_the_other_defaults(tmp_path, capsys):
+  partial = write_json(tmp_path / 'partial.json',
+                       {'body': {'n_segments': 3}, 'task': {'n_steps': 30}})
+  printed = printed_config(capsys, '--config', str(partial))
+  expected = RunConfig().replace('body.n_segments', 3).replace(
+      'task.n_steps', 30)
+  assert RunConfig.from_dict(printed) == expected
+  assert not list(tmp_path.glob('runs'))  # printing starts no run
+
+
+def test_set_goes_over_the_config_file_and_the_shorthands(tmp_path, capsys):
+  partial = write_json(tmp_path / 'partial.json',
+                       {'body': {'n_segments': 3, 'friction': 0.8}})
+  printed = printed_config(capsys, '--config', str(partial), '--segments',
+                           '4', '--set', 'body.n_segments=5', '--set',
+                           'ga.mutation_sigma=0.2')
+  config = RunConfig.from_dict(printed)
+  assert (config.body.n_segments, config.body.friction,
+          config.ga.mutation_sigma) == (5, 0.8, 0.2)
+  # Without --set the shorthand flag wins over the file.
+  printed = printed_config(capsys, '--config', str(partial), '--segments', '4')
+  assert printed['body']['n_segments'] == 4
+
+
+def test_print_config_round_trips_through_config(tmp_path, capsys):
+  first = printed_config(capsys, '--set', 'body.torso_proxy=ellipsoid',
+                         '--seed', '9')
+  saved = write_json(tmp_path / 'whole.json', first)
+  assert printed_config(capsys, '--config', str(saved)) == first
+  assert RunConfig.from_dict(first).body.torso_proxy == 'ellipsoid'
+
+
+@pytest.mark.parametrize('content, message', [
+    ({'body': {'legs': 4}},
+     "--config {file}: run config section 'body': unknown field legs"),
+    ({'body': {'n_segments': 'three'}},
+     "--config {file}: BodySpec.n_segments must be an integer >= 1, got "
+     "'three'"),
+    ({'ga': {'mutation_rate': 1.5}},
+     '--config {file}: GASpec.mutation_rate must be a probability in [0, 1], '
+     'got 1.5'),
+    ('{"body": ', '--config {file}: not JSON: '),
+])
+def test_a_bad_config_file_is_refused_in_one_line(tmp_path, capsys, content,
+                                                  message):
+  path = tmp_path / 'bad.json'
+  path.write_text(content if isinstance(content, str) else json.dumps(content))
+  assert train.main(['--config', str(path), '--out',
+                     str(tmp_path / 'run')]) == 2
+  err = capsys.readouterr().err
+  assert err.startswith('centipede.train: error: '
+                        + message.format(file=path))
+  assert err.count('\n') == 1
+  assert not (tmp_path / 'run').exists()
+
+
+@pytest.mark.parametrize('assignment, message', [
+    ('body.legs=4', "--set body.legs=4: unknown setting 'body.legs'"),
+    ('body.n_segments=two', "--set body.n_segments=two: expected an integer, "
+                            "got 'two'"),
+    ('task.n_steps=0', '--set task.n_steps=0: TaskSpec.n_steps must be an '
+                       'integer >= 1, got 0'),
+])
+def test_a_bad_set_is_refused_in_one_line(capsys, assignment, message):
+  assert train.main(['--set', assignment]) == 2
+  err = capsys.readouterr().err
+  assert err.startswith(f'centipede.train: error: {message}')
+  assert err.count('\n') == 1
+
+
+def test_a_resume_takes_a_config_file_that_only_extends_the_run(tmp_path,
+                                                                capsys):
+  run_dir = tmp_path / 'run'
+  stored = RunConfig().replace('body.n_segments', 2)
+  rundir.write_config(run_dir.mkdir() or run_dir, stored)
+  longer = write_json(tmp_path / 'longer.json',
+                      {'ga': {'n_generations': 400}})
+  args = train.parse_args(['--resume', str(run_dir), '--config', str(longer)])
+  config = train.resolve_config(args)
+  assert config == stored.replace('ga.n_generations', 400)
+  assert train.open_run_dir(args, config) == rundir.Start(run_dir, None, [])
+  assert rundir.read_config(run_dir) == config
+  other = write_json(tmp_path / 'other.json', {'body': {'n_segments': 3}})
+  before = (run_dir / rundir.CONFIG).read_bytes()
+  assert train.main(['--resume', str(run_dir), '--config', str(other)]) == 2
+  assert capsys.readouterr().err == (
+      f'centipede.train: error: --resume {run_dir}: the run was made with '
+      "another config (the run's vs the one asked for): body.n_segments 2 "
+      'vs 3\n')
+  assert (run_dir / rundir.CONFIG).read_bytes() == before

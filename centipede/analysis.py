@@ -1,0 +1,103 @@
+"""What a replayed trial shows: distance, speed, body height, leg rotation
+and the gait, as figures and as a few lines for people.
+
+``measure`` turns one trial's record (a ``Trajectory`` of NumPy arrays with
+leading axis T) into a JSON-ready dict: fitness, distance moved toward the
+light, mean speeds, torso height (mean and std), leg turns and angular speed,
+and the gait metrics of ``centipede.gait``. ``describe`` writes it up.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from centipede import gait
+from centipede.body import CompiledBody, compile_body
+from centipede.config import RunConfig
+from centipede.rollout import Trajectory
+
+
+def torso_heights(compiled: CompiledBody, qpos: np.ndarray) -> np.ndarray:
+  """f[T, N]: each torso centre's height above the floor, m, for the
+  recorded qpos f[T, nq] (C MuJoCo kinematics)."""
+  model = compiled.model
+  data = mujoco.MjData(model)
+  heights = np.empty((qpos.shape[0], compiled.torso_bodies.size))
+  for t, row in enumerate(qpos):
+    data.qpos[:] = row
+    mujoco.mj_kinematics(model, data)
+    heights[t] = data.xpos[compiled.torso_bodies, 2]
+  return heights
+
+
+def measure(config: RunConfig, fitness: float,
+            trajectory: Trajectory) -> dict[str, Any]:
+  """The figures of one replayed trial (NumPy Trajectory, leading axis T),
+  as a JSON-ready dict (see the module docstring)."""
+  dt = config.body.control_dt
+  duration = config.task.n_steps * dt
+  moved = config.task.light_distance - float(trajectory.light_distance[-1])
+  path = np.linalg.norm(np.diff(trajectory.head_position, axis=0), axis=1)
+  heights = torso_heights(compile_body(config.body),
+                          trajectory.qpos).mean(axis=1)
+  turns = (trajectory.leg_angles[-1] - trajectory.leg_angles[0]) / (2 * np.pi)
+  speeds = np.abs(np.diff(trajectory.leg_angles, axis=0)) / dt
+  return {
+      'n_segments': config.body.n_segments,
+      'n_steps': config.task.n_steps,
+      'duration_s': duration,
+      'fitness': fitness,
+      'unstable': bool(trajectory.unstable[-1]),
+      'start_distance_m': config.task.light_distance,
+      'final_distance_m': float(trajectory.light_distance[-1]),
+      'moved_toward_light_m': moved,
+      'mean_speed_toward_light_m_s': moved / duration,
+      'mean_head_speed_m_s': float(path.sum() / duration),
+      'body_height_m': {'mean': float(heights.mean()),
+                        'std': float(heights.std())},
+      'leg_turns': {'mean': float(turns.mean()),
+                    'min': float(turns.min()), 'max': float(turns.max())},
+      'leg_angular_speed_rad_s': float(speeds.mean()),
+      'gait': gait.gait_metrics(trajectory.leg_contact,
+                                trajectory.torso_contact, dt),
+  }
+
+
+def describe(figures: dict[str, Any]) -> str:
+  """A few lines for people, from ``measure``'s figures."""
+  g = figures['gait']
+
+  def side(name: str) -> str:
+    wave = g[name]['wave']
+    if wave['mean_lag'] is None:
+      return f"{name} {wave['direction']}"
+    return (f"{name} {wave['direction']} (lag {wave['mean_lag']:+.2f}, "
+            f"consistency {wave['consistency']:.2f})")
+
+  pairs = [pair for pair in g['left_right'] if pair is not None]
+  left_right = 'none measurable'
+  if pairs:
+    mean, consistency = gait.circular_mean(
+        np.array([pair['phase'] for pair in pairs]))
+    left_right = f'{mean:.2f} (consistency {consistency:.2f})'
+  duty = np.mean(g['L']['duty_factor'] + g['R']['duty_factor'])
+  periods = [p for p in g['L']['stride_period_s'] + g['R']['stride_period_s']
+             if p is not None]
+  stride = f'{np.mean(periods):.2f} s' if periods else 'none'
+  return '\n'.join([
+      f"{figures['n_segments']} segments, {figures['n_steps']} steps: fitness "
+      f"{figures['fitness']:.2f}; the head moved "
+      f"{figures['moved_toward_light_m']:.3f} m toward the light "
+      f"({figures['mean_speed_toward_light_m_s']:.3f} m/s)"
+      + (' [unstable]' if figures['unstable'] else ''),
+      f'gait: duty factor {duty:.2f}, stride {stride}, wave {side("L")}, '
+      f'{side("R")}; left-right phase {left_right}',
+      f"torso on the floor {100 * g['torso_contact_fraction']:.0f} % of the "
+      f"time; body height {1000 * figures['body_height_m']['mean']:.1f} ± "
+      f"{1000 * figures['body_height_m']['std']:.1f} mm; legs turn "
+      f"{figures['leg_turns']['mean']:.1f} times "
+      f"({figures['leg_angular_speed_rad_s']:.1f} rad/s)",
+  ])

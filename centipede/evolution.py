@@ -1,0 +1,211 @@
+"""A training run as library code: the paper's GA on a run directory.
+
+    mesh = parallel.population_mesh()
+    start = rundir.create(pathlib.Path('runs/mine'), config)
+    summary = evolution.run(config, start, mesh, on_generation=print_it)
+
+``run`` compiles one generation (``compile_generation``), then loops it
+(``evolve``), writing the run files (``centipede.rundir``) after every
+generation and calling the caller's ``on_generation`` callback; a
+``StopRequest`` (or any ``stop`` callable) ends it cleanly after the
+generation in progress. ``Progress`` is the progress bar the command shows.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+import time
+from typing import Any
+from collections.abc import Callable
+
+import jax
+import numpy as np
+
+from centipede import controller
+from centipede import fitness as fitness_lib
+from centipede import ga
+from centipede import parallel
+from centipede import rundir
+from centipede.config import RunConfig
+
+# on_generation(state, metrics, seconds): after each generation, with its
+# metrics on the host and its wall time in seconds.
+GenerationCallback = Callable[[ga.GAState, ga.Metrics, float], None]
+
+
+def compile_generation(config: RunConfig, mesh):
+  """``run_generation(state) -> (state, Metrics)``: one jitted GA generation
+  on config's fitness, the population's trials split over the mesh."""
+  fitness = parallel.shard_population(
+      fitness_lib.make_fitness(config.body, config.task, config.controller),
+      mesh)
+  step = ga.make_step(fitness, config.ga)
+  state_sharding = parallel.replicated(mesh)
+
+  def run_generation(state):
+    return step(ga.generation_key(state), state)
+
+  return jax.jit(run_generation, in_shardings=state_sharding,
+                 out_shardings=state_sharding)
+
+
+def evolve(run_generation, state: ga.GAState, n_generations: int,
+           on_generation: GenerationCallback | None = None,
+           stop: Callable[[], bool] | None = None) -> ga.GAState:
+  """Calls ``run_generation(state) -> (state, metrics)`` until
+  ``state.generation`` reaches n_generations, or ``stop()`` is true after a
+  generation, then returns the state."""
+  while int(state.generation) < n_generations:
+    start = time.perf_counter()
+    state, metrics = run_generation(state)
+    metrics = jax.device_get(metrics)
+    if on_generation is not None:
+      on_generation(state, metrics, time.perf_counter() - start)
+    if stop is not None and stop():
+      break
+  return state
+
+
+def initial_state(config: RunConfig, start: rundir.Start) -> ga.GAState:
+  """The GA state a run starts from: the checkpoint's, or the seed's."""
+  if start.checkpoint is not None:
+    return rundir.state_from_checkpoint(start.checkpoint)
+  return ga.init(jax.random.key(config.seed),
+                 controller.genome_size(config.controller), config.ga)
+
+
+def run(config: RunConfig, start: rundir.Start, mesh,
+        on_generation: GenerationCallback | None = None,
+        stop: Callable[[], bool] | None = None) -> dict[str, Any] | None:
+  """Runs (or continues) the evolution in start.run_dir.
+
+  Args:
+    config: the run's config (``start`` was opened for it).
+    start: from ``rundir.create`` or ``rundir.resume``.
+    mesh: the devices the population is split over
+      (``parallel.population_mesh``).
+    on_generation: called after each generation, once its files are written.
+    stop: asked after each generation; True ends the run there.
+
+  Returns:
+    The summary (also written to summary.json), or None if stopped early.
+  """
+  session_start = time.perf_counter()
+  run_dir, rows = start.run_dir, list(start.log_rows)
+  run_generation = compile_generation(config, mesh)
+  state = jax.device_put(initial_state(config, start),
+                         parallel.replicated(mesh))
+  wall_offset = float(rows[-1]['wall_s']) if rows else 0.0
+
+  def write_files(state, metrics, seconds):
+    rows.append(rundir.log_row(
+        metrics, wall_offset + time.perf_counter() - session_start))
+    rundir.write_log(run_dir, rows)
+    rundir.save_best_genome(run_dir, state.best_genome)
+    rundir.save_checkpoint(run_dir, state, config)
+    if on_generation is not None:
+      on_generation(state, metrics, seconds)
+
+  state = evolve(run_generation, state, config.ga.n_generations, write_files,
+                 stop)
+  if int(state.generation) < config.ga.n_generations:
+    return None
+  summary = summarise(config, state, rows)
+  summary['wall_s'] = wall_offset + time.perf_counter() - session_start
+  rundir.write_json(run_dir, rundir.SUMMARY, summary)
+  return summary
+
+
+def summarise(config: RunConfig, state: ga.GAState,
+              rows: list[dict[str, str]]) -> dict[str, Any]:
+  """The best genome's figures: fitness, and how far its head moved toward
+  the light (one more MJX trial of it)."""
+  replayed, trajectory = fitness_lib.replay(state.best_genome, config.body,
+                                            config.task, config.controller)
+  final_distance = float(trajectory.light_distance[-1])
+  best = np.float32(state.best_fitness)
+  found = next((int(row['generation']) for row in rows
+                if np.float32(row['best']) == best), None)
+  return {
+      'best_fitness': float(best),
+      'best_generation': found,
+      'replayed_fitness': replayed,
+      'start_distance_m': config.task.light_distance,
+      'final_distance_m': final_distance,
+      'moved_toward_light_m': config.task.light_distance - final_distance,
+      'generations': int(state.generation),
+  }
+
+
+class StopRequest:
+  """While active, the first SIGINT (Ctrl-C) asks the run to stop after
+  the generation in progress; a second one interrupts at once. Only the
+  main thread can take signals; elsewhere this does nothing. Call the
+  instance (or read ``requested``) to know whether a stop was asked."""
+
+  def __init__(self, name: str = 'centipede'):
+    self.name = name
+    self.requested = False
+    self._previous = None
+
+  def __call__(self) -> bool:
+    return self.requested
+
+  def __enter__(self) -> StopRequest:
+    if threading.current_thread() is threading.main_thread():
+      self._previous = signal.signal(signal.SIGINT, self._handle)
+    return self
+
+  def __exit__(self, *exc_info) -> None:
+    if self._previous is not None:
+      signal.signal(signal.SIGINT, self._previous)
+
+  def _handle(self, signum, frame) -> None:
+    if self.requested:
+      raise KeyboardInterrupt
+    self.requested = True
+    print(f'\n{self.name}: stopping after the generation in progress '
+          '(Ctrl-C again to stop at once)', file=sys.stderr, flush=True)
+
+
+class Progress:
+  """A one-line progress bar on a stream (a line per ~5 % when it is not a
+  tty); an ``on_generation`` callback."""
+
+  def __init__(self, n_generations: int, stream=sys.stderr):
+    self.n_generations = n_generations
+    self.stream = stream
+    self.is_tty = stream.isatty()
+    self.times: list[float] = []
+
+  def __call__(self, state, metrics, seconds: float) -> None:
+    self.update(metrics, seconds)
+
+  def update(self, metrics: ga.Metrics, seconds: float) -> None:
+    done = int(metrics.generation) + 1
+    self.times.append(seconds)
+    recent = self.times[1:]  # the first generation's time includes compile
+    if recent:
+      left = (self.n_generations - done) * sum(recent) / len(recent)
+      eta = f'{duration(left)} left'
+    else:
+      eta = '(includes the compile)'
+    filled = 20 * done // self.n_generations
+    line = (f'gen {done:>{len(str(self.n_generations))}}/{self.n_generations} '
+            f'[{"#" * filled}{"-" * (20 - filled)}] '
+            f'best {float(metrics.best):.2f}  mean {float(metrics.mean):.2f}  '
+            f'unstable {int(metrics.n_unstable)}  {seconds:.2f} s/gen  {eta}')
+    if self.is_tty:
+      end = '\n' if done == self.n_generations else ''
+      print(f'\r{line}', end=end, file=self.stream, flush=True)
+    elif (done % max(1, self.n_generations // 20) == 0
+          or done in (1, self.n_generations)):
+      print(line, file=self.stream, flush=True)
+
+
+def duration(seconds: float) -> str:
+  """'3 min 07 s' or '42 s'."""
+  minutes, seconds = divmod(round(seconds), 60)
+  return f'{minutes} min {seconds:02d} s' if minutes else f'{seconds} s'
