@@ -3,8 +3,10 @@ and the gait, as figures and as a few lines for people.
 
 ``measure`` turns one trial's record (a ``Trajectory`` of NumPy arrays with
 leading axis T) into a JSON-ready dict: fitness, distance moved toward the
-light, mean speeds, torso height (mean and std), leg turns and angular speed,
-and the gait metrics of ``centipede.gait``. ``describe`` writes it up.
+light, mean speeds (also in body lengths per second), torso height (mean and
+std), leg turns and angular speed, the hips' positive work and the cost of
+transport, and the gait metrics of ``centipede.gait``. ``describe`` writes
+it up; ``walking_row`` picks the figures that say whether it walks.
 """
 
 from __future__ import annotations
@@ -41,8 +43,11 @@ def measure(config: RunConfig, fitness: float,
   duration = config.task.n_steps * dt
   moved = config.task.light_distance - float(trajectory.light_distance[-1])
   path = np.linalg.norm(np.diff(trajectory.head_position, axis=0), axis=1)
-  heights = torso_heights(compile_body(config.body),
-                          trajectory.qpos).mean(axis=1)
+  compiled = compile_body(config.body)
+  heights = torso_heights(compiled, trajectory.qpos).mean(axis=1)
+  body_length = config.body.n_segments * config.body.segment_spacing
+  work = float(np.nansum(trajectory.hip_work))
+  transport = work / (compiled.weight * moved) if moved > 0 else None
   turns = (trajectory.leg_angles[-1] - trajectory.leg_angles[0]) / (2 * np.pi)
   speeds = np.abs(np.diff(trajectory.leg_angles, axis=0)) / dt
   return {
@@ -55,6 +60,10 @@ def measure(config: RunConfig, fitness: float,
       'final_distance_m': float(trajectory.light_distance[-1]),
       'moved_toward_light_m': moved,
       'mean_speed_toward_light_m_s': moved / duration,
+      'body_length_m': body_length,
+      'body_lengths_per_s': moved / duration / body_length,
+      'hip_work_J': work,
+      'cost_of_transport': transport,
       'mean_head_speed_m_s': float(path.sum() / duration),
       'body_height_m': {'mean': float(heights.mean()),
                         'std': float(heights.std())},
@@ -63,6 +72,27 @@ def measure(config: RunConfig, fitness: float,
       'leg_angular_speed_rad_s': float(speeds.mean()),
       'gait': gait.gait_metrics(trajectory.leg_contact,
                                 trajectory.torso_contact, dt),
+  }
+
+
+def walking_row(figures: dict[str, Any]) -> dict[str, Any]:
+  """The figures that say whether a trial walks, from ``measure``'s: moved_m,
+  body_lengths_per_s, duty_factor (mean over legs), wave_L / wave_R
+  (retrograde, direct or none) and their consistency, antiphase_fraction,
+  torso_floor_fraction, hip_work_J, cost_of_transport."""
+  g = figures['gait']
+  return {
+      'moved_m': figures['moved_toward_light_m'],
+      'body_lengths_per_s': figures['body_lengths_per_s'],
+      'duty_factor': g['mean_duty_factor'],
+      'wave_L': g['L']['wave']['direction'],
+      'wave_R': g['R']['wave']['direction'],
+      'wave_consistency_L': g['L']['wave']['consistency'],
+      'wave_consistency_R': g['R']['wave']['consistency'],
+      'antiphase_fraction': g['antiphase_fraction'],
+      'torso_floor_fraction': g['torso_contact_fraction'],
+      'hip_work_J': figures['hip_work_J'],
+      'cost_of_transport': figures['cost_of_transport'],
   }
 
 
@@ -83,7 +113,9 @@ def describe(figures: dict[str, Any]) -> str:
     mean, consistency = gait.circular_mean(
         np.array([pair['phase'] for pair in pairs]))
     left_right = f'{mean:.2f} (consistency {consistency:.2f})'
-  duty = np.mean(g['L']['duty_factor'] + g['R']['duty_factor'])
+  duty = g['mean_duty_factor']
+  transport = figures['cost_of_transport']
+  transport = 'none' if transport is None else f'{transport:.2f}'
   periods = [p for p in g['L']['stride_period_s'] + g['R']['stride_period_s']
              if p is not None]
   stride = f'{np.mean(periods):.2f} s' if periods else 'none'
@@ -94,10 +126,12 @@ def describe(figures: dict[str, Any]) -> str:
       f"({figures['mean_speed_toward_light_m_s']:.3f} m/s)"
       + (' [unstable]' if figures['unstable'] else ''),
       f'gait: duty factor {duty:.2f}, stride {stride}, wave {side("L")}, '
-      f'{side("R")}; left-right phase {left_right}',
+      f'{side("R")}; left-right phase {left_right}, '
+      f"{100 * g['antiphase_fraction']:.0f} % of pairs in antiphase",
       f"torso on the floor {100 * g['torso_contact_fraction']:.0f} % of the "
       f"time; body height {1000 * figures['body_height_m']['mean']:.1f} ± "
       f"{1000 * figures['body_height_m']['std']:.1f} mm; legs turn "
       f"{figures['leg_turns']['mean']:.1f} times "
-      f"({figures['leg_angular_speed_rad_s']:.1f} rad/s)",
+      f"({figures['leg_angular_speed_rad_s']:.1f} rad/s); hip work "
+      f"{figures['hip_work_J']:.1f} J, cost of transport {transport}",
   ])

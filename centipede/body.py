@@ -5,8 +5,10 @@ welded into one rigid chain under a free root joint, two legs per segment on
 unlimited hinges about the lateral axis, one torque motor per leg and contact
 with the floor only. Names are stable, so tools can rely on them:
 
-  bodies     seg{i}, leg_L{i}, leg_R{i}
-  joints     root (free), hip_L{i}, hip_R{i}
+  bodies     seg{i}, leg_L{i}, leg_R{i}; with compliant legs also
+             foot_L{i}, foot_R{i} (each foot on its spring slide)
+  joints     root (free), hip_L{i}, hip_R{i}; with compliant legs also
+             spring_L{i}, spring_R{i} (the slides)
   actuators  motor_L{i}, motor_R{i}
   geoms      floor, torso{i}, leg_L{i}, leg_R{i}; with collision proxies also
              belly{i} (torso proxy), foot_L{i}, foot_R{i} (tip spheres)
@@ -60,17 +62,39 @@ def _leg_xml(spec: BodySpec, i: int, side: str, indent: str) -> str:
       f' fromto="{_fmt(0, 0, 0, *tip)}" size="{spec.leg_radius:.9g}"'
       f' mass="{spec.leg_mass:.9g}" material="leg" {leg_contact}/>',
   ]
-  if spec.collision_proxies:
+  if spec.compliant_legs:
+    lines += _compliant_foot_xml(spec, i, side, tip)
+  else:
+    if spec.collision_proxies:
+      lines.append(
+          f'  <geom name="foot_{side}{i}" type="sphere" pos="{_fmt(*tip)}"'
+          f' size="{spec.leg_radius:.9g}" mass="0" {_CREATURE_CONTACT}'
+          ' group="3"/>'
+      )
     lines.append(
-        f'  <geom name="foot_{side}{i}" type="sphere" pos="{_fmt(*tip)}"'
-        f' size="{spec.leg_radius:.9g}" mass="0" {_CREATURE_CONTACT}'
-        ' group="3"/>'
-    )
-  lines += [
-      f'  <site name="tip_{side}{i}" pos="{_fmt(*tip)}" size="0.005"/>',
-      '</body>',
-  ]
+        f'  <site name="tip_{side}{i}" pos="{_fmt(*tip)}" size="0.005"/>')
+  lines.append('</body>')
   return '\n'.join(indent + line for line in lines)
+
+
+def _compliant_foot_xml(spec: BodySpec, i: int, side: str,
+                        tip: tuple[float, float, float]) -> list[str]:
+  """A foot body at the leg's tip on a slide along the line from the hip
+  axis (the leg frame's y axis) to the tip, i.e. the leg frame's z axis: the
+  floor pushes it up toward the axis against the spring; unloaded it rests
+  fully extended, at the tip."""
+  return [
+      f'  <body name="foot_{side}{i}" pos="{_fmt(*tip)}">',
+      f'    <joint name="spring_{side}{i}" type="slide" axis="0 0 1"'
+      f' range="0 {spec.leg_spring_travel:.9g}"'
+      f' stiffness="{spec.leg_spring_stiffness:.9g}"'
+      f' damping="{spec.leg_spring_damping:.9g}"/>',
+      f'    <geom name="foot_{side}{i}" type="sphere"'
+      f' size="{spec.leg_radius:.9g}" mass="{spec.foot_mass:.9g}"'
+      f' material="leg" {_CREATURE_CONTACT}/>',
+      f'    <site name="tip_{side}{i}" pos="0 0 0" size="0.005"/>',
+      '  </body>',
+  ]
 
 
 def _belly_shape(spec: BodySpec) -> str:
@@ -180,8 +204,9 @@ class CompiledBody:
     hip_dof: (N, 2) dof addresses of the same hinges.
     motor: (N, 2) actuator ids of motor_L{i}, motor_R{i}.
     torso_bodies: (N,) body ids of seg{i}.
-    head_bodies: (3,) ids of seg0, leg_L0 and leg_R0, the head segment.
-    head_mass_fraction: (3,) f32 masses of those bodies over their sum.
+    head_bodies: ids of the head segment's bodies: seg0, leg_L0, leg_R0
+      (and foot_L0, foot_R0 with compliant legs).
+    head_mass_fraction: f32 masses of those bodies over their sum.
     leg_geoms: (N, 2) id of the geom by which each leg meets the floor.
     torso_geoms: (N,) ids of each torso's floor-contact geom.
     floor_geom: id of the floor.
@@ -204,6 +229,28 @@ class CompiledBody:
     xipos (nbody, 3); works on NumPy and JAX arrays."""
     return self.head_mass_fraction @ xipos[self.head_bodies]
 
+  @property
+  def mass(self) -> float:
+    """The whole creature's mass, kg."""
+    return float(self.model.body_mass.sum())
+
+  @property
+  def weight(self) -> float:
+    """The whole creature's weight under the model's gravity, N."""
+    return self.mass * float(np.linalg.norm(self.model.opt.gravity))
+
+  def floor_contacts(self, data: mujoco.MjData
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """(leg_contact bool (N, 2), torso_contact bool (N,)) of a C MuJoCo
+    state: the parts with a floor contact at negative distance (the rule
+    of rollout.floor_contacts)."""
+    contact = data.contact
+    touching = np.zeros(self.model.ngeom, bool)
+    penetrating = contact.dist < 0
+    touching[contact.geom1[penetrating]] = True
+    touching[contact.geom2[penetrating]] = True
+    return touching[self.leg_geoms], touching[self.torso_geoms]
+
 
 def compile_body(spec: BodySpec = BodySpec()) -> CompiledBody:
   """Compiles ``centipede_mjcf(spec)`` and looks up its parts by name."""
@@ -221,9 +268,12 @@ def compile_body(spec: BodySpec = BodySpec()) -> CompiledBody:
   hips = ids(mujoco.mjtObj.mjOBJ_JOINT, 'hip_{side}{i}')
   leg_geom = 'foot_{side}{i}' if spec.collision_proxies else 'leg_{side}{i}'
   torso_geom = 'belly{i}' if spec.collision_proxies else 'torso{i}'
+  head_names = ['seg0', 'leg_L0', 'leg_R0']
+  if spec.compliant_legs:
+    head_names += ['foot_L0', 'foot_R0']
   head_bodies = np.array([
       mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
-      for name in ('seg0', 'leg_L0', 'leg_R0')])
+      for name in head_names])
   head_masses = model.body_mass[head_bodies]
   return CompiledBody(
       spec=spec,

@@ -62,6 +62,9 @@ def _check_nonnegative_reals(spec: Any, *fields: str) -> None:
 
 
 TORSO_PROXIES = ('capsule', 'ellipsoid')
+OSCILLATORS = ('none', 'clock')
+# sqrt(k / m) * dt of a foot spring must stay below this (explicit Euler).
+SPRING_STABILITY = 1.5
 SOLVERS = ('Newton', 'CG')
 
 
@@ -115,6 +118,18 @@ class BodySpec:
       faster and less faithful (docs/physics.md has what each count gave).
     linesearch_iterations: most line-search iterations per solver
       iteration; the default 4 is the fewest that passes the ranking check.
+    leg_spring_stiffness: radially compliant legs (a body option; 0, the
+      default, keeps the paper's rigid legs): the foot sits on a slide
+      along the line from the hip axis to the tip, on a spring of this
+      stiffness, N/m, which the floor compresses toward the axis. Needs
+      the collision proxies (the foot sphere is what slides).
+    leg_spring_damping: the foot slide's damping, N*s/m.
+    leg_spring_travel: how far the foot can be pushed toward the hip axis,
+      m (from fully extended, where it rests unloaded).
+    foot_mass: mass of a compliant leg's foot, kg. The spring is integrated
+      explicitly, so sqrt(leg_spring_stiffness / foot_mass) * timestep must
+      stay below 1.5: a 2 g foot on 400 N/m bounces the body off the floor
+      at 1/180 s; the default 10 g settles.
   """
 
   n_segments: int = 8
@@ -138,12 +153,30 @@ class BodySpec:
   solver: str = 'Newton'
   solver_iterations: int = 4
   linesearch_iterations: int = 4
+  leg_spring_stiffness: float = 0.0
+  leg_spring_damping: float = 2.0
+  leg_spring_travel: float = 0.012
+  foot_mass: float = 0.01
 
   def __post_init__(self):
     _check_positive_ints(
         self, 'n_segments', 'substeps', 'solver_iterations',
         'linesearch_iterations',
     )
+    _check_nonnegative_reals(self, 'leg_spring_stiffness',
+                             'leg_spring_damping')
+    _check_positive_reals(self, 'leg_spring_travel', 'foot_mass')
+    _require(
+        self, 'leg_spring_stiffness',
+        self.leg_spring_stiffness == 0 or self.collision_proxies is True,
+        '0 without the collision proxies (the foot sphere is what slides)')
+    _require(
+        self, 'leg_spring_stiffness',
+        math.sqrt(self.leg_spring_stiffness / self.foot_mass)
+        * self.timestep < SPRING_STABILITY,
+        f'small enough for the explicit spring: sqrt(stiffness / foot_mass '
+        f'{self.foot_mass}) * timestep {self.timestep:.4g} < '
+        f'{SPRING_STABILITY}')
     _check_positive_reals(
         self, 'torso_length', 'torso_width', 'torso_height', 'segment_spacing',
         'torso_mass', 'leg_length', 'leg_radius', 'leg_mass', 'torque_limit',
@@ -180,25 +213,46 @@ class BodySpec:
   def n_legs(self) -> int:
     return 2 * self.n_segments
 
+  @property
+  def compliant_legs(self) -> bool:
+    """Whether each foot sits on a spring slide (leg_spring_stiffness > 0)."""
+    return self.leg_spring_stiffness > 0
+
 
 @dataclasses.dataclass(frozen=True)
 class ControllerSpec:
   """The network every segment shares (docs/spec.md §2).
 
   Attributes:
-    n_hidden: *paper* hidden tanh units (20); 18 inputs and 2 outputs are fixed
-      by the body (3 segments x 2 legs x (sin, cos, scaled speed)).
+    n_hidden: *paper* hidden tanh units (20); the paper's 18 inputs and 2
+      outputs are fixed by the body (3 segments x 2 legs x (sin, cos, scaled
+      speed)).
     velocity_scale: factor on a leg's angular velocity before it enters the
       network, s/rad; the default maps the free spinning speed of a leg
       (BodySpec.torque_limit / hip_damping = 10 rad/s) to about 1.
+    oscillator: 'none' (the paper) or 'clock': each segment's network also
+      sees sin and cos of a clock phase; the clock's frequency and the phase
+      lag from one segment to the next are two more genes, so a positive lag
+      is a wave travelling from head to tail on a body of any length.
+    clock_max_hz: the clock's frequency is clock_max_hz * (1 + tanh(g)) / 2
+      for its gene g, Hz.
+    foot_contact: whether each segment's network also sees whether its own
+      left and right feet touched the floor after the previous step.
   """
 
   n_hidden: int = 20
   velocity_scale: float = 1.0 / 10.0
+  oscillator: str = 'none'
+  clock_max_hz: float = 2.0
+  foot_contact: bool = False
 
   def __post_init__(self):
     _check_positive_ints(self, 'n_hidden')
-    _check_positive_reals(self, 'velocity_scale')
+    _check_positive_reals(self, 'velocity_scale', 'clock_max_hz')
+    _require(self, 'oscillator', self.oscillator in OSCILLATORS,
+             f'one of {OSCILLATORS}')
+    _require(self, 'foot_contact', isinstance(self.foot_contact, bool),
+             'True or False')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -213,17 +267,31 @@ class TaskSpec:
       torque so that its feet carry its weight; then the clock starts, s.
     max_speed: a trial whose generalised velocity exceeds this (m/s or rad/s)
       or turns non-finite is declared unstable and scores +inf.
+    torso_contact_cost: the legs-only term: added to the fitness for every
+      control step in which any torso touches the floor, m (the fitness is
+      a sum of distances over steps; 2.0 makes such a step as bad as
+      standing at the start). 0, the paper, turns it off.
+    energy_cost: added to the fitness per joule of the hips' positive
+      mechanical work, sum of max(torque * angular velocity, 0) * dt over
+      hips and physics steps; m/J. 0 turns it off.
+    bobbing_cost: added to the fitness per metre of the head's vertical
+      travel (the sum of |change of its height| over steps); m/m. 0 turns it
+      off.
   """
 
   n_steps: int = 500
   light_distance: float = 2.0
   settle_time: float = 0.25
   max_speed: float = 1000.0
+  torso_contact_cost: float = 0.0
+  energy_cost: float = 0.0
+  bobbing_cost: float = 0.0
 
   def __post_init__(self):
     _check_positive_ints(self, 'n_steps')
     _check_positive_reals(self, 'light_distance', 'max_speed')
-    _check_nonnegative_reals(self, 'settle_time')
+    _check_nonnegative_reals(self, 'settle_time', 'torso_contact_cost',
+                             'energy_cost', 'bobbing_cost')
 
 
 def _check_probabilities(spec: Any, *fields: str) -> None:

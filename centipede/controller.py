@@ -2,12 +2,20 @@
 (docs/spec.md §2).
 
 The genome is one flat float32 vector, laid out as
-W1 (18 x H, row-major), b1 (H), W2 (H x 2, row-major), b2 (2); with the
-paper's H = 20 hidden units that is 422 genes. Segment i sees, for the segment
-in front (i-1), itself (i) and the one behind (i+1), for its left then right
-leg: sin(angle), cos(angle), velocity_scale * angular velocity. A missing
-neighbour contributes zeros. The two outputs, in [-1, 1], are the fractions of
-the torque limit applied to its left and right hip.
+W1 (I x H, row-major), b1 (H), W2 (H x 2, row-major), b2 (2), then, with the
+clock oscillator, its frequency and lag genes. With the paper's I = 18 inputs
+and H = 20 hidden units that is 422 genes. Segment i sees, for the segment in
+front (i-1), itself (i) and the one behind (i+1), for its left then right
+leg: sin(angle), cos(angle), velocity_scale * angular velocity (18 inputs; a
+missing neighbour contributes zeros). The options add, in this order: sin
+and cos of the segment's clock phase (``ControllerSpec.oscillator='clock'``)
+and whether its own left and right feet touch the floor
+(``foot_contact``). The two outputs, in [-1, 1], are the fractions of the
+torque limit applied to its left and right hip.
+
+The clock of segment i has phase 2 pi (f t - lag i) at time t: segment i+1
+does what segment i did lag cycles earlier, so a positive lag is a wave that
+travels from head to tail (retrograde, as in centipedes) on any body length.
 
 Every function here is pure and works for a body of any N. It computes with
 ``jax.numpy`` (traceable, jittable), or with NumPy when every array given is
@@ -17,9 +25,8 @@ the same controller without JAX.
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 from types import ModuleType
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -30,19 +37,30 @@ from centipede.config import ControllerSpec
 N_NEIGHBOURS = 3  # the segment in front, itself, the one behind
 N_SIDES = 2
 N_LEG_FEATURES = 3  # sin, cos, scaled angular velocity
-N_INPUTS = N_NEIGHBOURS * N_SIDES * N_LEG_FEATURES  # 18
+N_INPUTS = N_NEIGHBOURS * N_SIDES * N_LEG_FEATURES  # 18, the paper's
 N_OUTPUTS = N_SIDES  # 2
+N_CLOCK_INPUTS = 2  # sin, cos of the segment's clock phase
+N_CONTACT_INPUTS = N_SIDES  # own left and right foot on the floor
+N_CLOCK_GENES = 2  # frequency, lag
 
 
 def array_namespace(*arrays) -> ModuleType:
-  """numpy if every array is a NumPy array (or scalar), else jax.numpy."""
-  if all(isinstance(a, (np.ndarray, np.generic)) for a in arrays):
+  """numpy if every array is a NumPy array or a number, else jax.numpy."""
+  if all(isinstance(a, (np.ndarray, np.generic, int, float))
+         for a in arrays):
     return np
   return jnp
 
 
+def n_inputs(spec: ControllerSpec = ControllerSpec()) -> int:
+  """Inputs of the segment network: 18, plus 2 for the clock, plus 2 for
+  foot contact."""
+  return (N_INPUTS + N_CLOCK_INPUTS * (spec.oscillator == 'clock')
+          + N_CONTACT_INPUTS * spec.foot_contact)
+
+
 class MLPParams(NamedTuple):
-  """The network's weights: w1 (18, H), b1 (H,), w2 (H, 2), b2 (2,)."""
+  """The network's weights: w1 (I, H), b1 (H,), w2 (H, 2), b2 (2,)."""
 
   w1: jax.Array
   b1: jax.Array
@@ -50,25 +68,58 @@ class MLPParams(NamedTuple):
   b2: jax.Array
 
 
-def genome_size(spec: ControllerSpec = ControllerSpec()) -> int:
-  """Number of genes: 422 for the paper's 18-20-2 network."""
+def _sizes(spec: ControllerSpec) -> tuple[int, ...]:
+  """Gene counts of W1, b1, W2, b2 and the clock genes."""
   h = spec.n_hidden
-  return N_INPUTS * h + h + h * N_OUTPUTS + N_OUTPUTS
+  clock = N_CLOCK_GENES if spec.oscillator == 'clock' else 0
+  return (n_inputs(spec) * h, h, h * N_OUTPUTS, N_OUTPUTS, clock)
+
+
+def genome_size(spec: ControllerSpec = ControllerSpec()) -> int:
+  """Number of genes: 422 for the paper's 18-20-2 network; 464 with the
+  clock (20 inputs and 2 clock genes), 504 with foot contact as well (22
+  inputs)."""
+  return sum(_sizes(spec))
+
+
+def _split(genome: jax.Array, spec: ControllerSpec) -> list[jax.Array]:
+  sizes = _sizes(spec)
+  if genome.shape != (sum(sizes),):
+    raise ValueError(
+        f'genome must have shape ({sum(sizes)},) for {spec.n_hidden} hidden '
+        f'units, oscillator {spec.oscillator!r} and foot_contact '
+        f'{spec.foot_contact}, got {genome.shape}')
+  edges = np.cumsum(sizes)[:-1].tolist()
+  return array_namespace(genome).split(genome, edges)
 
 
 def unpack(genome: jax.Array,
            spec: ControllerSpec = ControllerSpec()) -> MLPParams:
-  """Splits a genome f32[genome_size(spec)] into the network's weights."""
+  """The network's weights from a genome f32[genome_size(spec)]."""
+  w1, b1, w2, b2, _ = _split(genome, spec)
   h = spec.n_hidden
-  sizes = (N_INPUTS * h, h, h * N_OUTPUTS, N_OUTPUTS)
-  if genome.shape != (sum(sizes),):
-    raise ValueError(
-        f'genome must have shape ({sum(sizes)},) for {h} hidden units, '
-        f'got {genome.shape}')
+  return MLPParams(w1.reshape(n_inputs(spec), h), b1,
+                   w2.reshape(h, N_OUTPUTS), b2)
+
+
+def clock(genome: jax.Array,
+          spec: ControllerSpec) -> tuple[jax.Array, jax.Array]:
+  """(frequency in Hz, lag per segment in cycles) of the clock genes (g_f,
+  g_lag): clock_max_hz * (1 + tanh(g_f)) / 2 and 0.5 * tanh(g_lag)."""
+  if spec.oscillator != 'clock':
+    raise ValueError(f'the oscillator is {spec.oscillator!r}: no clock genes')
+  genes = _split(genome, spec)[-1]
   xp = array_namespace(genome)
-  w1, b1, w2, b2 = xp.split(genome, [sizes[0], sum(sizes[:2]),
-                                     sum(sizes[:3])])
-  return MLPParams(w1.reshape(N_INPUTS, h), b1, w2.reshape(h, N_OUTPUTS), b2)
+  return (spec.clock_max_hz * (1 + xp.tanh(genes[0])) / 2,
+          0.5 * xp.tanh(genes[1]))
+
+
+def clock_phases(frequency, lag, time, n_segments: int):
+  """(N,) phase of each segment's clock at ``time`` s, rad:
+  2 pi (frequency * time - lag * i)."""
+  xp = array_namespace(frequency, lag, time)
+  segment = xp.arange(n_segments)
+  return 2 * np.pi * (frequency * time - lag * segment)
 
 
 def observations(angles: jax.Array, velocities: jax.Array,
@@ -102,7 +153,8 @@ def mlp(params: MLPParams, inputs: jax.Array) -> jax.Array:
 
 
 def leg_commands(genome: jax.Array, angles: jax.Array, velocities: jax.Array,
-                 spec: ControllerSpec = ControllerSpec()) -> jax.Array:
+                 spec: ControllerSpec = ControllerSpec(), time=0.0,
+                 contact=None) -> jax.Array:
   """The whole body's commands, (N, 2) in [-1, 1], from one genome.
 
   Args:
@@ -110,5 +162,22 @@ def leg_commands(genome: jax.Array, angles: jax.Array, velocities: jax.Array,
     angles: (N, 2) hip angles, rad.
     velocities: (N, 2) hip angular velocities, rad/s.
     spec: the controller setting.
+    time: seconds since the trial's start (read by the clock only).
+    contact: (N, 2) bool, whether each foot touches the floor; needed
+      with spec.foot_contact, ignored otherwise.
   """
-  return mlp(unpack(genome, spec), observations(angles, velocities, spec))
+  inputs = observations(angles, velocities, spec)
+  xp = array_namespace(genome, inputs)
+  extra = []
+  if spec.oscillator == 'clock':
+    frequency, lag = clock(genome, spec)
+    phase = clock_phases(frequency, lag, time, angles.shape[0])
+    extra += [xp.sin(phase)[:, None], xp.cos(phase)[:, None]]
+  if spec.foot_contact:
+    if contact is None:
+      raise ValueError('foot_contact is on: leg_commands needs contact')
+    extra.append(xp.asarray(contact, inputs.dtype))
+  if extra:
+    inputs = xp.concatenate([inputs, *[e.astype(inputs.dtype)
+                                       for e in extra]], axis=-1)
+  return mlp(unpack(genome, spec), inputs)

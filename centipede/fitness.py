@@ -5,7 +5,9 @@
 
 The fitness of an individual is the sum over the trial's control steps of the
 distance from its head segment's centre of mass to the light (docs/spec.md
-§3); lower is better. A trial whose physics diverges scores +inf, never NaN.
+§3), plus the optional walking terms of ``TaskSpec`` (torso contact, hip
+work, vertical head travel; all off by default); lower is better. A trial
+whose physics diverges scores +inf, never NaN.
 ``fitness`` closes over constant model arrays only, so it may be called inside
 another ``jit``, ``vmap`` or ``lax.scan``.
 """
@@ -28,11 +30,27 @@ FitnessFn = Callable[[jax.Array], jax.Array]
 TrialFn = Callable[[jax.Array], tuple[jax.Array, rollout.Trajectory]]
 
 
-def score(trajectory: rollout.Trajectory) -> jax.Array:
-  """Fitness from a trajectory: the summed light distance over the trial's
-  steps (axis -1 of light_distance), or +inf if the trial diverged."""
+def score(trajectory: rollout.Trajectory,
+          task: TaskSpec = TaskSpec()) -> jax.Array:
+  """Fitness from a trajectory (time on axis -1 of light_distance, the axis
+  after any batch axes elsewhere): the summed light distance, plus
+  task.torso_contact_cost per step with a torso on the floor, plus
+  task.energy_cost per joule of hip work, plus task.bobbing_cost per metre
+  of the head's vertical travel; +inf if the trial diverged. A term whose
+  weight is 0 is not computed at all, so the paper's fitness is exactly the
+  summed distance. JAX or NumPy arrays."""
+  xp = controller.array_namespace(trajectory.light_distance)
   total = trajectory.light_distance.sum(axis=-1)
-  return jnp.where(trajectory.unstable[..., -1], jnp.inf, total)
+  if task.torso_contact_cost:
+    torso_steps = trajectory.torso_contact.any(axis=-1).sum(axis=-1)
+    total = total + task.torso_contact_cost * torso_steps
+  if task.energy_cost:
+    total = total + task.energy_cost * trajectory.hip_work.sum(axis=-1)
+  if task.bobbing_cost:
+    height = trajectory.head_position[..., 2]
+    travel = xp.abs(xp.diff(height, axis=-1)).sum(axis=-1)
+    total = total + task.bobbing_cost * travel
+  return xp.where(trajectory.unstable[..., -1], xp.inf, total)
 
 
 def _checked_genomes(genomes: jax.Array, n_genes: int) -> jax.Array:
@@ -60,7 +78,7 @@ def make_trial(body: BodySpec = BodySpec(), task: TaskSpec = TaskSpec(),
   def trial(genomes: jax.Array) -> tuple[jax.Array, rollout.Trajectory]:
     trajectory = rollout.run_population(sim, ctrl_spec, task,
                                         _checked_genomes(genomes, n_genes))
-    return score(trajectory), trajectory
+    return score(trajectory, task), trajectory
 
   return trial
 

@@ -29,6 +29,8 @@ import numpy as np
 # and at least this consistency.
 WAVE_MIN_LAG = 0.05
 WAVE_MIN_CONSISTENCY = 0.5
+# A left-right pair is in antiphase when its phase is within this of 0.5.
+ANTIPHASE_TOLERANCE = 0.15
 # A foot sliding or bouncing over the floor breaks contact for a step or two;
 # swing gaps up to this long between two stances count as stance (50 ms at
 # 60 Hz, a tenth of the shortest real swing seen here).
@@ -141,6 +143,9 @@ def gait_metrics(leg_contact: np.ndarray, torso_contact: np.ndarray,
     (N - 1 {'phase', 'consistency'}: leg i+1 relative to leg i); 'wave' per
     side (see ``wave_direction``); 'left_right' (per segment, the right leg's
     {'phase', 'consistency'} relative to the left: 0.5 = antiphase);
+    'antiphase_fraction' (the share of the N pairs whose phase is within
+    ANTIPHASE_TOLERANCE of 0.5; a pair without one counts as not in
+    antiphase), 'mean_duty_factor' (over all legs),
     'torso_contact_fraction' (steps in which any torso touches the floor).
     'gap_filled_s' (the longest swing counted as chatter, s). Entries that
     the record cannot give (a leg that never lifts has no stride) are None.
@@ -181,5 +186,9 @@ def gait_metrics(leg_contact: np.ndarray, torso_contact: np.ndarray,
     }
   result['left_right'] = [_pair(relative_phase(events[0][i], events[1][i]))
                           for i in range(n_segments)]
+  result['antiphase_fraction'] = sum(
+      pair is not None and abs(pair['phase'] - 0.5) <= ANTIPHASE_TOLERANCE
+      for pair in result['left_right']) / n_segments
+  result['mean_duty_factor'] = float(leg_contact.mean())
   result['torso_contact_fraction'] = float(torso_contact.any(axis=1).mean())
   return result

@@ -91,14 +91,19 @@ CPU_BATCH_TRIALS = 10
 def constraint_jacobian_bytes(spec: BodySpec) -> int:
   """Bytes of one trial's float32 constraint Jacobian in MJX: 4 pyramidal
   rows per potential floor contact (per segment 2 feet and 1 ellipsoid or 2
-  capsule ends with the collision proxies; 8 with the full shapes) times the
-  6 + 2N degrees of freedom."""
+  capsule ends with the collision proxies; 8 with the full shapes), plus a
+  row per limited foot slide with compliant legs, times the degrees of
+  freedom (6 + 2N, and 2N more slides with compliant legs)."""
   if not spec.collision_proxies:
     per_segment = 8
   else:
     per_segment = 2 + (2 if spec.torso_proxy == 'capsule' else 1)
-  contacts = per_segment * spec.n_segments
-  return 4 * (4 * contacts) * (6 + 2 * spec.n_segments)
+  rows = 4 * per_segment * spec.n_segments
+  dofs = 6 + 2 * spec.n_segments
+  if spec.compliant_legs:
+    rows += 2 * spec.n_segments
+    dofs += 2 * spec.n_segments
+  return 4 * rows * dofs
 
 
 def batch_size(spec: BodySpec, n_trials: int) -> int | None:

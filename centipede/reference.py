@@ -2,11 +2,12 @@
 
 This is not the training path: it runs one individual at a time on the CPU,
 with the same controller (``controller.leg_commands`` in NumPy, float32
-like MJX's), the same settled start and the same divergence rule as the MJX
-trial. Tests use it to compare MJX with C MuJoCo step by step,
-``experiments/physics_fidelity.py`` uses it, with a fine physics setting, as
-the reference the default setting must rank individuals like, and
-``experiments/benchmark.py`` times it as the native baseline.
+like MJX's), the same settled start, the same divergence rule and the same
+fitness (``fitness.score``) as the MJX trial. Tests use it to compare MJX
+with C MuJoCo step by step, ``experiments/physics_fidelity.py`` uses it,
+with a fine physics setting, as the reference the default setting must rank
+individuals like, and ``experiments/benchmark.py`` times it as the native
+baseline.
 """
 
 from __future__ import annotations
@@ -18,18 +19,26 @@ import numpy as np
 
 from centipede import body as body_lib
 from centipede import controller
+from centipede import fitness as fitness_lib
 from centipede import rollout
 from centipede.config import BodySpec, ControllerSpec, TaskSpec
 
 
 class CTrial(NamedTuple):
-  """A C MuJoCo trial: fitness (+inf if it diverged), head_position
-  (n_steps, 3) in m and leg_angles (n_steps, N, 2) in rad; rows from a
-  divergence on are NaN."""
+  """A C MuJoCo trial: its fitness (+inf if it diverged) and its record, a
+  ``rollout.Trajectory`` of NumPy arrays with leading axis T; rows from a
+  divergence on are NaN (False for the contacts)."""
 
   fitness: float
-  head_position: np.ndarray
-  leg_angles: np.ndarray
+  trajectory: rollout.Trajectory
+
+  @property
+  def head_position(self) -> np.ndarray:
+    return self.trajectory.head_position
+
+  @property
+  def leg_angles(self) -> np.ndarray:
+    return self.trajectory.leg_angles
 
 
 class CReference:
@@ -55,21 +64,45 @@ class CReference:
     model, data = compiled.model, self._data
     mujoco.mj_copyData(data, model, self.start)
     genome = np.asarray(genome, np.float32)
-    heads = np.full((task.n_steps, 3), np.nan)
-    leg_angles = np.full((task.n_steps, body.n_segments, 2), np.nan)
+    record = _empty_record(task.n_steps, body.n_segments, model.nq)
+    leg_contact = compiled.floor_contacts(data)[0]
     for t in range(task.n_steps):
       commands = controller.leg_commands(
           genome, data.qpos[compiled.hip_qpos].astype(np.float32),
-          data.qvel[compiled.hip_dof].astype(np.float32), self.ctrl_spec)
-      data.ctrl[compiled.motor] = body.torque_limit * commands
+          data.qvel[compiled.hip_dof].astype(np.float32), self.ctrl_spec,
+          time=t * body.control_dt, contact=leg_contact)
+      torques = body.torque_limit * commands.astype(np.float64)
+      data.ctrl[compiled.motor] = torques
+      work = 0.0
       for _ in range(body.substeps):
         mujoco.mj_step(model, data)
+        power = torques * data.qvel[compiled.hip_dof]
+        work += np.maximum(power, 0.0).sum() * body.timestep
       if rollout.has_diverged(data.qpos, data.qvel, task.max_speed):
-        return CTrial(float('inf'), heads, leg_angles)
-      heads[t] = compiled.head_position(data.xipos)
-      leg_angles[t] = data.qpos[compiled.hip_qpos]
-    return CTrial(float(np.linalg.norm(heads - self.light, axis=1).sum()),
-                  heads, leg_angles)
+        record.unstable[t:] = True
+        break
+      leg_contact, torso_contact = compiled.floor_contacts(data)
+      head = compiled.head_position(data.xipos)
+      record.head_position[t] = head
+      record.light_distance[t] = np.linalg.norm(head - self.light)
+      record.leg_angles[t] = data.qpos[compiled.hip_qpos]
+      record.leg_contact[t] = leg_contact
+      record.torso_contact[t] = torso_contact
+      record.hip_work[t] = work
+      record.qpos[t] = data.qpos
+    return CTrial(float(fitness_lib.score(record, task)), record)
+
+
+def _empty_record(n_steps: int, n_segments: int,
+                  nq: int) -> rollout.Trajectory:
+  nan = lambda *shape: np.full(shape, np.nan)  # noqa: E731
+  return rollout.Trajectory(
+      head_position=nan(n_steps, 3), light_distance=nan(n_steps),
+      leg_angles=nan(n_steps, n_segments, 2),
+      leg_contact=np.zeros((n_steps, n_segments, 2), bool),
+      torso_contact=np.zeros((n_steps, n_segments), bool),
+      hip_work=nan(n_steps), unstable=np.zeros(n_steps, bool),
+      qpos=nan(n_steps, nq))
 
 
 def run_trial_c(genome: np.ndarray, body: BodySpec = BodySpec(),

@@ -41,6 +41,9 @@ class Trajectory(NamedTuple):
       rad, unwrapped (full turns accumulate).
     leg_contact: (T, N, 2) whether each leg touches the floor.
     torso_contact: (T, N) whether each torso touches the floor.
+    hip_work: (T,) the hips' positive mechanical work during the step, J:
+      the sum over hips and physics steps of max(torque * angular velocity,
+      0) * timestep.
     unstable: (T,) whether the simulation had diverged by this step; from then
       on the state is held at the start and the trial's fitness is +inf.
     qpos: (T, nq) the whole generalised position (root position and
@@ -52,6 +55,7 @@ class Trajectory(NamedTuple):
   leg_angles: jax.Array
   leg_contact: jax.Array
   torso_contact: jax.Array
+  hip_work: jax.Array
   unstable: jax.Array
   qpos: jax.Array
 
@@ -64,12 +68,14 @@ class Simulation:
     compiled: the C model and its index maps.
     model: the mjx.Model.
     start: mjx.Data of the deterministic start (see settled_start).
+    start_leg_contact: (N, 2) bool, which feet touch the floor at the start.
     light_position: (3,) where the light stands, m.
   """
 
   compiled: body_lib.CompiledBody
   model: mjx.Model
   start: mjx.Data
+  start_leg_contact: np.ndarray
   light_position: np.ndarray
 
   @property
@@ -115,6 +121,7 @@ def build_simulation(body: BodySpec = BodySpec(),
       compiled=compiled,
       model=mjx.put_model(compiled.model),
       start=mjx.put_data(compiled.model, start),
+      start_leg_contact=compiled.floor_contacts(start)[0],
       light_position=light_position(compiled, start, task).astype(np.float32),
   )
 
@@ -143,14 +150,26 @@ def has_diverged(qpos, qvel, max_speed: float):
   return ~(xp.all(xp.isfinite(qpos)) & xp.all(xp.abs(qvel) < max_speed))
 
 
-def _physics_step(sim: Simulation, data: mjx.Data) -> mjx.Data:
-  return jax.lax.fori_loop(0, sim.spec.substeps,
-                           lambda _, d: mjx.step(sim.model, d), data)
+def _physics_step(sim: Simulation, data: mjx.Data,
+                  torques: jax.Array) -> tuple[mjx.Data, jax.Array]:
+  """BodySpec.substeps MJX steps with the hip ``torques`` (N, 2) applied;
+  returns the state and the hips' positive work over them, J."""
+  timestep = sim.spec.timestep
+
+  def substep(_, carry):
+    data, work = carry
+    data = mjx.step(sim.model, data)
+    power = torques * data.qvel[sim.compiled.hip_dof]
+    return data, work + jnp.maximum(power, 0.0).sum() * timestep
+
+  return jax.lax.fori_loop(0, sim.spec.substeps, substep,
+                           (data, jnp.zeros((), jnp.float32)))
 
 
 def control_step(sim: Simulation, ctrl_spec: ControllerSpec, task: TaskSpec,
-                 genome: jax.Array, data: mjx.Data,
-                 unstable: jax.Array) -> tuple[mjx.Data, jax.Array, Trajectory]:
+                 genome: jax.Array, data: mjx.Data, unstable: jax.Array,
+                 step: jax.Array, leg_contact: jax.Array,
+                 ) -> tuple[mjx.Data, jax.Array, Trajectory]:
   """Advances one control step of 1/60 s.
 
   Args:
@@ -160,16 +179,21 @@ def control_step(sim: Simulation, ctrl_spec: ControllerSpec, task: TaskSpec,
     genome: f32[G] one individual.
     data: the state before the step.
     unstable: bool scalar, whether the trial has already diverged.
+    step: i32 scalar, the control step's index (the clock's time).
+    leg_contact: (N, 2) bool, the feet on the floor before the step (the
+      foot-contact input).
 
   Returns:
     (data, unstable, record): the state after the step, the updated flag and
     this step's row of the Trajectory.
   """
   angles, velocities = hip_state(sim, data)
-  commands = controller.leg_commands(genome, angles, velocities, ctrl_spec)
-  ctrl = jnp.zeros(sim.compiled.model.nu).at[sim.compiled.motor].set(
-      sim.spec.torque_limit * commands)
-  data = _physics_step(sim, data.replace(ctrl=ctrl))
+  commands = controller.leg_commands(genome, angles, velocities, ctrl_spec,
+                                     time=step * sim.spec.control_dt,
+                                     contact=leg_contact)
+  torques = sim.spec.torque_limit * commands
+  ctrl = jnp.zeros(sim.compiled.model.nu).at[sim.compiled.motor].set(torques)
+  data, hip_work = _physics_step(sim, data.replace(ctrl=ctrl), torques)
   unstable = unstable | has_diverged(data.qpos, data.qvel, task.max_speed)
   # A diverged state is replaced by the start so that later steps stay cheap
   # and finite; the flag makes the trial's fitness +inf regardless.
@@ -182,6 +206,7 @@ def control_step(sim: Simulation, ctrl_spec: ControllerSpec, task: TaskSpec,
       leg_angles=hip_state(sim, data)[0],
       leg_contact=leg_contact,
       torso_contact=torso_contact,
+      hip_work=hip_work,
       unstable=unstable,
       qpos=data.qpos,
   )
@@ -202,14 +227,15 @@ def run_trial(sim: Simulation, ctrl_spec: ControllerSpec, task: TaskSpec,
     The Trajectory, every field with a leading axis of task.n_steps.
   """
 
-  def scan_body(carry, _):
-    data, unstable = carry
+  def scan_body(carry, step):
+    data, unstable, leg_contact = carry
     data, unstable, record = control_step(sim, ctrl_spec, task, genome, data,
-                                          unstable)
-    return (data, unstable), record
+                                          unstable, step, leg_contact)
+    return (data, unstable, record.leg_contact), record
 
-  _, trajectory = jax.lax.scan(scan_body, (sim.start, jnp.array(False)),
-                               length=task.n_steps)
+  start = (sim.start, jnp.array(False), jnp.asarray(sim.start_leg_contact))
+  _, trajectory = jax.lax.scan(scan_body, start,
+                               jnp.arange(task.n_steps, dtype=jnp.int32))
   return trajectory
 
 

@@ -1,6 +1,8 @@
 """The experiment scripts' building blocks still work (tiny settings)."""
 
+import csv
 import importlib.util
+import json
 import pathlib
 
 import jax
@@ -12,7 +14,8 @@ EXPERIMENTS = pathlib.Path(__file__).parent.parent / 'experiments'
 
 
 def load(name):
-  spec = importlib.util.spec_from_file_location(name, EXPERIMENTS / f'{name}.py')
+  spec = importlib.util.spec_from_file_location(
+      name.replace('/', '_'), EXPERIMENTS / f'{name}.py')
   module = importlib.util.module_from_spec(spec)
   spec.loader.exec_module(module)
   return module
@@ -51,3 +54,38 @@ def test_the_native_baseline_times_the_c_reference():
   assert values == [run_trial_c(genome, body, task).fitness
                     for genome in genomes]
   assert values[0] != values[1] and np.isfinite(values).all()
+
+
+def test_the_walking_study_runs_resumes_and_tabulates(tmp_path, monkeypatch):
+  """The study on a tiny variant: it trains, skips a finished run, and writes
+  one results row per run with the columns the study promises."""
+  study = load('walking/study')
+  (tmp_path / 'variants').mkdir()
+  (tmp_path / 'variants' / 'tiny.json').write_text(json.dumps({
+      'body': {'n_segments': 2}, 'task': {'n_steps': 20},
+      'ga': {'population_size': 6, 'n_generations': 2, 'parent_pool': 3,
+             'n_random': 1}}))
+  for name, value in (('HERE', tmp_path), ('VARIANTS', tmp_path / 'variants'),
+                      ('RUNS', tmp_path / 'runs'), ('STUDY', (('tiny', 1),)),
+                      ('TRANSFER_SEGMENTS', 3)):
+    monkeypatch.setattr(study, name, value)
+  from centipede import parallel, rundir
+  mesh = parallel.population_mesh(1)
+  assert study.train('tiny', 0, mesh)
+  run_dir = tmp_path / 'runs' / 'tiny' / 'seed0'
+  log = (run_dir / rundir.LOG).read_bytes()
+  assert study.train('tiny', 0, mesh)  # finished: skipped, nothing rewritten
+  assert (run_dir / rundir.LOG).read_bytes() == log
+  row = study.result_row('tiny', 0)
+  assert set(row) == set(study.COLUMNS)
+  assert row['generations'] == 2 and row['body'] == 'rigid (paper)'
+  assert row['wave_L'] in ('retrograde', 'direct', 'none')
+  study.write_results([row])
+  with open(tmp_path / 'results.csv', newline='') as file:
+    assert [r['variant'] for r in csv.DictReader(file)] == ['tiny']
+  table = (tmp_path / 'results.md').read_text()
+  verdict = 'yes' if not study.walks([row], None) else 'no: '
+  assert (f"| tiny | 1 | {row['moved_m']:.2f} | {row['duty_factor']:.2f} | "
+          f'{verdict}') in table
+  # Without a paper row to compare with, the cost of transport cannot pass.
+  assert "CoT below the paper's" in study.walks([row], None)

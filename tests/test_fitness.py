@@ -186,7 +186,7 @@ def test_bad_genomes_rejected(tiny, bad, message):
 def test_score_gives_inf_only_for_unstable():
   traj = rollout.Trajectory(
       head_position=None, leg_angles=None, leg_contact=None,
-      torso_contact=None, qpos=None,
+      torso_contact=None, hip_work=None, qpos=None,
       light_distance=jnp.ones((2, 4)),
       unstable=jnp.array([[False] * 4, [False, False, True, True]]))
   np.testing.assert_array_equal(fitness_lib.score(traj), [4.0, np.inf])

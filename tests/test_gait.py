@@ -72,6 +72,21 @@ def test_antiphase_pairs():
     assert pair['consistency'] == pytest.approx(1.0)
 
 
+@pytest.mark.parametrize('left_right, fraction', [
+    (0.5, 1.0), (0.4, 1.0), (0.3, 0.0), (0.0, 0.0)])
+def test_antiphase_fraction_counts_pairs_near_half_a_cycle(left_right,
+                                                           fraction):
+  result = metrics(wave(4, lag=0.1, left_right=left_right))
+  assert result['antiphase_fraction'] == fraction
+  assert result['mean_duty_factor'] == pytest.approx(DUTY, abs=0.01)
+
+
+def test_a_pair_that_never_steps_is_not_in_antiphase():
+  contact = wave(2, lag=0.1, left_right=0.5)
+  contact[:, 1, 1] = True  # segment 2's right leg never lifts
+  assert metrics(contact)['antiphase_fraction'] == 0.5
+
+
 def test_in_phase_pairs():
   result = metrics(wave(3, lag=0.1, left_right=0.0))
   for pair in result['left_right']:

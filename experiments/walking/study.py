@@ -1,0 +1,249 @@
+"""The walking study: every variant x seed, resumable, then one table.
+
+    python experiments/walking/study.py               # run what is missing
+    python experiments/walking/study.py --only combo_compliant --seeds 0
+    python experiments/walking/study.py --report      # table only, no training
+
+Each variant is a partial RunConfig in ``variants/<name>.json`` over the
+paper's defaults. Its runs live in ``runs/<name>/seed<k>/`` (the run files
+of ``centipede.rundir``): a finished run (summary.json) is skipped, an
+interrupted one resumed from its checkpoint, so a killed study continues
+where it stopped. Runs go seed by seed (every variant's seed 0 first).
+Ctrl-C stops after the generation in progress.
+
+Each finished run's best genome is then replayed on its own 8-segment body
+and on 50 segments (``runs/<name>/seed<k>/evaluation.json`` keeps both, so
+a report does not replay again), and ``results.csv`` and ``results.md`` are
+written beside this file: one row per variant x seed, and per variant the
+median over its seeds against the walking bar of docs/spec.md §6.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import pathlib
+import statistics
+import sys
+from typing import Any
+
+HERE = pathlib.Path(__file__).resolve().parent
+VARIANTS = HERE / 'variants'
+RUNS = HERE / 'runs'
+# (variant, seeds): 3 seeds for the paper and the headline candidates.
+STUDY = (
+    ('paper', 3), ('combo_compliant', 3), ('combo', 3),
+    ('paper_compliant', 2), ('clock', 2), ('legs_only', 2), ('energy', 2),
+)
+TRANSFER_SEGMENTS = 50
+COLUMNS = (
+    'variant', 'body', 'seed', 'generations', 'population', 'best_fitness',
+    'moved_m', 'body_lengths_per_s', 'duty_factor', 'wave_L', 'wave_R',
+    'wave_consistency_L', 'wave_consistency_R', 'antiphase_fraction',
+    'torso_floor_fraction', 'hip_work_J', 'cost_of_transport',
+    'moved_m_N50', 'wave_L_N50', 'wave_R_N50', 'duty_factor_N50',
+)
+
+
+def parse_args() -> argparse.Namespace:
+  parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+  parser.add_argument('--only', nargs='+', metavar='VARIANT',
+                      help='these variants only (default: the whole study)')
+  parser.add_argument('--seeds', nargs='+', type=int, metavar='K',
+                      help='these seeds only (default: each variant\'s)')
+  parser.add_argument('--report', action='store_true',
+                      help='evaluate finished runs and write the table; '
+                           'train nothing')
+  parser.add_argument('--devices', type=int, default=2,
+                      help='CPU devices to split a population over (default '
+                           '2: the split the committed runs used)')
+  return parser.parse_args()
+
+
+def planned_runs(args: argparse.Namespace) -> list[tuple[str, int]]:
+  """(variant, seed) pairs in the order they run: seed by seed."""
+  study = [(name, seeds) for name, seeds in STUDY
+           if args.only is None or name in args.only]
+  unknown = set(args.only or ()) - {name for name, _ in STUDY}
+  if unknown:
+    sys.exit(f'study.py: unknown variants {sorted(unknown)}')
+  most = max(seeds for _, seeds in study)
+  return [(name, seed) for seed in range(most) for name, seeds in study
+          if seed < seeds and (args.seeds is None or seed in args.seeds)]
+
+
+def variant_config(name: str, seed: int):
+  from centipede import cli
+  from centipede.config import RunConfig
+  try:
+    data = json.loads((VARIANTS / f'{name}.json').read_text())
+    return RunConfig.from_dict(data, base=RunConfig()).replace('seed', seed)
+  except (OSError, ValueError) as error:
+    raise cli.UsageError(f'variant {name}: {error}') from None
+
+
+def train(name: str, seed: int, mesh) -> bool:
+  """Runs or resumes one run; True if it finished."""
+  from centipede import evolution, rundir
+  config = variant_config(name, seed)
+  run_dir = RUNS / name / f'seed{seed}'
+  if (run_dir / rundir.SUMMARY).exists():
+    return True
+  if (run_dir / rundir.CONFIG).exists():
+    start = rundir.resume(run_dir, config)
+  else:
+    start = rundir.create(run_dir, config)
+  print(f'study: {name} seed {seed} -> {run_dir}', file=sys.stderr,
+        flush=True)
+  with evolution.StopRequest('study') as stop:
+    summary = evolution.run(config, start, mesh,
+                            evolution.Progress(config.ga.n_generations),
+                            stop)
+  return summary is not None
+
+
+def evaluate(run_dir: pathlib.Path) -> dict[str, Any]:
+  """The run's best genome on its body and on 50 segments (cached in
+  evaluation.json)."""
+  import dataclasses
+
+  import numpy as np
+
+  from centipede import analysis, fitness, rundir
+  cached = run_dir / 'evaluation.json'
+  if cached.exists():
+    return json.loads(cached.read_text())
+  config = rundir.read_config(run_dir)
+  genome = np.load(run_dir / rundir.BEST_GENOME)
+  figures = {}
+  for label, n_segments in (('own', config.body.n_segments),
+                            ('N50', TRANSFER_SEGMENTS)):
+    trial = dataclasses.replace(config, body=dataclasses.replace(
+        config.body, n_segments=n_segments))
+    score, trajectory = fitness.replay(genome, trial.body, trial.task,
+                                       trial.controller)
+    figures[label] = analysis.measure(trial, score, trajectory)
+  rundir.write_json(run_dir, cached.name, figures)
+  return figures
+
+
+def body_label(config) -> str:
+  body = config.body
+  return 'compliant legs' if body.compliant_legs else 'rigid (paper)'
+
+
+def result_row(name: str, seed: int) -> dict[str, Any] | None:
+  from centipede import analysis, rundir
+  run_dir = RUNS / name / f'seed{seed}'
+  if not (run_dir / rundir.SUMMARY).exists():
+    return None
+  config = rundir.read_config(run_dir)
+  summary = json.loads((run_dir / rundir.SUMMARY).read_text())
+  figures = evaluate(run_dir)
+  own, far = analysis.walking_row(figures['own']), analysis.walking_row(
+      figures['N50'])
+  return {
+      'variant': name, 'body': body_label(config), 'seed': seed,
+      'generations': config.ga.n_generations,
+      'population': config.ga.population_size,
+      'best_fitness': summary['best_fitness'], **own,
+      'moved_m_N50': far['moved_m'], 'wave_L_N50': far['wave_L'],
+      'wave_R_N50': far['wave_R'], 'duty_factor_N50': far['duty_factor'],
+  }
+
+
+def walks(rows: list[dict[str, Any]], paper_transport: float | None
+          ) -> list[str]:
+  """The parts of the walking bar (docs/spec.md §6) that the median over
+  rows misses; empty if it walks."""
+  def median(column):
+    values = [row[column] for row in rows if row[column] is not None]
+    return statistics.median(values) if values else None
+
+  def retrograde(side):
+    return (sum(row[side] == 'retrograde' for row in rows) > len(rows) / 2)
+
+  missed = []
+  checks = [
+      ('duty factor >= 0.5', (median('duty_factor') or 0) >= 0.5),
+      ('retrograde both sides', retrograde('wave_L') and retrograde('wave_R')),
+      ('wave consistency >= 0.6',
+       min(median('wave_consistency_L'), median('wave_consistency_R'))
+       >= 0.6),
+      ('antiphase >= 0.75', median('antiphase_fraction') >= 0.75),
+      ('torso <= 0.05', median('torso_floor_fraction') <= 0.05),
+      ('moved >= 0.6 m', median('moved_m') >= 0.6),
+      ('CoT below the paper\'s',
+       paper_transport is not None and median('cost_of_transport') is not None
+       and median('cost_of_transport') < paper_transport),
+      ('N50 retrograde both sides',
+       retrograde('wave_L_N50') and retrograde('wave_R_N50')),
+      ('N50 moved >= 0.3 m', median('moved_m_N50') >= 0.3),
+  ]
+  for label, ok in checks:
+    if not ok:
+      missed.append(label)
+  return missed
+
+
+def _cell(value) -> str:
+  if isinstance(value, float):
+    return f'{value:.3g}'
+  return '' if value is None else str(value)
+
+
+def write_results(rows: list[dict[str, Any]]) -> None:
+  with open(HERE / 'results.csv', 'w', newline='') as file:
+    writer = csv.DictWriter(file, COLUMNS, lineterminator='\n')
+    writer.writeheader()
+    writer.writerows(rows)
+  shown = ('variant', 'body', 'seed', 'best_fitness', 'moved_m',
+           'duty_factor', 'wave_L', 'wave_R', 'antiphase_fraction',
+           'torso_floor_fraction', 'cost_of_transport', 'moved_m_N50',
+           'wave_L_N50', 'wave_R_N50')
+  lines = ['| ' + ' | '.join(shown) + ' |',
+           '| ' + ' | '.join('---' for _ in shown) + ' |']
+  lines += ['| ' + ' | '.join(_cell(row[c]) for c in shown) + ' |'
+            for row in rows]
+  paper = [row for row in rows if row['variant'] == 'paper']
+  transports = [row['cost_of_transport'] for row in paper
+                if row['cost_of_transport'] is not None]
+  paper_transport = statistics.median(transports) if transports else None
+  lines += ['', '| variant | seeds | median moved (m) | median duty factor | '
+            'walks? (what the median misses) |', '| --- | --- | --- | --- | '
+            '--- |']
+  for name, _ in STUDY:
+    mine = [row for row in rows if row['variant'] == name]
+    if not mine:
+      continue
+    missed = walks(mine, paper_transport)
+    lines.append(
+        f'| {name} | {len(mine)} | '
+        f'{statistics.median(r["moved_m"] for r in mine):.2f} | '
+        f'{statistics.median(r["duty_factor"] for r in mine):.2f} | '
+        f'{"yes" if not missed else "no: " + ", ".join(missed)} |')
+  (HERE / 'results.md').write_text('\n'.join(lines) + '\n')
+
+
+def main() -> int:
+  args = parse_args()
+  plan = planned_runs(args)
+  from centipede import cli, parallel
+  parallel.request_cpu_devices(args.devices)
+  cli.use_compile_cache()
+  if not args.report:
+    mesh = parallel.population_mesh(args.devices)
+    for name, seed in plan:
+      if not train(name, seed, mesh):
+        print('study: stopped; run it again to continue', file=sys.stderr)
+        return 130
+  rows = [row for name, seeds in STUDY for seed in range(seeds)
+          if (row := result_row(name, seed)) is not None]
+  write_results(rows)
+  print(f'study: {len(rows)} finished runs in {HERE / "results.md"}')
+  return 0
+
+
+if __name__ == '__main__':
+  sys.exit(main())

@@ -1,0 +1,242 @@
+"""The walking options (docs/spec.md §6): fitness terms, the clock and the
+foot-contact input, compliant legs; and the paper's default untouched."""
+
+import dataclasses
+import pathlib
+import subprocess
+import sys
+
+import jax
+import mujoco
+import numpy as np
+import pytest
+
+import centipede
+from centipede import body as body_lib
+from centipede import controller
+from centipede import fitness as fitness_lib
+from centipede import parallel
+from centipede import rollout
+from centipede import rundir
+from centipede.config import BodySpec, ControllerSpec, TaskSpec
+from centipede.reference import CReference
+from conftest import SMALL_BODY, ZERO
+
+BASELINE = pathlib.Path(__file__).parents[1] / 'experiments' / 'paper_baseline'
+COMPLIANT = BodySpec(n_segments=3, leg_spring_stiffness=400.0)
+
+
+def constructed(light, torso, work, height, unstable=False):
+  """A one-trial Trajectory of T steps from per-step values."""
+  steps = len(light)
+  return rollout.Trajectory(
+      head_position=np.stack([np.zeros(steps), np.zeros(steps),
+                              np.asarray(height, float)], axis=-1),
+      light_distance=np.asarray(light, float), leg_angles=None,
+      leg_contact=None,
+      torso_contact=np.asarray(torso, bool)[:, None].repeat(3, axis=1),
+      hip_work=np.asarray(work, float),
+      unstable=np.full(steps, unstable), qpos=None)
+
+
+def test_each_fitness_term_adds_its_weighted_measure():
+  trajectory = constructed(light=[2.0, 1.5, 1.0, 1.0],
+                           torso=[True, False, True, True],
+                           work=[0.5, 0.25, 0.0, 0.25],
+                           height=[0.03, 0.04, 0.03, 0.03])
+  paper = fitness_lib.score(trajectory, TaskSpec())
+  assert paper == 5.5
+  assert fitness_lib.score(
+      trajectory, TaskSpec(torso_contact_cost=2.0)) == 5.5 + 2.0 * 3
+  assert fitness_lib.score(
+      trajectory, TaskSpec(energy_cost=4.0)) == 5.5 + 4.0 * 1.0
+  assert fitness_lib.score(
+      trajectory, TaskSpec(bobbing_cost=10.0)) == pytest.approx(
+          5.5 + 10.0 * 0.02)
+  unstable = trajectory._replace(unstable=np.array([False, False, True,
+                                                    True]))
+  assert fitness_lib.score(unstable, TaskSpec(energy_cost=1.0)) == np.inf
+
+
+def test_a_body_lying_on_the_floor_pays_the_torso_cost_every_step():
+  lying = constructed(light=[2.0] * 5, torso=[True] * 5, work=[0.0] * 5,
+                      height=[0.02] * 5)
+  task = TaskSpec(torso_contact_cost=1.5)
+  assert fitness_lib.score(lying, task) == 10.0 + 1.5 * 5
+
+
+@pytest.fixture(scope='module')
+def small_trial_with_terms():
+  task = TaskSpec(n_steps=60, torso_contact_cost=2.0, energy_cost=0.5)
+  return task, jax.jit(centipede.make_trial(SMALL_BODY, task))
+
+
+def test_no_torque_does_no_work_and_work_is_reported(small_trial_with_terms,
+                                                     genomes):
+  task, trial = small_trial_with_terms
+  fitness, trajectory = trial(genomes[:3])
+  work = np.asarray(trajectory.hip_work)
+  assert work.shape == (3, 60)
+  assert np.all(work[ZERO] == 0.0)  # zero genome: zero torque
+  assert np.all(work >= 0) and work[1:].sum(axis=1).min() > 0.1
+  expected = fitness_lib.score(jax.tree.map(np.asarray, trajectory), task)
+  np.testing.assert_allclose(fitness, expected, rtol=1e-6)
+
+
+# ------------------------------------------------------------ controllers
+
+
+def clock_only_genome(spec: ControllerSpec, frequency_gene: float,
+                      lag_gene: float) -> np.ndarray:
+  """A genome whose network reads only the clock (sin phase -> hidden 0 ->
+  left output; cos phase -> hidden 1 -> right output)."""
+  genome = np.zeros(controller.genome_size(spec), np.float32)
+  h = spec.n_hidden
+  w1 = np.zeros((controller.n_inputs(spec), h), np.float32)
+  w1[controller.N_INPUTS, 0] = 1.0
+  w1[controller.N_INPUTS + 1, 1] = 1.0
+  w2 = np.zeros((h, 2), np.float32)
+  w2[0, 0] = w2[1, 1] = 1.0
+  mlp = np.concatenate([w1.ravel(), np.zeros(h), w2.ravel(), np.zeros(2)])
+  genome[:mlp.size] = mlp
+  genome[-2:] = frequency_gene, lag_gene
+  return genome
+
+
+@pytest.mark.parametrize('n_segments', [1, 2, 5, 50])
+def test_a_positive_clock_lag_is_a_wave_from_head_to_tail(n_segments):
+  spec = ControllerSpec(oscillator='clock')
+  genome = clock_only_genome(spec, frequency_gene=0.3, lag_gene=0.4)
+  frequency, lag = controller.clock(genome, spec)
+  assert 0 < frequency < spec.clock_max_hz and 0 < lag < 0.5
+  still = np.zeros((n_segments, 2), np.float32)
+
+  def commands(time):
+    return controller.leg_commands(genome, still, still, spec, time=time)
+
+  now, later = commands(0.7), commands(0.7 + lag / frequency)
+  # Segment i+1 does, lag cycles later, what segment i does now.
+  np.testing.assert_allclose(later[1:], now[:-1], atol=2e-5)
+  if n_segments > 1:
+    assert not np.allclose(now[1:], now[:-1], atol=1e-3)
+
+
+def test_clock_genes_follow_the_layout():
+  spec = ControllerSpec(oscillator='clock', clock_max_hz=3.0)
+  assert controller.genome_size(spec) == 20 * 20 + 20 + 40 + 2 + 2
+  genome = np.zeros(controller.genome_size(spec), np.float32)
+  genome[-2:] = [10.0, -10.0]
+  frequency, lag = controller.clock(genome, spec)
+  assert frequency == pytest.approx(3.0) and lag == pytest.approx(-0.5)
+  with pytest.raises(ValueError, match='no clock genes'):
+    controller.clock(np.zeros(422, np.float32), ControllerSpec())
+
+
+def test_the_contact_input_reaches_the_network():
+  spec = ControllerSpec(foot_contact=True)
+  assert controller.n_inputs(spec) == 20
+  genome = np.zeros(controller.genome_size(spec), np.float32)
+  h = spec.n_hidden
+  w1 = np.zeros((20, h), np.float32)
+  w1[18, 0] = w1[19, 1] = 2.0  # left foot -> hidden 0, right foot -> 1
+  w2 = np.zeros((h, 2), np.float32)
+  w2[0, 0] = w2[1, 1] = 1.0
+  genome[:] = np.concatenate([w1.ravel(), np.zeros(h), w2.ravel(),
+                              np.zeros(2)])
+  still = np.zeros((3, 2), np.float32)
+  contact = np.array([[True, False], [False, True], [False, False]])
+  commands = controller.leg_commands(genome, still, still, spec,
+                                     contact=contact)
+  np.testing.assert_array_equal(commands > 0.5, contact)
+  np.testing.assert_array_equal(commands[~contact], 0.0)
+  with pytest.raises(ValueError, match='needs contact'):
+    controller.leg_commands(genome, still, still, spec)
+
+
+def test_the_start_contacts_are_what_mjx_and_c_say():
+  sim = rollout.build_simulation(SMALL_BODY, TaskSpec(n_steps=10))
+  mjx_legs, _ = rollout.floor_contacts(sim, sim.start)
+  np.testing.assert_array_equal(sim.start_leg_contact, np.asarray(mjx_legs))
+  assert sim.start_leg_contact.all()  # the settled creature stands
+
+
+def test_mjx_and_c_agree_with_the_clock_and_contact_inputs():
+  """Both engines feed the clock and the previous step's contacts the same
+  way: over the first steps their trials agree."""
+  spec = ControllerSpec(oscillator='clock', foot_contact=True)
+  body = dataclasses.replace(SMALL_BODY, linesearch_iterations=8)
+  task = TaskSpec(n_steps=20)
+  genome = np.asarray(jax.random.uniform(
+      jax.random.key(3), (controller.genome_size(spec),), minval=-1,
+      maxval=1))
+  _, mjx_trial = fitness_lib.replay(genome, body, task, spec)
+  c_trial = CReference(body, task, spec).run(genome).trajectory
+  np.testing.assert_allclose(mjx_trial.leg_angles, c_trial.leg_angles,
+                             atol=1e-3)
+  np.testing.assert_allclose(mjx_trial.hip_work, c_trial.hip_work,
+                             rtol=0.05, atol=1e-4)
+
+
+# ---------------------------------------------------------- compliant legs
+
+
+def test_compliant_legs_put_each_foot_on_a_spring_slide():
+  compiled = body_lib.compile_body(COMPLIANT)
+  model = compiled.model
+  for i in range(3):
+    for side in 'LR':
+      joint = model.joint(f'spring_{side}{i}')
+      assert joint.type == mujoco.mjtJoint.mjJNT_SLIDE
+      assert joint.stiffness == 400.0
+      np.testing.assert_allclose(joint.range, [0, COMPLIANT.leg_spring_travel])
+      assert model.body(f'foot_{side}{i}').mass == COMPLIANT.foot_mass
+  assert model.nv == 6 + 2 * 3 + 2 * 3
+  rigid = body_lib.compile_body(dataclasses.replace(COMPLIANT,
+                                                    leg_spring_stiffness=0.0))
+  assert compiled.mass == pytest.approx(rigid.mass + 6 * COMPLIANT.foot_mass)
+
+
+def test_the_compliant_creature_stands_on_compressed_springs():
+  compiled = body_lib.compile_body(COMPLIANT)
+  start = rollout.settled_start(compiled, TaskSpec(settle_time=1.0))
+  springs = np.array([start.qpos[compiled.model.joint(f'spring_{s}{i}').qposadr]
+                      for i in range(3) for s in 'LR']).ravel()
+  legs, torsos = compiled.floor_contacts(start)
+  assert legs.all() and not torsos.any()
+  weight_per_foot = compiled.weight / 6
+  np.testing.assert_allclose(springs, weight_per_foot / 400.0, rtol=0.3)
+
+
+def test_a_spring_too_stiff_for_the_step_is_refused():
+  with pytest.raises(ValueError, match='leg_spring_stiffness must be small '
+                                       'enough for the explicit spring'):
+    BodySpec(leg_spring_stiffness=2000.0)
+  with pytest.raises(ValueError, match='collision proxies'):
+    BodySpec(leg_spring_stiffness=100.0, collision_proxies=False)
+
+
+def test_the_constraint_size_counts_the_foot_slides():
+  from mujoco import mjx
+  jacobian = mjx.make_data(body_lib.compile_body(
+      dataclasses.replace(COMPLIANT, n_segments=2)).model)._impl.efc_J
+  assert parallel.constraint_jacobian_bytes(
+      dataclasses.replace(COMPLIANT, n_segments=2)) == jacobian.nbytes
+
+
+# ------------------------------------------------------- the paper untouched
+
+
+def test_the_paper_default_reproduces_the_baseline_log(tmp_path):
+  """Three generations of the paper's run match the committed log bit for
+  bit. The log was made on this project's machine with the population split
+  over 2 CPU devices; a different split rounds differently, so the command
+  is given the same 2."""
+  run_dir = tmp_path / 'paper'
+  done = subprocess.run(
+      [sys.executable, '-m', 'centipede.train', '--generations', '3',
+       '--devices', '2', '--out', str(run_dir)],
+      capture_output=True, text=True, timeout=1200)
+  assert done.returncode == 0, done.stderr
+  drop = lambda rows: [{k: v for k, v in row.items() if k != 'wall_s'}  # noqa: E731
+                       for row in rows]
+  assert drop(rundir.read_log(run_dir)) == drop(rundir.read_log(BASELINE)[:3])
