@@ -8,7 +8,8 @@ with the floor only. Names are stable, so tools can rely on them:
   bodies     seg{i}, leg_L{i}, leg_R{i}; with compliant legs also
              foot_L{i}, foot_R{i} (each foot on its spring slide)
   joints     root (free), hip_L{i}, hip_R{i}; with compliant legs also
-             spring_L{i}, spring_R{i} (the slides)
+             spring_L{i}, spring_R{i} (the slides); with a passive trunk
+             pitch{i}, yaw{i} (i >= 1, segment i to segment i-1)
   actuators  motor_L{i}, motor_R{i}
   geoms      floor, torso{i}, leg_L{i}, leg_R{i}; with collision proxies also
              belly{i} (torso proxy), foot_L{i}, foot_R{i} (tip spheres)
@@ -112,12 +113,21 @@ def _belly_shape(spec: BodySpec) -> str:
 
 def _segment_open_xml(spec: BodySpec, i: int, indent: str) -> str:
   """The opening of segment i's body (its torso and legs); the caller closes
-  it. Segments 1.. are children of the head, each welded to it (no joint):
-  one rigid chain whose kinematic tree is 3 deep for any N, which keeps
-  MJX's per-depth passes, and its compile, short."""
+  it. In the rigid trunk segments 1.. are children of the head, each welded
+  to it (no joint): one rigid chain whose kinematic tree is 3 deep for any
+  N, which keeps MJX's per-depth passes, and its compile, short. In the
+  passive trunk segment i is a child of segment i-1, joined to it by a pitch
+  and a yaw hinge half way between the two."""
   if i == 0:
     head = (f'<body name="seg0" pos="{_fmt(0, 0, standing_height(spec))}">\n'
             f'{indent}  <freejoint name="root"/>')
+  elif spec.passive_trunk:
+    joint = (f' type="hinge" pos="{_fmt(spec.segment_spacing / 2, 0, 0)}"'
+             f' stiffness="{spec.trunk_stiffness:.9g}"'
+             f' damping="{spec.trunk_damping:.9g}"')
+    head = (f'<body name="seg{i}" pos="{_fmt(-spec.segment_spacing, 0, 0)}">'
+            f'\n{indent}  <joint name="pitch{i}" axis="0 1 0"{joint}/>'
+            f'\n{indent}  <joint name="yaw{i}" axis="0 0 1"{joint}/>')
   else:
     head = (f'<body name="seg{i}" '
             f'pos="{_fmt(-i * spec.segment_spacing, 0, 0)}">')
@@ -151,9 +161,14 @@ def centipede_mjcf(spec: BodySpec = BodySpec()) -> str:
     raise ValueError(f'spec must be a BodySpec, got {spec!r}')
   n = spec.n_segments
   segments = [_segment_open_xml(spec, 0, '    ')]
-  for i in range(1, n):
-    segments.append(_segment_open_xml(spec, i, '      ') + '\n      </body>')
-  closing = '    </body>'
+  if spec.passive_trunk:  # each segment inside the one in front
+    indents = ['    ' + '  ' * i for i in range(n)]
+    segments += [_segment_open_xml(spec, i, indents[i]) for i in range(1, n)]
+    closing = '\n'.join(f'{indent}</body>' for indent in reversed(indents))
+  else:
+    segments += [_segment_open_xml(spec, i, '      ') + '\n      </body>'
+                 for i in range(1, n)]
+    closing = '    </body>'
   motors = '\n'.join(
       f'    <motor name="motor_{side}{i}" joint="hip_{side}{i}" gear="1"'
       f' ctrlrange="{_fmt(-spec.torque_limit, spec.torque_limit)}"/>'

@@ -63,6 +63,7 @@ def _check_nonnegative_reals(spec: Any, *fields: str) -> None:
 
 TORSO_PROXIES = ('capsule', 'ellipsoid')
 OSCILLATORS = ('none', 'clock')
+TRUNKS = ('rigid', 'passive')
 # sqrt(k / m) * dt of a foot spring must stay below this (explicit Euler).
 SPRING_STABILITY = 1.5
 SOLVERS = ('Newton', 'CG')
@@ -126,6 +127,13 @@ class BodySpec:
     leg_spring_damping: the foot slide's damping, N*s/m.
     leg_spring_travel: how far the foot can be pushed toward the hip axis,
       m (from fully extended, where it rests unloaded).
+    trunk: 'rigid' (the paper: every segment welded to the head) or
+      'passive' (a body option: each segment joined to the one in front by
+      a pitch and a yaw hinge with the stiffness and damping below, the
+      flexible trunk linked to undulation at speed). A passive trunk makes
+      the kinematic tree N + 2 deep, so MJX compiles slower as N grows.
+    trunk_stiffness: stiffness of each trunk hinge, N*m/rad.
+    trunk_damping: damping of each trunk hinge, N*m*s/rad.
     foot_mass: mass of a compliant leg's foot, kg. The spring is integrated
       explicitly, so sqrt(leg_spring_stiffness / foot_mass) * timestep must
       stay below 1.5: a 2 g foot on 400 N/m bounces the body off the floor
@@ -157,6 +165,9 @@ class BodySpec:
   leg_spring_damping: float = 2.0
   leg_spring_travel: float = 0.012
   foot_mass: float = 0.01
+  trunk: str = 'rigid'
+  trunk_stiffness: float = 0.5
+  trunk_damping: float = 0.01
 
   def __post_init__(self):
     _check_positive_ints(
@@ -166,6 +177,8 @@ class BodySpec:
     _check_nonnegative_reals(self, 'leg_spring_stiffness',
                              'leg_spring_damping')
     _check_positive_reals(self, 'leg_spring_travel', 'foot_mass')
+    _check_nonnegative_reals(self, 'trunk_stiffness', 'trunk_damping')
+    _require(self, 'trunk', self.trunk in TRUNKS, f'one of {TRUNKS}')
     _require(
         self, 'leg_spring_stiffness',
         self.leg_spring_stiffness == 0 or self.collision_proxies is True,
@@ -212,6 +225,11 @@ class BodySpec:
   @property
   def n_legs(self) -> int:
     return 2 * self.n_segments
+
+  @property
+  def passive_trunk(self) -> bool:
+    """Whether neighbouring segments are joined by passive hinges."""
+    return self.trunk == 'passive'
 
   @property
   def compliant_legs(self) -> bool:

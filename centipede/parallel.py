@@ -93,7 +93,8 @@ def constraint_jacobian_bytes(spec: BodySpec) -> int:
   rows per potential floor contact (per segment 2 feet and 1 ellipsoid or 2
   capsule ends with the collision proxies; 8 with the full shapes), plus a
   row per limited foot slide with compliant legs, times the degrees of
-  freedom (6 + 2N, and 2N more slides with compliant legs)."""
+  freedom (6 + 2N, 2N more slides with compliant legs, 2(N - 1) trunk
+  hinges with a passive trunk)."""
   if not spec.collision_proxies:
     per_segment = 8
   else:
@@ -103,6 +104,8 @@ def constraint_jacobian_bytes(spec: BodySpec) -> int:
   if spec.compliant_legs:
     rows += 2 * spec.n_segments
     dofs += 2 * spec.n_segments
+  if spec.passive_trunk:
+    dofs += 2 * (spec.n_segments - 1)
   return 4 * rows * dofs
 
 

@@ -240,3 +240,35 @@ def test_the_paper_default_reproduces_the_baseline_log(tmp_path):
   drop = lambda rows: [{k: v for k, v in row.items() if k != 'wall_s'}  # noqa: E731
                        for row in rows]
   assert drop(rundir.read_log(run_dir)) == drop(rundir.read_log(BASELINE)[:3])
+
+
+# ----------------------------------------------------------- passive trunk
+
+
+def test_a_passive_trunk_chains_the_segments_on_pitch_and_yaw_hinges():
+  spec = BodySpec(n_segments=3, trunk='passive', trunk_stiffness=0.7)
+  compiled = body_lib.compile_body(spec)
+  model = compiled.model
+  for i in (1, 2):
+    assert model.body(f'seg{i}').parentid == model.body(f'seg{i - 1}').id
+    for name, axis in ((f'pitch{i}', [0, 1, 0]), (f'yaw{i}', [0, 0, 1])):
+      joint = model.joint(name)
+      assert joint.bodyid == model.body(f'seg{i}').id
+      np.testing.assert_array_equal(joint.axis, axis)
+      assert joint.stiffness == 0.7
+  assert model.nv == 6 + 2 * 3 + 2 * 2
+  rigid = body_lib.compile_body(BodySpec(n_segments=3))
+  assert compiled.mass == pytest.approx(rigid.mass)
+  start = rollout.settled_start(compiled, TaskSpec(settle_time=1.0))
+  legs, torsos = compiled.floor_contacts(start)
+  assert legs.all() and not torsos.any()
+  # The hips are still found by name: their qpos follow the trunk hinges.
+  assert compiled.hip_qpos.shape == (3, 2)
+  assert len(set(compiled.hip_qpos.ravel().tolist())) == 6
+
+
+def test_the_constraint_size_counts_the_trunk_hinges():
+  from mujoco import mjx
+  spec = BodySpec(n_segments=2, trunk='passive')
+  jacobian = mjx.make_data(body_lib.compile_body(spec).model)._impl.efc_J
+  assert parallel.constraint_jacobian_bytes(spec) == jacobian.nbytes

@@ -35,6 +35,7 @@ RUNS = HERE / 'runs'
 STUDY = (
     ('paper', 3), ('combo_compliant', 3), ('combo', 3),
     ('paper_compliant', 2), ('clock', 2), ('legs_only', 2), ('energy', 2),
+    ('combo_passive', 2),
 )
 TRANSFER_SEGMENTS = 50
 COLUMNS = (
@@ -105,12 +106,16 @@ def train(name: str, seed: int, mesh) -> bool:
 
 def evaluate(run_dir: pathlib.Path) -> dict[str, Any]:
   """The run's best genome on its body and on 50 segments (cached in
-  evaluation.json)."""
+  evaluation.json). A passive trunk of 50 segments is a kinematic tree 52
+  deep, which MJX compiles for many CPU-minutes; that replay runs in C
+  MuJoCo (``centipede.reference``) instead, with the same controller, start
+  and fitness, and the figures say which engine ran."""
   import dataclasses
 
   import numpy as np
 
   from centipede import analysis, fitness, rundir
+  from centipede.reference import CReference
   cached = run_dir / 'evaluation.json'
   if cached.exists():
     return json.loads(cached.read_text())
@@ -121,16 +126,24 @@ def evaluate(run_dir: pathlib.Path) -> dict[str, Any]:
                             ('N50', TRANSFER_SEGMENTS)):
     trial = dataclasses.replace(config, body=dataclasses.replace(
         config.body, n_segments=n_segments))
-    score, trajectory = fitness.replay(genome, trial.body, trial.task,
-                                       trial.controller)
+    in_c = trial.body.passive_trunk and n_segments > config.body.n_segments
+    if in_c:
+      score, trajectory = CReference(trial.body, trial.task,
+                                     trial.controller).run(genome)
+    else:
+      score, trajectory = fitness.replay(genome, trial.body, trial.task,
+                                         trial.controller)
     figures[label] = analysis.measure(trial, score, trajectory)
+    figures[label]['engine'] = 'C MuJoCo' if in_c else 'MJX'
   rundir.write_json(run_dir, cached.name, figures)
   return figures
 
 
 def body_label(config) -> str:
   body = config.body
-  return 'compliant legs' if body.compliant_legs else 'rigid (paper)'
+  parts = (['compliant legs'] if body.compliant_legs else []) + (
+      ['passive trunk'] if body.passive_trunk else [])
+  return ' + '.join(parts) or 'rigid (paper)'
 
 
 def result_row(name: str, seed: int) -> dict[str, Any] | None:
