@@ -43,7 +43,7 @@ def measure(config: RunConfig, fitness: float,
   duration = config.task.n_steps * dt
   moved = config.task.light_distance - float(trajectory.light_distance[-1])
   path = np.linalg.norm(np.diff(trajectory.head_position, axis=0), axis=1)
-  compiled = compile_body(config.body)
+  compiled = compile_body(config.body, config.task)
   heights = torso_heights(compiled, trajectory.qpos).mean(axis=1)
   body_length = config.body.n_segments * config.body.segment_spacing
   work = float(np.nansum(trajectory.hip_work))

@@ -26,7 +26,8 @@ import math
 import mujoco
 import numpy as np
 
-from centipede.config import BodySpec
+from centipede import terrain
+from centipede.config import BodySpec, TaskSpec
 
 SIDES = ('L', 'R')
 # Creature geoms collide with the floor (conaffinity 1) and never with each
@@ -111,15 +112,18 @@ def _belly_shape(spec: BodySpec) -> str:
           f' size="{half[2]:.9g}"')
 
 
-def _segment_open_xml(spec: BodySpec, i: int, indent: str) -> str:
+def _segment_open_xml(spec: BodySpec, i: int, indent: str,
+                      lift: float = 0.0) -> str:
   """The opening of segment i's body (its torso and legs); the caller closes
   it. In the rigid trunk segments 1.. are children of the head, each welded
   to it (no joint): one rigid chain whose kinematic tree is 3 deep for any
   N, which keeps MJX's per-depth passes, and its compile, short. In the
   passive trunk segment i is a child of segment i-1, joined to it by a pitch
-  and a yaw hinge half way between the two."""
+  and a yaw hinge half way between the two. ``lift`` raises the head (and
+  so the creature) above the standing height, m."""
   if i == 0:
-    head = (f'<body name="seg0" pos="{_fmt(0, 0, standing_height(spec))}">\n'
+    height = standing_height(spec) + lift
+    head = (f'<body name="seg0" pos="{_fmt(0, 0, height)}">\n'
             f'{indent}  <freejoint name="root"/>')
   elif spec.passive_trunk:
     joint = (f' type="hinge" pos="{_fmt(spec.segment_spacing / 2, 0, 0)}"'
@@ -147,11 +151,16 @@ def _segment_open_xml(spec: BodySpec, i: int, indent: str) -> str:
   return f'{indent}{head}\n{body}\n{legs}'
 
 
-def centipede_mjcf(spec: BodySpec = BodySpec()) -> str:
+def centipede_mjcf(spec: BodySpec = BodySpec(),
+                   field: terrain.Heightfield | None = None) -> str:
   """Returns the MJCF text of the centipede described by ``spec``.
 
   Args:
     spec: the body and physics setting; it validated itself on construction.
+    field: rough terrain (``terrain.heightfield``) instead of the flat
+      floor; the creature then starts just above its highest point under
+      the body (the settled start lets it down). The heights themselves are
+      model data, set by ``compile_body``.
 
   Returns:
     An MJCF document as a string; ``mujoco.MjModel.from_xml_string`` compiles
@@ -160,7 +169,8 @@ def centipede_mjcf(spec: BodySpec = BodySpec()) -> str:
   if not isinstance(spec, BodySpec):
     raise ValueError(f'spec must be a BodySpec, got {spec!r}')
   n = spec.n_segments
-  segments = [_segment_open_xml(spec, 0, '    ')]
+  lift = 0.0 if field is None else _terrain_lift(spec, field)
+  segments = [_segment_open_xml(spec, 0, '    ', lift)]
   if spec.passive_trunk:  # each segment inside the one in front
     indents = ['    ' + '  ' * i for i in range(n)]
     segments += [_segment_open_xml(spec, i, indents[i]) for i in range(1, n)]
@@ -185,6 +195,7 @@ def centipede_mjcf(spec: BodySpec = BodySpec()) -> str:
     <headlight ambient="0.4 0.4 0.4" diffuse="0.6 0.6 0.6"/>
   </visual>
   <asset>
+    {'' if field is None else terrain.mjcf_asset(field)}
     <texture name="grid" type="2d" builtin="checker" width="256" height="256"
              rgb1="0.32 0.36 0.40" rgb2="0.24 0.27 0.30"/>
     <material name="floor" texture="grid" texrepeat="8 8" texuniform="true"/>
@@ -196,8 +207,7 @@ def centipede_mjcf(spec: BodySpec = BodySpec()) -> str:
   </default>
   <worldbody>
     <light name="sun" pos="0 0 3" dir="0 0 -1" directional="true"/>
-    <geom name="floor" type="plane" size="0 0 0.05" material="floor"
-          {_FLOOR_CONTACT}/>
+    {_floor_xml(field)}
 {chr(10).join(segments)}
 {closing}
   </worldbody>
@@ -267,9 +277,36 @@ class CompiledBody:
     return touching[self.leg_geoms], touching[self.torso_geoms]
 
 
-def compile_body(spec: BodySpec = BodySpec()) -> CompiledBody:
-  """Compiles ``centipede_mjcf(spec)`` and looks up its parts by name."""
-  model = mujoco.MjModel.from_xml_string(centipede_mjcf(spec))
+def _floor_xml(field: terrain.Heightfield | None) -> str:
+  if field is None:
+    return (f'<geom name="floor" type="plane" size="0 0 0.05" '
+            f'material="floor" {_FLOOR_CONTACT}/>')
+  return (f'<geom name="floor" type="hfield" hfield="terrain" '
+          f'pos="{_fmt(*field.centre, 0)}" material="floor" '
+          f'{_FLOOR_CONTACT}/>')
+
+
+def _terrain_lift(spec: BodySpec, field: terrain.Heightfield) -> float:
+  """The highest terrain point under the standing creature's footprint, m,
+  plus a millimetre."""
+  reach = spec.torso_width / 2 + spec.leg_length + spec.leg_radius
+  x = np.linspace(-spec.n_segments * spec.segment_spacing,
+                  spec.torso_length / 2, 8 * spec.n_segments + 2)
+  y = np.linspace(-reach, reach, 16)
+  xs, ys = np.meshgrid(x, y)
+  return float(field.height_at(xs, ys).max()) + 1e-3
+
+
+def compile_body(spec: BodySpec = BodySpec(),
+                 task: TaskSpec | None = None) -> CompiledBody:
+  """Compiles ``centipede_mjcf(spec)`` and looks up its parts by name; with
+  a ``task`` whose terrain is rough, on that terrain's heightfield (the
+  trial's own model: pass the task wherever a trial is simulated or drawn).
+  """
+  field = None if task is None else terrain.heightfield(spec, task)
+  model = mujoco.MjModel.from_xml_string(centipede_mjcf(spec, field))
+  if field is not None:
+    model.hfield_data[:] = field.heights.ravel()
 
   def ids(obj: mujoco.mjtObj, pattern: str) -> np.ndarray:
     """(N, 2) ids of the pattern's left and right parts, or (N,) ids if the

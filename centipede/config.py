@@ -295,6 +295,11 @@ class TaskSpec:
     bobbing_cost: added to the fitness per metre of the head's vertical
       travel (the sum of |change of its height| over steps); m/m. 0 turns it
       off.
+    terrain_amplitude: rough terrain (a task option; 0, the paper, is the
+      flat floor): the heightfield's highest point above its lowest, m.
+    terrain_feature_size: the distance between the terrain's independent
+      random heights, m (bumps are about this wide).
+    terrain_seed: the seed of the terrain's random heights.
   """
 
   n_steps: int = 500
@@ -304,12 +309,31 @@ class TaskSpec:
   torso_contact_cost: float = 0.0
   energy_cost: float = 0.0
   bobbing_cost: float = 0.0
+  terrain_amplitude: float = 0.0
+  terrain_feature_size: float = 0.1
+  terrain_seed: int = 0
 
   def __post_init__(self):
     _check_positive_ints(self, 'n_steps')
     _check_positive_reals(self, 'light_distance', 'max_speed')
     _check_nonnegative_reals(self, 'settle_time', 'torso_contact_cost',
-                             'energy_cost', 'bobbing_cost')
+                             'energy_cost', 'bobbing_cost',
+                             'terrain_amplitude')
+    _check_positive_reals(self, 'terrain_feature_size')
+    _require(self, 'terrain_seed',
+             _is_int(self.terrain_seed) and self.terrain_seed >= 0,
+             'an integer >= 0')
+
+
+def check_terrain(body: BodySpec, task: TaskSpec) -> None:
+  """ValueError if the body cannot touch the task's terrain in MJX, which
+  has no heightfield-ellipsoid contact."""
+  if (task.terrain_amplitude > 0 and body.collision_proxies
+      and body.torso_proxy == 'ellipsoid'):
+    raise ValueError(
+        'BodySpec.torso_proxy must be capsule on rough terrain '
+        '(TaskSpec.terrain_amplitude > 0): MJX has no heightfield-ellipsoid '
+        "contact, got 'ellipsoid'")
 
 
 def _check_probabilities(spec: Any, *fields: str) -> None:
@@ -452,6 +476,7 @@ class RunConfig:
                f'a {cls.__name__}')
     _require(self, 'seed', _is_int(self.seed) and self.seed >= 0,
              'an integer >= 0')
+    check_terrain(self.body, self.task)
 
   @staticmethod
   def field_paths() -> list[str]:

@@ -201,10 +201,10 @@ def evaluate(args: argparse.Namespace, replay: Replay,
   if args.video != 'none':
     from centipede import render  # pylint: disable=g-import-not-at-top
     every = max(1, round(1 / (config.body.control_dt * VIDEO_FPS)))
-    compiled = compile_body(config.body)
+    compiled = compile_body(config.body, config.task)
     light = rollout.light_position(
         compiled, rollout.settled_start(compiled, config.task), config.task)
-    frames = render.render_frames(config.body, trajectory.qpos, light, every)
+    frames = render.render_frames(compiled, trajectory.qpos, light, every)
     render.write_video(frames, out / f'trial.{args.video}',
                        1 / (every * config.body.control_dt))
   return figures

@@ -19,8 +19,6 @@ import jax.numpy as jnp
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 import numpy as np
 
-from centipede.config import BodySpec
-
 AXIS = 'population'
 _CPU_DEVICES_FLAG = '--xla_force_host_platform_device_count'
 
@@ -88,35 +86,15 @@ CPU_BATCH_LIMIT_BYTES = 384 * 1024
 CPU_BATCH_TRIALS = 10
 
 
-def constraint_jacobian_bytes(spec: BodySpec) -> int:
-  """Bytes of one trial's float32 constraint Jacobian in MJX: 4 pyramidal
-  rows per potential floor contact (per segment 2 feet and 1 ellipsoid or 2
-  capsule ends with the collision proxies; 8 with the full shapes), plus a
-  row per limited foot slide with compliant legs, times the degrees of
-  freedom (6 + 2N, 2N more slides with compliant legs, 2(N - 1) trunk
-  hinges with a passive trunk)."""
-  if not spec.collision_proxies:
-    per_segment = 8
-  else:
-    per_segment = 2 + (2 if spec.torso_proxy == 'capsule' else 1)
-  rows = 4 * per_segment * spec.n_segments
-  dofs = 6 + 2 * spec.n_segments
-  if spec.compliant_legs:
-    rows += 2 * spec.n_segments
-    dofs += 2 * spec.n_segments
-  if spec.passive_trunk:
-    dofs += 2 * (spec.n_segments - 1)
-  return 4 * rows * dofs
-
-
-def batch_size(spec: BodySpec, n_trials: int) -> int | None:
-  """How many of n_trials to vmap together: on a CPU at most
+def batch_size(jacobian_bytes: int, n_trials: int) -> int | None:
+  """How many of n_trials to vmap together, for trials whose constraint
+  Jacobian (MJX's efc_J) takes jacobian_bytes each: on a CPU at most
   CPU_BATCH_TRIALS and under CPU_BATCH_LIMIT_BYTES of Jacobian, in chunks of
   nearly equal size (10 trials under a limit of 8 run as 2 x 5, not 8 + 2);
   None (all at once) on other backends."""
   if jax.default_backend() != 'cpu':
     return None
-  by_bytes = CPU_BATCH_LIMIT_BYTES // constraint_jacobian_bytes(spec)
+  by_bytes = CPU_BATCH_LIMIT_BYTES // jacobian_bytes
   limit = max(1, min(CPU_BATCH_TRIALS, by_bytes))
   chunks = max(1, -(-n_trials // limit))
   return -(-n_trials // chunks)

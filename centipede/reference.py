@@ -53,7 +53,7 @@ class CReference:
   def __init__(self, body: BodySpec = BodySpec(), task: TaskSpec = TaskSpec(),
                ctrl_spec: ControllerSpec = ControllerSpec()):
     self.body, self.task, self.ctrl_spec = body, task, ctrl_spec
-    self.compiled = body_lib.compile_body(body)
+    self.compiled = body_lib.compile_body(body, task)
     self.start = rollout.settled_start(self.compiled, task)
     self.light = rollout.light_position(self.compiled, self.start, task)
     self._data = mujoco.MjData(self.compiled.model)

@@ -16,7 +16,6 @@ import mujoco
 import numpy as np
 
 from centipede import body as body_lib
-from centipede.config import BodySpec
 
 LIGHT_RADIUS = 0.06
 LIGHT_RGBA = np.array([1.0, 0.85, 0.1, 1.0], np.float32)
@@ -40,13 +39,14 @@ def _add_light_marker(scene: mujoco.MjvScene, position: np.ndarray) -> None:
   scene.ngeom += 1
 
 
-def render_frames(spec: BodySpec, qpos: np.ndarray, light: np.ndarray,
-                  every: int = 2, height: int = 360,
+def render_frames(compiled: body_lib.CompiledBody, qpos: np.ndarray,
+                  light: np.ndarray, every: int = 2, height: int = 360,
                   width: int = 640) -> np.ndarray:
   """u8[F, height, width, 3]: every ``every``-th row of qpos f[T, nq] drawn
   from a camera that follows the torsos' centre, the light at ``light``
-  (3,) shown as a sphere."""
-  compiled = body_lib.compile_body(spec)
+  (3,) shown as a sphere. ``compiled`` is the trial's model (its terrain
+  included); this changes only its offscreen buffer size."""
+  spec = compiled.spec
   model = compiled.model
   model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
   model.vis.global_.offheight = max(model.vis.global_.offheight, height)

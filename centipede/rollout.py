@@ -115,7 +115,7 @@ def light_position(compiled: body_lib.CompiledBody, start: mujoco.MjData,
 def build_simulation(body: BodySpec = BodySpec(),
                      task: TaskSpec = TaskSpec()) -> Simulation:
   """Compiles the body for MJX, settles it and places the light."""
-  compiled = body_lib.compile_body(body)
+  compiled = body_lib.compile_body(body, task)
   start = settled_start(compiled, task)
   return Simulation(
       compiled=compiled,
@@ -242,12 +242,14 @@ def run_trial(sim: Simulation, ctrl_spec: ControllerSpec, task: TaskSpec,
 def run_population(sim: Simulation, ctrl_spec: ControllerSpec, task: TaskSpec,
                    genomes: jax.Array) -> Trajectory:
   """``run_trial`` for each row of genomes f32[P, G]; fields gain axis P.
-  Vmapped in chunks of ``parallel.batch_size(sim.spec, P)`` trials."""
+  Vmapped in chunks of ``parallel.batch_size`` trials, sized by the MJX
+  constraint Jacobian of this model (terrain contacts included)."""
 
   def trial(genome):
     return run_trial(sim, ctrl_spec, task, genome)
 
-  size = parallel.batch_size(sim.spec, genomes.shape[0])
+  jacobian = sim.start._impl.efc_J  # pylint: disable=protected-access
+  size = parallel.batch_size(jacobian.nbytes, genomes.shape[0])
   if size is None or genomes.shape[0] <= size:
     return jax.vmap(trial)(genomes)
   return jax.lax.map(trial, genomes, batch_size=size)

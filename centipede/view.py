@@ -39,7 +39,7 @@ def play(replay: evaluate.Replay) -> None:
   fitness, trajectory = fitness_lib.replay(replay.genome, config.body,
                                            config.task, config.controller)
   print(f'fitness {fitness:.2f}; close the window to quit', file=sys.stderr)
-  model = body_lib.compile_body(config.body).model
+  model = body_lib.compile_body(config.body, config.task).model
   data = mujoco.MjData(model)
   dt = config.body.control_dt
   with mujoco.viewer.launch_passive(model, data) as viewer:

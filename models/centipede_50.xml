@@ -9,6 +9,7 @@
     <headlight ambient="0.4 0.4 0.4" diffuse="0.6 0.6 0.6"/>
   </visual>
   <asset>
+    
     <texture name="grid" type="2d" builtin="checker" width="256" height="256"
              rgb1="0.32 0.36 0.40" rgb2="0.24 0.27 0.30"/>
     <material name="floor" texture="grid" texrepeat="8 8" texuniform="true"/>
@@ -20,8 +21,7 @@
   </default>
   <worldbody>
     <light name="sun" pos="0 0 3" dir="0 0 -1" directional="true"/>
-    <geom name="floor" type="plane" size="0 0 0.05" material="floor"
-          contype="0" conaffinity="1"/>
+    <geom name="floor" type="plane" size="0 0 0.05" material="floor" contype="0" conaffinity="1"/>
     <body name="seg0" pos="0 0 0.0410582854">
       <freejoint name="root"/>
       <geom name="torso0" type="box" size="0.05 0.06 0.02" mass="0.2" material="torso" contype="0" conaffinity="0"/>

@@ -9,7 +9,6 @@ import subprocess
 import sys
 
 import numpy as np
-import pytest
 
 from centipede import parallel
 
@@ -52,34 +51,37 @@ def test_two_devices_give_the_same_fitness_as_one(tmp_path):
   np.testing.assert_array_equal(one, two)  # bit for bit
 
 
-def test_cpu_batches_stay_small_and_even():
-  from centipede.config import BodySpec
-  assert parallel.constraint_jacobian_bytes(BodySpec()) == 4 * 128 * 22
-  ellipsoid = BodySpec(torso_proxy='ellipsoid')
-  assert parallel.constraint_jacobian_bytes(ellipsoid) == 4 * 96 * 22
-  assert parallel.batch_size(BodySpec(), 10) == 10  # the paper's 10 per device
-  assert parallel.batch_size(BodySpec(), 11) == 6  # 2 x 6 rather than 10 + 1
-  assert parallel.batch_size(BodySpec(), 32) == 8
-  assert parallel.batch_size(BodySpec(), 1) == 1
-  # Under the deadlock limit: 1 trial at 50 segments, 17 with full shapes.
-  assert parallel.batch_size(BodySpec(n_segments=50), 10) == 1
-  full = BodySpec(collision_proxies=False)
-  assert parallel.CPU_BATCH_LIMIT_BYTES // parallel.constraint_jacobian_bytes(
-      full) == 17
-
-
-@pytest.mark.parametrize('proxies, torso', [(True, 'capsule'),
-                                           (True, 'ellipsoid'),
-                                           (False, 'capsule')])
-def test_jacobian_size_matches_mjx(proxies, torso):
-  """constraint_jacobian_bytes restates the contact count of each shape;
-  MJX's own constraint Jacobian must agree."""
+def jacobian_bytes(spec, task=None):
+  """One trial's MJX constraint Jacobian, bytes, as rollout measures it."""
   from mujoco import mjx
   from centipede import body as body_lib
+  return mjx.make_data(
+      body_lib.compile_body(spec, task).model)._impl.efc_J.nbytes
+
+
+def test_cpu_batches_stay_small_and_even():
   from centipede.config import BodySpec
-  spec = BodySpec(n_segments=2, collision_proxies=proxies, torso_proxy=torso)
-  jacobian = mjx.make_data(body_lib.compile_body(spec).model)._impl.efc_J
-  assert parallel.constraint_jacobian_bytes(spec) == jacobian.nbytes
+  paper = jacobian_bytes(BodySpec())
+  assert paper == 4 * 128 * 22  # 32 contacts x 4 pyramid rows x 22 dofs
+  assert parallel.batch_size(paper, 10) == 10  # the paper's 10 per device
+  assert parallel.batch_size(paper, 11) == 6  # 2 x 6 rather than 10 + 1
+  assert parallel.batch_size(paper, 32) == 8
+  assert parallel.batch_size(paper, 1) == 1
+  # Under the deadlock limit: 1 trial at 50 segments, 17 with full shapes.
+  assert parallel.batch_size(jacobian_bytes(BodySpec(n_segments=50)), 10) == 1
+  full = jacobian_bytes(BodySpec(collision_proxies=False))
+  assert parallel.CPU_BATCH_LIMIT_BYTES // full == 17
+
+
+def test_terrain_contacts_count_in_the_batch_size():
+  """A heightfield gives each foot several potential contacts; the batch
+  is sized by the model's real Jacobian, not by the flat floor's."""
+  from centipede.config import BodySpec, TaskSpec
+  body = BodySpec(n_segments=16)
+  flat = jacobian_bytes(body)
+  rough = jacobian_bytes(body, TaskSpec(terrain_amplitude=0.02))
+  assert rough > flat
+  assert parallel.batch_size(rough, 10) < parallel.batch_size(flat, 10)
 
 
 def test_chunked_evaluation_scores_like_one_batch(monkeypatch):
@@ -91,7 +93,7 @@ def test_chunked_evaluation_scores_like_one_batch(monkeypatch):
                                minval=-1, maxval=1)
   whole = np.asarray(jax.jit(centipede.make_fitness(body, task))(genomes))
   monkeypatch.setattr(parallel, 'CPU_BATCH_LIMIT_BYTES',
-                      2 * parallel.constraint_jacobian_bytes(body))
-  assert parallel.batch_size(body, 5) == 2  # chunks of 2, 2 and 1
+                      2 * jacobian_bytes(body))
+  assert parallel.batch_size(jacobian_bytes(body), 5) == 2  # 2, 2 and 1
   chunked = np.asarray(jax.jit(centipede.make_fitness(body, task))(genomes))
   np.testing.assert_allclose(chunked, whole, rtol=1e-5)

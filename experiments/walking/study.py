@@ -12,8 +12,9 @@ where it stopped. Runs go seed by seed (every variant's seed 0 first).
 Ctrl-C stops after the generation in progress.
 
 Each finished run's best genome is then replayed on its own 8-segment body
-and on 50 segments (``runs/<name>/seed<k>/evaluation.json`` keeps both, so
-a report does not replay again), and ``results.csv`` and ``results.md`` are
+and on 50 segments, and a rough-terrain run's also on 3 terrain seeds it
+never trained on (``runs/<name>/seed<k>/evaluation.json`` keeps them all,
+so a report does not replay again), and ``results.csv`` and ``results.md`` are
 written beside this file: one row per variant x seed, and per variant the
 median over its seeds against the walking bar of docs/spec.md §6.
 """
@@ -35,8 +36,10 @@ RUNS = HERE / 'runs'
 STUDY = (
     ('paper', 3), ('combo_compliant', 3), ('combo', 3),
     ('paper_compliant', 2), ('clock', 2), ('legs_only', 2), ('energy', 2),
-    ('combo_passive', 2),
+    ('combo_passive', 2), ('combo_compliant_rough', 2),
 )
+# Terrain seeds no run trains on, for the rough-terrain variants.
+UNSEEN_TERRAINS = (101, 102, 103)
 TRANSFER_SEGMENTS = 50
 COLUMNS = (
     'variant', 'body', 'seed', 'generations', 'population', 'best_fitness',
@@ -44,6 +47,7 @@ COLUMNS = (
     'wave_consistency_L', 'wave_consistency_R', 'antiphase_fraction',
     'torso_floor_fraction', 'hip_work_J', 'cost_of_transport',
     'moved_m_N50', 'wave_L_N50', 'wave_R_N50', 'duty_factor_N50',
+    'moved_m_unseen_terrain', 'duty_factor_unseen_terrain',
 )
 
 
@@ -135,6 +139,14 @@ def evaluate(run_dir: pathlib.Path) -> dict[str, Any]:
                                          trial.controller)
     figures[label] = analysis.measure(trial, score, trajectory)
     figures[label]['engine'] = 'C MuJoCo' if in_c else 'MJX'
+  if config.task.terrain_amplitude > 0:
+    figures['unseen_terrain'] = []
+    for terrain_seed in UNSEEN_TERRAINS:
+      trial = config.replace('task.terrain_seed', terrain_seed)
+      score, trajectory = fitness.replay(genome, trial.body, trial.task,
+                                         trial.controller)
+      figures['unseen_terrain'].append(
+          analysis.measure(trial, score, trajectory))
   rundir.write_json(run_dir, cached.name, figures)
   return figures
 
@@ -156,7 +168,12 @@ def result_row(name: str, seed: int) -> dict[str, Any] | None:
   figures = evaluate(run_dir)
   own, far = analysis.walking_row(figures['own']), analysis.walking_row(
       figures['N50'])
+  unseen = [analysis.walking_row(f) for f in figures.get('unseen_terrain', [])]
   return {
+      'moved_m_unseen_terrain': statistics.mean(
+          row['moved_m'] for row in unseen) if unseen else None,
+      'duty_factor_unseen_terrain': statistics.mean(
+          row['duty_factor'] for row in unseen) if unseen else None,
       'variant': name, 'body': body_label(config), 'seed': seed,
       'generations': config.ga.n_generations,
       'population': config.ga.population_size,
