@@ -18,6 +18,7 @@ float32 rounding (such as another batch split).
     python experiments/physics_fidelity.py --genomes 100 --solver 4:8 2:4 CG:8:4
     python experiments/physics_fidelity.py --genomes 100 \
         --torso capsule ellipsoid
+    python experiments/physics_fidelity.py --genomes 100 --terrain 0.01
 """
 
 from __future__ import annotations
@@ -138,17 +139,25 @@ def main() -> None:
   parser.add_argument('--ceiling', action='store_true',
                       help='also rank with a reference of half its step, to '
                       'show how far the ranking itself is reproducible')
+  parser.add_argument('--terrain', type=float, default=0.0, metavar='M',
+                      help='rough terrain of this amplitude, m, for the '
+                      'reference and every candidate (default: flat)')
+  parser.add_argument('--terrain-seed', type=int, default=0,
+                      help='the terrain\'s seed (default %(default)s)')
   parser.add_argument('--proxies', choices=['on', 'off', 'both'],
                       default='on' if BodySpec().collision_proxies else 'off',
                       help='collision proxies in the candidates')
   args = parser.parse_args()
   solvers = [parse_solver(parser, text) for text in args.solver]
 
-  task = TaskSpec()
+  task = TaskSpec(terrain_amplitude=args.terrain,
+                  terrain_seed=args.terrain_seed)
   sets = [random_genomes(seed, args.genomes) for seed in args.seed]
   genomes = np.concatenate(sets)
   print(f'{args.genomes} random genomes for each seed {args.seed}, '
-        f'{task.n_steps} steps, body of {BodySpec().n_segments} segments')
+        f'{task.n_steps} steps, body of {BodySpec().n_segments} segments, '
+        + (f'terrain {task.terrain_amplitude} m (seed {task.terrain_seed})'
+           if task.terrain_amplitude else 'flat floor'))
 
   start = time.perf_counter()
   fine = CReference(REFERENCE, task)
