@@ -48,6 +48,12 @@ def _check_positive_ints(spec: Any, *fields: str) -> None:
     _require(spec, field, _is_int(value) and value >= 1, 'an integer >= 1')
 
 
+def _check_nonnegative_ints(spec: Any, *fields: str) -> None:
+  for field in fields:
+    value = getattr(spec, field)
+    _require(spec, field, _is_int(value) and value >= 0, 'an integer >= 0')
+
+
 def _check_positive_reals(spec: Any, *fields: str) -> None:
   for field in fields:
     value = getattr(spec, field)
@@ -320,9 +326,7 @@ class TaskSpec:
                              'energy_cost', 'bobbing_cost',
                              'terrain_amplitude')
     _check_positive_reals(self, 'terrain_feature_size')
-    _require(self, 'terrain_seed',
-             _is_int(self.terrain_seed) and self.terrain_seed >= 0,
-             'an integer >= 0')
+    _check_nonnegative_ints(self, 'terrain_seed')
 
 
 def check_terrain(body: BodySpec, task: TaskSpec) -> None:
@@ -386,9 +390,7 @@ class GASpec:
   def __post_init__(self):
     _check_positive_ints(self, 'population_size', 'n_generations',
                          'parent_pool')
-    for field in ('n_elites', 'n_random'):
-      value = getattr(self, field)
-      _require(self, field, _is_int(value) and value >= 0, 'an integer >= 0')
+    _check_nonnegative_ints(self, 'n_elites', 'n_random')
     _check_probabilities(self, 'crossover_rate', 'mutation_rate')
     _check_nonnegative_reals(self, 'mutation_sigma')
     _check_positive_reals(self, 'init_range')
@@ -474,8 +476,7 @@ class RunConfig:
     for name, cls in SECTIONS.items():
       _require(self, name, isinstance(getattr(self, name), cls),
                f'a {cls.__name__}')
-    _require(self, 'seed', _is_int(self.seed) and self.seed >= 0,
-             'an integer >= 0')
+    _check_nonnegative_ints(self, 'seed')
     check_terrain(self.body, self.task)
 
   @staticmethod
