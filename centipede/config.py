@@ -180,22 +180,6 @@ class BodySpec:
         self, 'n_segments', 'substeps', 'solver_iterations',
         'linesearch_iterations',
     )
-    _check_nonnegative_reals(self, 'leg_spring_stiffness',
-                             'leg_spring_damping')
-    _check_positive_reals(self, 'leg_spring_travel', 'foot_mass')
-    _check_nonnegative_reals(self, 'trunk_stiffness', 'trunk_damping')
-    _require(self, 'trunk', self.trunk in TRUNKS, f'one of {TRUNKS}')
-    _require(
-        self, 'leg_spring_stiffness',
-        self.leg_spring_stiffness == 0 or self.collision_proxies is True,
-        '0 without the collision proxies (the foot sphere is what slides)')
-    _require(
-        self, 'leg_spring_stiffness',
-        math.sqrt(self.leg_spring_stiffness / self.foot_mass)
-        * self.timestep < SPRING_STABILITY,
-        f'small enough for the explicit spring: sqrt(stiffness / foot_mass '
-        f'{self.foot_mass}) * timestep {self.timestep:.4g} < '
-        f'{SPRING_STABILITY}')
     _check_positive_reals(
         self, 'torso_length', 'torso_width', 'torso_height', 'segment_spacing',
         'torso_mass', 'leg_length', 'leg_radius', 'leg_mass', 'torque_limit',
@@ -222,6 +206,23 @@ class BodySpec:
         self, 'leg_radius', self.leg_radius < self.leg_length,
         f'< leg_length ({self.leg_length})',
     )
+    # The body options, checked after the fields they depend on.
+    _check_nonnegative_reals(self, 'leg_spring_stiffness',
+                             'leg_spring_damping')
+    _check_positive_reals(self, 'leg_spring_travel', 'foot_mass')
+    _check_nonnegative_reals(self, 'trunk_stiffness', 'trunk_damping')
+    _require(self, 'trunk', self.trunk in TRUNKS, f'one of {TRUNKS}')
+    if self.leg_spring_stiffness > 0:
+      _require(self, 'leg_spring_stiffness', self.collision_proxies,
+               '0 without the collision proxies (the foot sphere is what '
+               'slides)')
+      _require(
+          self, 'leg_spring_stiffness',
+          math.sqrt(self.leg_spring_stiffness / self.foot_mass)
+          * self.timestep < SPRING_STABILITY,
+          f'small enough for the explicit spring: sqrt(stiffness / '
+          f'foot_mass {self.foot_mass}) * timestep {self.timestep:.4g} < '
+          f'{SPRING_STABILITY}')
 
   @property
   def timestep(self) -> float:

@@ -212,6 +212,9 @@ def test_a_spring_too_stiff_for_the_step_is_refused():
     BodySpec(leg_spring_stiffness=2000.0)
   with pytest.raises(ValueError, match='collision proxies'):
     BodySpec(leg_spring_stiffness=100.0, collision_proxies=False)
+  # The stability check needs a valid step: a bad one is named first.
+  with pytest.raises(ValueError, match=r'^BodySpec\.control_dt must be'):
+    BodySpec(control_dt=float('nan'))
 
 
 # ------------------------------------------------------- the paper untouched
