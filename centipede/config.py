@@ -376,6 +376,13 @@ class GASpec:
       [-1, 1], nudges a weight rather than replacing it.
     init_range: initial and new random genes are uniform in
       [-init_range, init_range] (1).
+    parent_fraction: if set, the parent pool is this share of the
+      population (rounded, at least 1) instead of parent_pool: counts that
+      scale with the population. The paper's 5 of 20 is 0.25. Default
+      None: the count.
+    random_fraction: if set, the newcomers are this share of the
+      population (rounded) instead of n_random; the paper's 4 of 20 is
+      0.2. Default None: the count.
   """
 
   population_size: int = 20
@@ -387,6 +394,8 @@ class GASpec:
   mutation_rate: float = 0.1
   mutation_sigma: float = 0.1
   init_range: float = 1.0
+  parent_fraction: float | None = None
+  random_fraction: float | None = None
 
   def __post_init__(self):
     _check_positive_ints(self, 'population_size', 'n_generations',
@@ -395,20 +404,48 @@ class GASpec:
     _check_probabilities(self, 'crossover_rate', 'mutation_rate')
     _check_nonnegative_reals(self, 'mutation_sigma')
     _check_positive_reals(self, 'init_range')
+    for field in ('parent_fraction', 'random_fraction'):
+      value = getattr(self, field)
+      _require(self, field,
+               value is None or (_is_real(value) and 0 < value <= 1),
+               'null (use the count) or a share in (0, 1]')
+    pool_field = 'parent_pool' if self.parent_fraction is None \
+        else 'parent_fraction'
     _require(
-        self, 'parent_pool', self.parent_pool <= self.population_size,
+        self, pool_field, self.n_parents <= self.population_size,
         f'<= population_size ({self.population_size})',
     )
+    random_field = 'n_random' if self.random_fraction is None \
+        else 'random_fraction'
+    makes = ('' if self.random_fraction is None else
+             f' (it makes {self.n_newcomers} newcomers)')
     _require(
-        self, 'n_random', self.n_elites + self.n_random <= self.population_size,
+        self, random_field,
+        self.n_elites + self.n_newcomers <= self.population_size,
         f'<= population_size - n_elites '
-        f'({self.population_size - self.n_elites})',
+        f'({self.population_size - self.n_elites}){makes}',
     )
+
+  @property
+  def n_parents(self) -> int:
+    """The size of the parent pool in effect: parent_pool, or with
+    parent_fraction that share of the population, rounded, at least 1."""
+    if self.parent_fraction is None:
+      return self.parent_pool
+    return max(1, round(self.parent_fraction * self.population_size))
+
+  @property
+  def n_newcomers(self) -> int:
+    """New random individuals per generation in effect: n_random, or with
+    random_fraction that share of the population, rounded."""
+    if self.random_fraction is None:
+      return self.n_random
+    return round(self.random_fraction * self.population_size)
 
   @property
   def n_children(self) -> int:
     """Individuals bred by crossover each generation (paper: 15)."""
-    return self.population_size - self.n_elites - self.n_random
+    return self.population_size - self.n_elites - self.n_newcomers
 
 
 SECTIONS = {'body': BodySpec, 'controller': ControllerSpec, 'task': TaskSpec,
@@ -443,14 +480,40 @@ def _parse_float(text: str) -> float:
 _PARSERS = {bool: _parse_bool, int: _parse_int, float: _parse_float, str: str}
 
 
+def _parse(text: str, kind: Any) -> Any:
+  """--set text as a value of a field of type ``kind``; for an optional
+  field (``float | None``) 'null' or 'none' is None."""
+  options = [option for option in typing.get_args(kind)
+             if option is not type(None)]
+  if options:  # X | None
+    if text.strip().lower() in ('null', 'none'):
+      return None
+    kind = options[0]
+  return _PARSERS[kind](text)
+
+
+# Fields added after runs were stored, with the value that reproduces what
+# those runs did: a stored config without one of them takes that value, so
+# that the runs stay readable and resumable. Any other missing field is an
+# error (a stored run must not take a default that changed).
+ADDED_LATER = {
+    'body.trunk': 'rigid', 'body.trunk_stiffness': 0.5,
+    'body.trunk_damping': 0.01,
+    'task.terrain_amplitude': 0.0, 'task.terrain_feature_size': 0.1,
+    'task.terrain_seed': 0,
+    'ga.parent_fraction': None, 'ga.random_fraction': None,
+}
+
+
 def _field_types(cls: type) -> dict[str, type]:
   return typing.get_type_hints(cls)
 
 
-def _from_json(value: Any, kind: type) -> Any:
-  """A JSON value for a field of ``kind``: a float field takes an integer as
-  a float; everything else is left to the spec's own check."""
-  if kind is float and _is_int(value):
+def _from_json(value: Any, kind: Any) -> Any:
+  """A JSON value for a field of ``kind``: a float field (optional or not)
+  takes an integer as a float; everything else is left to the spec's own
+  check."""
+  if (kind is float or float in typing.get_args(kind)) and _is_int(value):
     return float(value)
   return value
 
@@ -515,7 +578,7 @@ class RunConfig:
         raise ValueError('expected section.field=value')
       section, field = _split_path(path)
       kind = _field_types(SECTIONS[section] if section else RunConfig)[field]
-      return self.replace(path, _PARSERS[kind](text.strip()))
+      return self.replace(path, _parse(text.strip(), kind))
     except ValueError as error:
       raise ValueError(f'{assignment}: {error}') from None
 
@@ -549,7 +612,8 @@ class RunConfig:
     """The config a JSON dict describes.
 
     Without ``base`` the dict must be whole, as ``to_dict`` writes it (a
-    stored run must not take a default that changed between versions); with
+    stored run must not take a default that changed between versions), but
+    for the ADDED_LATER fields, which take their listed values; with
     ``base`` it may be partial, and what it leaves out is base's.
 
     Raises:
@@ -571,14 +635,15 @@ class RunConfig:
 
 
 def _check_names(where: str, kind: str, given: set[str], expected: set[str],
-                 whole: bool) -> None:
+                 whole: bool, may_miss: frozenset[str] = frozenset()) -> None:
   """ValueError naming the unknown names in ``given`` and, if it must be
-  ``whole``, the missing ones."""
+  ``whole``, the missing ones but those it ``may_miss``."""
   problems = []
   if given - expected:
     problems.append(f'unknown {kind} {", ".join(sorted(given - expected))}')
-  if whole and expected - given:
-    problems.append(f'missing {kind} {", ".join(sorted(expected - given))}')
+  missing = expected - given - may_miss
+  if whole and missing:
+    problems.append(f'missing {kind} {", ".join(sorted(missing))}')
   if problems:
     raise ValueError(f'{where}: {"; ".join(problems)} (expected '
                      f'{", ".join(sorted(expected))})')
@@ -604,8 +669,12 @@ def _section_from_dict(name: str, spec_cls: type, fields: Any, base: Any,
     raise ValueError(f'run config section {name!r} must be a JSON object, '
                      f'got {fields!r}')
   types = _field_types(spec_cls)
+  later = {path.partition('.')[2]: value for path, value in ADDED_LATER.items()
+           if path.partition('.')[0] == name}
   _check_names(f'run config section {name!r}', 'field', set(fields),
-               set(types), whole)
+               set(types), whole, frozenset(later))
+  if whole:
+    fields = {**later, **fields}
   return dataclasses.replace(base, **{
       field: _from_json(value, types[field])
       for field, value in fields.items()})

@@ -144,8 +144,8 @@ def mutate(key: jax.Array, genome: jax.Array, rate: float,
 def select_parents(key: jax.Array, fitness: jax.Array,
                    spec: GASpec) -> jax.Array:
   """i32[n_children, 2]: population indices of each child's two parents,
-  each drawn independently by roulette among the parent_pool best."""
-  pool = ranking(fitness)[:spec.parent_pool]
+  each drawn independently by roulette among the spec.n_parents best."""
+  pool = ranking(fitness)[:spec.n_parents]
   keys = jax.random.split(key, (spec.n_children, 2))
   picks = jax.vmap(jax.vmap(roulette, in_axes=(0, None)), in_axes=(0, None))(
       keys, fitness[pool])
@@ -157,7 +157,7 @@ def breed(key: jax.Array, population: jax.Array, fitness: jax.Array,
   """The next generation, f32[P, G], from an evaluated one.
 
   Rows: the n_elites best unchanged, then the n_children children, then the
-  n_random new individuals; every row but the elites is then mutated.
+  n_newcomers new individuals; every row but the elites is then mutated.
   """
   n_genes = population.shape[1]
   parent_key, child_key, random_key, mutate_key = jax.random.split(key, 4)
@@ -168,7 +168,8 @@ def breed(key: jax.Array, population: jax.Array, fitness: jax.Array,
       population[parents[:, 0]], population[parents[:, 1]],
       spec.crossover_rate)
   newcomers = jax.vmap(random_genome, in_axes=(0, None, None))(
-      jax.random.split(random_key, spec.n_random), n_genes, spec.init_range)
+      jax.random.split(random_key, spec.n_newcomers), n_genes,
+      spec.init_range)
   offspring = jnp.concatenate([children, newcomers]).astype(population.dtype)
   offspring = jax.vmap(mutate, in_axes=(0, 0, None, None))(
       jax.random.split(mutate_key, offspring.shape[0]), offspring,

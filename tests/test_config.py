@@ -5,9 +5,10 @@ import dataclasses
 import json
 import pathlib
 
+import numpy as np
 import pytest
 
-from centipede.config import SECTIONS, BodySpec, GASpec, RunConfig
+from centipede.config import ADDED_LATER, SECTIONS, BodySpec, GASpec, RunConfig
 
 DOCS = pathlib.Path(__file__).parents[1] / 'docs'
 
@@ -105,3 +106,47 @@ def test_the_spec_in_docs_names_every_field():
   missing = [path for path in RunConfig.field_paths()
              if f'`{path}`' not in spec]
   assert not missing, f'docs/spec.md does not name {missing}'
+
+
+def test_a_stored_config_without_a_field_added_later_takes_its_listed_value():
+  stored = RunConfig().to_dict()
+  for path in ADDED_LATER:
+    section, _, field = path.partition('.')
+    del stored[section][field]
+  loaded = RunConfig.from_dict(stored)
+  for path, value in ADDED_LATER.items():
+    assert loaded.get(path) == value
+  assert loaded == RunConfig()
+  del stored['ga']['n_random']  # not added later: still refused
+  with pytest.raises(ValueError, match="section 'ga': missing field n_random"):
+    RunConfig.from_dict(stored)
+
+
+def test_an_optional_field_takes_null_or_a_number_from_set():
+  shares = RunConfig().with_assignment('ga.parent_fraction=0.25')
+  assert shares.ga.parent_fraction == 0.25 and shares.ga.n_parents == 5
+  assert shares.with_assignment('ga.parent_fraction=null').ga.parent_fraction \
+      is None
+  whole_pool = RunConfig.from_dict({'ga': {'parent_fraction': 1}},
+                                   base=RunConfig()).ga
+  assert isinstance(whole_pool.parent_fraction, float)
+  assert whole_pool.n_parents == 20
+  with pytest.raises(ValueError, match=r"ga\.parent_fraction=lots: expected "
+                                       r"a number, got 'lots'"):
+    RunConfig().with_assignment('ga.parent_fraction=lots')
+
+
+EXPERIMENTS = pathlib.Path(__file__).parents[1] / 'experiments'
+
+
+def test_every_committed_run_config_still_loads():
+  # The committed runs (the paper's baseline, the walking study) must stay
+  # readable by evaluate, view and --resume as fields are added.
+  stored = [json.loads(path.read_text())
+            for path in sorted(EXPERIMENTS.rglob('config.json'))]
+  for path in sorted(EXPERIMENTS.rglob('checkpoint.npz')):
+    with np.load(path) as saved:
+      stored.append(json.loads(str(saved['config'])))
+  assert len(stored) >= 4
+  for data in stored:
+    assert RunConfig.from_dict(data).body.n_segments >= 1

@@ -367,3 +367,53 @@ def test_the_c_reference_can_drive_the_paper_ga():
   assert float(state.best_fitness) == min(float(m.best) for m in history)
   assert float(state.best_fitness) == pytest.approx(
       reference.run(np.asarray(state.best_genome)).fitness, rel=1e-6)
+
+
+# ------------------------------------------- counts that scale with P
+
+
+def test_fractions_scale_the_parent_pool_and_the_newcomers():
+  large = GASpec(population_size=4096, parent_fraction=0.25,
+                 random_fraction=0.2)
+  assert (large.n_parents, large.n_newcomers, large.n_children) == (
+      1024, 819, 4096 - 1 - 819)
+  paper_shares = GASpec(parent_fraction=0.25, random_fraction=0.2)
+  assert (paper_shares.n_parents, paper_shares.n_newcomers) == (
+      PAPER.parent_pool, PAPER.n_random)
+  assert (PAPER.n_parents, PAPER.n_newcomers) == (5, 4)
+  assert GASpec(population_size=3, parent_fraction=0.01,
+                n_random=0).n_parents == 1
+
+
+def test_with_a_parent_fraction_parents_come_from_that_many_best():
+  spec = GASpec(population_size=40, parent_fraction=0.25, random_fraction=0.1)
+  fitness = jax.random.permutation(jax.random.key(8),
+                                   jnp.arange(40, dtype=jnp.float32) + 1)
+  parents = jax.vmap(ga.select_parents, in_axes=(0, None, None))(
+      jax.random.split(jax.random.key(4), 300), fitness, spec)
+  assert parents.shape == (300, 40 - 1 - 4, 2)
+  best_ten = set(np.asarray(jnp.argsort(fitness)[:10]))
+  assert set(np.unique(np.asarray(parents))) == best_ten
+
+
+def test_with_a_random_fraction_that_many_newcomers_are_drawn():
+  spec = dataclasses.replace(NO_MUTATION, population_size=40,
+                             random_fraction=0.25)
+  population = labelled(40) + 5
+  fitness = jnp.arange(40, dtype=jnp.float32) + 1
+  bred = np.asarray(ga.breed(jax.random.key(2), population, fitness, spec))
+  fresh = np.all(np.abs(bred) <= 1, axis=1)
+  np.testing.assert_array_equal(fresh, np.arange(40) >= 30)
+
+
+@pytest.mark.parametrize('changes, message', [
+    ({'parent_fraction': 0.0}, 'GASpec.parent_fraction must be null'),
+    ({'parent_fraction': 1.5}, 'GASpec.parent_fraction must be null'),
+    ({'random_fraction': float('nan')}, 'GASpec.random_fraction must be null'),
+    ({'random_fraction': 1.0},
+     r'GASpec.random_fraction must be <= population_size - n_elites \(19\) '
+     r'\(it makes 20 newcomers\)'),
+])
+def test_bad_fractions_raise_naming_the_field(changes, message):
+  with pytest.raises(ValueError, match=message):
+    dataclasses.replace(PAPER, **changes)
