@@ -91,20 +91,22 @@ def run(config: RunConfig, start: rundir.Start, mesh,
 
   Returns:
     The summary (also written to summary.json), or None if stopped early.
+    A process that does not write (``start.writes`` false) gets only the
+    best fitness and the generation count, and replays nothing.
   """
   session_start = time.perf_counter()
   run_dir, rows = start.run_dir, list(start.log_rows)
   run_generation = compile_generation(config, mesh)
-  state = jax.device_put(initial_state(config, start),
-                         parallel.replicated(mesh))
+  state = parallel.put_replicated(initial_state(config, start), mesh)
   wall_offset = float(rows[-1]['wall_s']) if rows else 0.0
 
   def write_files(state, metrics, seconds):
-    rows.append(rundir.log_row(
-        metrics, wall_offset + time.perf_counter() - session_start))
-    rundir.write_log(run_dir, rows)
-    rundir.save_best_genome(run_dir, state.best_genome)
-    rundir.save_checkpoint(run_dir, state, config)
+    if start.writes:
+      rows.append(rundir.log_row(
+          metrics, wall_offset + time.perf_counter() - session_start))
+      rundir.write_log(run_dir, rows)
+      rundir.save_best_genome(run_dir, state.best_genome)
+      rundir.save_checkpoint(run_dir, state, config, mesh.size)
     if on_generation is not None:
       on_generation(state, metrics, seconds)
 
@@ -112,6 +114,9 @@ def run(config: RunConfig, start: rundir.Start, mesh,
                  stop)
   if int(state.generation) < config.ga.n_generations:
     return None
+  if not start.writes:
+    return {'best_fitness': float(np.float32(state.best_fitness)),
+            'generations': int(state.generation)}
   summary = summarise(config, state, rows)
   summary['wall_s'] = wall_offset + time.perf_counter() - session_start
   rundir.write_json(run_dir, rundir.SUMMARY, summary)
@@ -122,8 +127,9 @@ def summarise(config: RunConfig, state: ga.GAState,
               rows: list[dict[str, str]]) -> dict[str, Any]:
   """The best genome's figures: fitness, and how far its head moved toward
   the light (one more MJX trial of it)."""
-  replayed, trajectory = fitness_lib.replay(state.best_genome, config.body,
-                                            config.task, config.controller)
+  replayed, trajectory = fitness_lib.replay(
+      np.asarray(state.best_genome), config.body, config.task,
+      config.controller)
   final_distance = float(trajectory.light_distance[-1])
   best = np.float32(state.best_fitness)
   found = next((int(row['generation']) for row in rows

@@ -54,6 +54,25 @@ def replicated(mesh: Mesh) -> NamedSharding:
   return NamedSharding(mesh, PartitionSpec())
 
 
+def put_replicated(tree, mesh: Mesh):
+  """A pytree of host (or local) arrays, PRNG keys included, placed whole on
+  every device of the mesh, which may span several processes (each process
+  must pass the same values; ``jax.device_put`` refuses devices that other
+  processes own)."""
+  sharding = replicated(mesh)
+
+  def put(leaf):
+    if jax.dtypes.issubdtype(leaf.dtype, jax.dtypes.prng_key):
+      impl = jax.random.key_impl(leaf)
+      return jax.random.wrap_key_data(put(jax.random.key_data(leaf)),
+                                      impl=impl)
+    value = np.asarray(leaf)
+    return jax.make_array_from_callback(value.shape, sharding,
+                                        lambda index: value[index])
+
+  return jax.tree.map(put, tree)
+
+
 def shard_population(fitness_fn: Callable[[jax.Array], jax.Array],
                      mesh: Mesh) -> Callable[[jax.Array], jax.Array]:
   """Wraps ``fitness_fn(f32[P, G]) -> f32[P]`` to split P over the mesh.

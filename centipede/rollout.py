@@ -117,10 +117,13 @@ def build_simulation(body: BodySpec = BodySpec(),
   """Compiles the body for MJX, settles it and places the light."""
   compiled = body_lib.compile_body(body, task)
   start = settled_start(compiled, task)
+  # MJX's default is jax.devices()[0], which in a multi-process run belongs
+  # to process 0; every process's constants must be its own.
+  device = jax.local_devices()[0]
   return Simulation(
       compiled=compiled,
-      model=mjx.put_model(compiled.model),
-      start=mjx.put_data(compiled.model, start),
+      model=mjx.put_model(compiled.model, device=device),
+      start=mjx.put_data(compiled.model, start, device=device),
       start_leg_contact=compiled.floor_contacts(start)[0],
       light_position=light_position(compiled, start, task).astype(np.float32),
   )

@@ -100,16 +100,22 @@ def write_json(run_dir: pathlib.Path, name: str, data: dict[str, Any]) -> None:
 _STATE_ARRAYS = ('population', 'fitness', 'best_genome', 'best_fitness',
                  'generation')
 _CHECKPOINT_ARRAYS = (*_STATE_ARRAYS, 'key_data', 'key_impl', 'config')
+# The device count a checkpoint records; checkpoints older than the record
+# have none and resume on any count.
+DEVICES = 'devices'
 
 
 def save_checkpoint(run_dir: pathlib.Path, state: GAState,
-                    config: RunConfig) -> None:
-  """Writes the whole GAState (the key as its raw data and PRNG impl) and
-  the config it was made with."""
+                    config: RunConfig, n_devices: int | None = None) -> None:
+  """Writes the whole GAState (the key as its raw data and PRNG impl), the
+  config it was made with and, if given, how many devices the population was
+  split over (a resume must use as many: ``check_devices``)."""
   arrays = {name: np.asarray(getattr(state, name)) for name in _STATE_ARRAYS}
   arrays['key_data'] = np.asarray(jax.random.key_data(state.key))
   arrays['key_impl'] = np.array(str(jax.random.key_impl(state.key)))
   arrays['config'] = np.array(json.dumps(config.to_dict()))
+  if n_devices is not None:
+    arrays[DEVICES] = np.array(n_devices, np.int64)
   _write_atomically(run_dir / CHECKPOINT,
                     lambda file: np.savez(file, **arrays))
 
@@ -172,6 +178,32 @@ def load_checkpoint(run_dir: pathlib.Path, config: RunConfig) -> GAState:
   return state_from_checkpoint(read_checkpoint(run_dir, config))
 
 
+def checkpoint_devices(run_dir: pathlib.Path) -> int | None:
+  """How many devices the checkpoint's run was split over (None if there is
+  no whole, readable checkpoint, or it predates the record). NumPy only."""
+  try:
+    with np.load(run_dir / CHECKPOINT, allow_pickle=False) as saved:
+      arrays = {name: saved[name] for name in saved.files}  # reads, CRC-checks
+      return int(arrays[DEVICES]) if DEVICES in arrays else None
+  except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile):
+    return None
+
+
+def check_devices(checkpoint: dict[str, np.ndarray] | None,
+                  n_devices: int) -> None:
+  """RunDirError unless a run resumed from ``checkpoint`` (read_checkpoint's
+  arrays; None: a new run) may go on over n_devices: the count it recorded,
+  if any. The split decides how trials are batched, so only the same count
+  continues the run bit for bit."""
+  if checkpoint is None or DEVICES not in checkpoint:
+    return
+  recorded = int(checkpoint[DEVICES])
+  if recorded != n_devices:
+    raise RunDirError(
+        f'the run was split over {recorded} devices and must go on over as '
+        f'many (--devices {recorded}), not {n_devices}')
+
+
 def checkpoint_generation(run_dir: pathlib.Path) -> int | None:
   """How many generations the checkpoint has evaluated (None if there is
   no readable one)."""
@@ -222,10 +254,13 @@ def write_log(run_dir: pathlib.Path, rows: list[dict[str, str]]) -> None:
 
 class Start(NamedTuple):
   """Where a run starts: its directory, the checkpoint's arrays to continue
-  from (None: a new run from the seed) and the log rows kept."""
+  from (None: a new run from the seed), the log rows kept, and whether this
+  process writes the run files (in a multi-process run only process 0
+  does)."""
   run_dir: pathlib.Path
   checkpoint: dict[str, np.ndarray] | None
   log_rows: list[dict[str, str]]
+  writes: bool = True
 
 
 def create(run_dir: pathlib.Path, config: RunConfig) -> Start:
@@ -243,16 +278,18 @@ def create(run_dir: pathlib.Path, config: RunConfig) -> Start:
   return Start(run_dir, None, [])
 
 
-def resume(run_dir: pathlib.Path, config: RunConfig) -> Start:
+def resume(run_dir: pathlib.Path, config: RunConfig,
+           n_devices: int | None = None, write: bool = True) -> Start:
   """The run in ``run_dir`` continued with ``config``, which may differ from
   the stored one only where a resume may (``RunConfig.same_run_differences``:
-  more generations). Checks the config, the log and the checkpoint, then
-  rewrites config.json.
+  more generations), over n_devices (if given, checked against the count the
+  checkpoint recorded: ``check_devices``). Checks the config, the log and
+  the checkpoint, then (if ``write``) rewrites config.json.
 
   Raises:
     RunDirError: naming what is wrong (another config, an unreadable or
       short log, a damaged or foreign checkpoint, fewer generations than
-      already evaluated); nothing is changed.
+      already evaluated, another device count); nothing is changed.
   """
   changed = read_config(run_dir).same_run_differences(config)
   if changed:
@@ -266,9 +303,12 @@ def resume(run_dir: pathlib.Path, config: RunConfig) -> Start:
     if rows:
       raise RunDirError(f'{LOG} has {len(rows)} generations but there is no '
                         f'{CHECKPOINT}')
-    _write_config_there(run_dir, config)  # stopped before generation 0
+    if write:
+      _write_config_there(run_dir, config)  # stopped before generation 0
     return Start(run_dir, None, [])
   checkpoint = read_checkpoint(run_dir, config)
+  if n_devices is not None:
+    check_devices(checkpoint, n_devices)
   done = int(checkpoint['generation'])
   if config.ga.n_generations < done:
     raise RunDirError(f'the run has already evaluated {done} generations, '
@@ -277,7 +317,8 @@ def resume(run_dir: pathlib.Path, config: RunConfig) -> Start:
   if logged != [str(g) for g in range(done)]:
     raise RunDirError(f'{LOG} does not hold the {done} generations of '
                       f'{CHECKPOINT}')
-  _write_config_there(run_dir, config)
+  if write:
+    _write_config_there(run_dir, config)
   return Start(run_dir, checkpoint, rows[:done])
 
 

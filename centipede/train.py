@@ -27,6 +27,7 @@ import sys
 import jax
 
 from centipede import cli
+from centipede import distributed
 from centipede import evolution
 from centipede import parallel
 from centipede import rundir
@@ -70,12 +71,53 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
   add('--resume', type=pathlib.Path, metavar='DIR',
       help='continue the run in DIR from its last checkpoint')
   add('--devices', type=cli.at_least(1), metavar='D',
-      help='devices to split the population over (default all, at most one '
-           'per individual; on a CPU, one per core)')
+      help='devices to split the population over, over all processes '
+           '(default all, at most one per individual; on a CPU, one per '
+           'core; a resume, as many as the run had)')
+  multi = parser.add_argument_group(
+      'multi-process runs (docs/usage.md): every process runs the same '
+      'command; process 0 writes the run directory')
+  multi.add_argument(
+      '--coordinator', metavar='HOST:PORT',
+      help='join a run of --processes processes coordinated by process 0 at '
+           'HOST:PORT')
+  multi.add_argument('--processes', type=cli.at_least(1), metavar='N',
+                     help='how many processes take part (with --coordinator)')
+  multi.add_argument('--process-id', type=cli.at_least(0), metavar='I',
+                     help='this process\'s index, 0 to N - 1 (with '
+                          '--coordinator)')
+  multi.add_argument(
+      '--cluster', action='store_true',
+      help='join the multi-process run a cluster launcher started (SLURM, '
+           'Open MPI, Kubernetes: JAX reads the rest from it)')
   args = parser.parse_args(argv)
   if args.resume is not None and args.out is not None:
     raise cli.UsageError('give --resume DIR or --out DIR, not both')
+  args.cluster = cluster_from_args(args)
   return args
+
+
+def cluster_from_args(args: argparse.Namespace) -> distributed.Cluster | None:
+  """The multi-process run the flags ask to join (None: a single process);
+  UsageError if they do not fit together."""
+  explicit = (args.coordinator, args.processes, args.process_id)
+  if args.cluster and any(value is not None for value in explicit):
+    raise cli.UsageError('--cluster takes the addresses from the launcher: '
+                         'give it or --coordinator/--processes/--process-id, '
+                         'not both')
+  if not args.cluster and all(value is None for value in explicit):
+    return None
+  try:
+    cluster = distributed.Cluster(*explicit)
+  except ValueError as error:
+    raise cli.UsageError(f'--coordinator/--processes/--process-id: '
+                         f'{error}') from None
+  if (args.devices is not None and cluster.n_processes is not None
+      and args.devices % cluster.n_processes):
+    raise cli.UsageError(f'--devices {args.devices}: must be a multiple of '
+                         f'--processes {cluster.n_processes} (each process '
+                         'brings as many)')
+  return cluster
 
 
 def resolve_config(args: argparse.Namespace) -> RunConfig:
@@ -98,13 +140,15 @@ def _default_out(config: RunConfig) -> pathlib.Path:
       f'seed{config.seed}-{datetime.datetime.now():%Y%m%d-%H%M%S}')
 
 
-def open_run_dir(args: argparse.Namespace,
-                 config: RunConfig) -> rundir.Start:
-  """Checks the run directory and writes config.json there, before any
-  compute; UsageError, with no file changed, if it cannot serve."""
+def open_run_dir(args: argparse.Namespace, config: RunConfig,
+                 n_devices: int | None = None,
+                 write: bool = True) -> rundir.Start:
+  """Checks the run directory (a resume, against n_devices if given) and
+  (if ``write``) writes config.json there, before any compute; UsageError,
+  with no file changed, if it cannot serve."""
   if args.resume is not None:
     try:
-      return rundir.resume(args.resume, config)
+      return rundir.resume(args.resume, config, n_devices, write)
     except rundir.RunDirError as error:
       raise cli.UsageError(f'--resume {args.resume}: {error}') from None
   run_dir = args.out or _default_out(config)
@@ -123,58 +167,140 @@ def _announce(config: RunConfig, start: rundir.Start, mesh) -> None:
   if start.checkpoint is not None:
     resuming = (f' (resuming at generation '
                 f'{int(start.checkpoint["generation"])})')
+  processes = ''
+  if jax.process_count() > 1:
+    processes = f' in {jax.process_count()} processes'
   print(f'{PROG}: {config.body.n_segments} segments, population '
         f'{config.ga.population_size}, {config.ga.n_generations} generations '
         f'of {config.task.n_steps} steps, seed {config.seed}, {mesh.size} '
-        f'{jax.default_backend()} device(s) -> {start.run_dir}{resuming}',
-        file=sys.stderr)
+        f'{jax.default_backend()} device(s){processes} -> '
+        f'{start.run_dir}{resuming}', file=sys.stderr)
+
+
+def _device_count(args: argparse.Namespace) -> int | None:
+  """The devices a single-process run must split over: --devices, else the
+  count a resumed run recorded (None: free to choose)."""
+  if args.devices is None and args.resume is not None:
+    return rundir.checkpoint_devices(args.resume)
+  return args.devices
+
+
+def open_single(args: argparse.Namespace):
+  """(config, start, mesh) of a single-process run; UsageError, before any
+  compute, if the flags or the run directory cannot serve. Without a device
+  count to keep, the run takes one device per core (on a CPU) and at most
+  one per individual."""
+  config = resolve_config(args)
+  if args.resume is not None:  # what is wrong with the run, before devices
+    open_run_dir(args, config, write=False)
+  n_devices = _device_count(args)
+  # Before JAX touches a device; on a GPU machine this has no effect.
+  parallel.request_cpu_devices(
+      n_devices or min(os.cpu_count() or 1, config.ga.population_size))
+  try:
+    mesh = parallel.population_mesh(
+        n_devices or min(len(jax.devices()), config.ga.population_size))
+  except ValueError as error:
+    if args.devices is None:  # the count the resumed run recorded
+      raise cli.UsageError(
+          f'--resume {args.resume}: the run was split over {n_devices} '
+          f'devices and must go on over as many, but JAX has '
+          f'{len(jax.devices())} {jax.default_backend()} device(s) here'
+      ) from None
+    raise cli.UsageError(f'--devices {args.devices}: {error}') from None
+  return config, open_run_dir(args, config, mesh.size), mesh
+
+
+def open_multi(args: argparse.Namespace):
+  """(config, start, mesh) of this process of a multi-process run: joins it,
+  then the writer opens the run directory and shares config and start with
+  the others. UsageError (on every process) if it cannot serve."""
+  if args.devices is not None and args.cluster.n_processes is not None:
+    parallel.request_cpu_devices(args.devices // args.cluster.n_processes)
+  distributed.join(args.cluster)
+  mesh = parallel.population_mesh()
+  refusal = config = start = None
+  if distributed.is_writer():
+    try:
+      if args.devices is not None and args.devices != mesh.size:
+        raise cli.UsageError(
+            f'--devices {args.devices}: the processes have {mesh.size} '
+            'devices, and a multi-process run uses all of them')
+      config = resolve_config(args)
+      start = open_run_dir(args, config, mesh.size)
+    except cli.UsageError as error:
+      refusal = str(error)
+  try:
+    config, start = distributed.share_start(config, start, refusal)
+  except distributed.WriterRefused as error:
+    raise cli.UsageError(error if distributed.is_writer() else
+                         f'process 0 refused the run: {error}') from None
+  return config, start, mesh
 
 
 def main(argv: list[str] | None = None) -> int:
-  """The command; returns the exit status (2: bad usage, 130: interrupted)."""
+  """The command; returns the exit status (2: bad usage, 130: interrupted,
+  1: a multi-process run lost a process)."""
   try:
     args = parse_args(argv)
-    config = resolve_config(args)
-  except cli.UsageError as error:
-    return cli.usage_error(PROG, error)
-  if args.print_config:
-    print(json.dumps(config.to_dict(), indent=2))
-    return 0
-  # Before JAX touches a device; on a GPU machine this has no effect.
-  parallel.request_cpu_devices(
-      args.devices or min(os.cpu_count() or 1, config.ga.population_size))
-  try:
-    mesh = parallel.population_mesh(
-        args.devices or min(len(jax.devices()), config.ga.population_size))
-  except ValueError as error:
-    return cli.usage_error(PROG, f'--devices {args.devices}: {error}')
-  try:
-    start = open_run_dir(args, config)
+    if args.print_config:
+      print(json.dumps(resolve_config(args).to_dict(), indent=2))
+      return 0
+    if args.cluster is None:
+      config, start, mesh = open_single(args)
+    else:
+      config, start, mesh = open_multi(args)
   except cli.UsageError as error:
     return cli.usage_error(PROG, error)
   cli.use_compile_cache()
-  _announce(config, start, mesh)
+  if start.writes:
+    _announce(config, start, mesh)
+  progress = evolution.Progress(config.ga.n_generations) if start.writes \
+      else None
   try:
     with evolution.StopRequest(PROG) as stop:
-      summary = evolution.run(config, start, mesh,
-                              evolution.Progress(config.ga.n_generations),
-                              stop)
+      summary = evolution.run(config, start, mesh, progress,
+                              lambda: distributed.any_process(stop()))
   except KeyboardInterrupt:
     summary = None
+  except Exception as error:  # any failure, in a multi-process run
+    if jax.process_count() == 1:
+      raise
+    return _lost_process(start, error)
   if summary is None:
-    done = rundir.checkpoint_generation(start.run_dir) or 0
-    print(f'{PROG}: interrupted with {done} of '
-          f'{config.ga.n_generations} generations saved in {start.run_dir}; '
-          f'continue with: python -m centipede.train --resume '
-          f'{start.run_dir}', file=sys.stderr)
+    if start.writes:
+      done = rundir.checkpoint_generation(start.run_dir) or 0
+      print(f'{PROG}: interrupted with {done} of '
+            f'{config.ga.n_generations} generations saved in '
+            f'{start.run_dir}; continue with: python -m centipede.train '
+            f'--resume {start.run_dir}', file=sys.stderr)
     return 130
-  print(f'best fitness {summary["best_fitness"]:.2f} '
-        f'(generation {summary["best_generation"]}); the head moved '
-        f'{summary["moved_toward_light_m"]:.3f} m toward the light '
-        f'({summary["start_distance_m"]:.2f} m away at the start, '
-        f'{summary["final_distance_m"]:.3f} m at the end); wall time '
-        f'{evolution.duration(summary["wall_s"])}; files in {start.run_dir}')
+  if start.writes:
+    print(f'best fitness {summary["best_fitness"]:.2f} '
+          f'(generation {summary["best_generation"]}); the head moved '
+          f'{summary["moved_toward_light_m"]:.3f} m toward the light '
+          f'({summary["start_distance_m"]:.2f} m away at the start, '
+          f'{summary["final_distance_m"]:.3f} m at the end); wall time '
+          f'{evolution.duration(summary["wall_s"])}; files in '
+          f'{start.run_dir}')
   return 0
+
+
+def _lost_process(start: rundir.Start, error: Exception) -> int:
+  """Reports that a multi-process run broke off, and ends this process at
+  once with status 1 (JAX's orderly shutdown would wait for the lost
+  process)."""
+  reason = str(error).strip().splitlines()[0] if str(error).strip() else \
+      type(error).__name__
+  saved = rundir.checkpoint_generation(start.run_dir) if start.writes else None
+  where = (f'; {saved} generations are saved in {start.run_dir}'
+           if saved is not None else '')
+  print(f'{PROG}: {distributed.describe()}: the run broke off, most likely '
+        f'because another process of it was lost ({reason}){where}; '
+        f'continue with every process and --resume {start.run_dir}',
+        file=sys.stderr, flush=True)
+  sys.stdout.flush()
+  os._exit(1)
 
 
 if __name__ == '__main__':

@@ -1,0 +1,207 @@
+"""Multi-process training on jax.distributed: 2 local processes with one CPU
+device each (Gloo collectives over 127.0.0.1) against 1 process with 2 CPU
+devices, on a tiny body.
+
+The ``runs`` fixture starts, all at once: the single process to 24
+generations; two processes to 24; and two processes to 24 whose writer
+(process 0) is killed with SIGKILL after a few generations, which the other
+must notice. That pair is then resumed by two processes. The module takes
+about a minute and a half.
+"""
+
+import os
+import pathlib
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import jax
+import numpy as np
+import pytest
+
+from centipede import cli
+from centipede import distributed
+from centipede import parallel
+from centipede import rundir
+from centipede import train
+
+TINY = ['--segments', '2', '--population', '6', '--steps', '30',
+        '--generations', '24', '--devices', '2']
+# How long the survivor of a killed process may take to stop: a dead peer
+# breaks its next collective at once (measured: well under a second); the
+# bound only keeps a hung run from hanging the suite.
+SURVIVOR_BOUND_S = 120
+
+
+def free_port() -> int:
+  with socket.socket() as probe:
+    probe.bind(('127.0.0.1', 0))
+    return probe.getsockname()[1]
+
+
+def start_processes(env, *args):
+  """Both processes of a 2-process run of the tiny config."""
+  port = free_port()
+  return [subprocess.Popen(
+      [sys.executable, '-m', 'centipede.train', *TINY, *args,
+       '--coordinator', f'127.0.0.1:{port}', '--processes', '2',
+       '--process-id', str(index)],
+      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+      for index in range(2)]
+
+
+def finish(processes, timeout=900):
+  outcomes = [process.communicate(timeout=timeout) for process in processes]
+  for process, (_, err) in zip(processes, outcomes, strict=True):
+    assert process.returncode == 0, err
+  return outcomes
+
+
+@pytest.fixture(scope='module')
+def runs(tmp_path_factory):
+  base = tmp_path_factory.mktemp('distributed')
+  single, pair, killed = (base / name for name in ('single', 'pair', 'killed'))
+  env = {name: value for name, value in os.environ.items()
+         if name not in (cli.CACHE_ENV, 'XLA_FLAGS')}
+  env['XDG_CACHE_HOME'] = str(base / 'cache-home')
+  single_run = subprocess.Popen(
+      [sys.executable, '-m', 'centipede.train', *TINY, '--out', str(single)],
+      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+  pair_run = start_processes(env, '--out', str(pair))
+  killed_run = start_processes(env, '--out', str(killed))
+
+  deadline = time.monotonic() + 900
+  while (rundir.checkpoint_generation(killed) or 0) < 3:
+    assert time.monotonic() < deadline, 'the pair never reached generation 3'
+    assert killed_run[0].poll() is None, killed_run[0].communicate()
+    time.sleep(0.002)
+  killed_run[0].send_signal(signal.SIGKILL)
+  killed_at = time.monotonic()
+  _, survivor_err = killed_run[1].communicate(timeout=SURVIVOR_BOUND_S)
+  survivor = dict(status=killed_run[1].returncode, err=survivor_err,
+                  seconds=time.monotonic() - killed_at,
+                  saved=rundir.checkpoint_generation(killed))
+  killed_run[0].wait()
+
+  finish([single_run])
+  pair_outcomes = [err for _, err in finish(pair_run)]
+  resumed = finish(start_processes(env, '--resume', str(killed)))
+  return dict(single=single, pair=pair, killed=killed, survivor=survivor,
+              resumed=resumed, pair_outcomes=pair_outcomes)
+
+
+def without_wall_time(rows):
+  return [{k: v for k, v in row.items() if k != 'wall_s'} for row in rows]
+
+
+def assert_same_run(first: pathlib.Path, second: pathlib.Path):
+  assert without_wall_time(rundir.read_log(first)) == without_wall_time(
+      rundir.read_log(second))
+  assert len(rundir.read_log(first)) == 24
+  np.testing.assert_array_equal(np.load(first / rundir.BEST_GENOME),
+                                np.load(second / rundir.BEST_GENOME))
+  with np.load(first / rundir.CHECKPOINT) as a, \
+       np.load(second / rundir.CHECKPOINT) as b:
+    assert sorted(a.files) == sorted(b.files)
+    for name in a.files:
+      np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+
+
+def test_two_processes_log_bit_identical_rows_to_one_with_two_devices(runs):
+  assert_same_run(runs['single'], runs['pair'])
+  with np.load(runs['pair'] / rundir.CHECKPOINT) as saved:
+    assert int(saved[rundir.DEVICES]) == 2
+
+
+def test_only_process_0_reports_and_writes(runs):
+  writer_err, other_err = runs['pair_outcomes']
+  assert '2 cpu device(s) in 2 processes' in writer_err
+  assert 'gen 24/24' in writer_err
+  assert 'gen ' not in other_err
+  assert not list(runs['pair'].glob('.*.tmp'))
+
+
+def test_a_killed_process_stops_the_other_with_a_message(runs):
+  survivor = runs['survivor']
+  assert survivor['status'] == 1
+  assert survivor['seconds'] < SURVIVOR_BOUND_S
+  assert 'process 1 of 2: the run broke off' in survivor['err']
+  assert f'--resume {runs["killed"]}' in survivor['err']
+  assert 'Traceback' not in survivor['err']
+  assert 3 <= survivor['saved'] < 24
+
+
+def test_the_killed_run_resumed_by_two_processes_ends_bit_identical(runs):
+  assert_same_run(runs['single'], runs['killed'])
+  writer_err = runs['resumed'][0][1]
+  assert f'resuming at generation {runs["survivor"]["saved"]}' in writer_err
+
+
+# ------------------------------------------------------ without processes
+
+
+@pytest.fixture(autouse=True)
+def keep_environment(monkeypatch):
+  """main() sets XLA_FLAGS for its devices; keep that out of other tests."""
+  monkeypatch.setenv('XLA_FLAGS', os.environ.get('XLA_FLAGS', ''))
+
+
+@pytest.mark.parametrize('argv, message', [
+    (['--cluster', '--processes', '2'], '--cluster takes the addresses'),
+    (['--coordinator', '127.0.0.1:1234'], 'give all three or none'),
+    (['--coordinator', 'nowhere', '--processes', '2', '--process-id', '0'],
+     "host:port, got 'nowhere'"),
+    (['--coordinator', 'h:1', '--processes', '2', '--process-id', '2'],
+     'process id must be an integer in [0, 1], got 2'),
+    (['--coordinator', 'h:1', '--processes', '2', '--process-id', '0',
+      '--devices', '3'], '--devices 3: must be a multiple of --processes 2'),
+])
+def test_bad_multi_process_flags_exit_with_one_line(argv, message, capsys):
+  assert train.main(argv) == 2
+  err = capsys.readouterr().err
+  assert message in err
+  assert len(err.strip().splitlines()) == 1
+
+
+def test_a_resume_on_another_device_count_is_refused(runs, capsys):
+  before = {path.name: path.read_bytes() for path in runs['pair'].iterdir()}
+  assert train.main(['--resume', str(runs['pair']), '--generations', '30',
+                     '--devices', '1']) == 2
+  err = capsys.readouterr().err
+  assert ('the run was split over 2 devices and must go on over as many '
+          '(--devices 2), not 1') in err
+  assert {path.name: path.read_bytes()
+          for path in runs['pair'].iterdir()} == before
+
+
+def test_a_resume_defaults_to_the_recorded_device_count(runs):
+  args = train.parse_args(['--resume', str(runs['pair'])])
+  assert train._device_count(args) == 2
+
+
+def test_put_replicated_keeps_values_and_keys():
+  mesh = parallel.population_mesh(1)
+  tree = {'genes': np.arange(6, dtype=np.float32).reshape(2, 3),
+          'key': jax.random.key(7)}
+  placed = parallel.put_replicated(tree, mesh)
+  np.testing.assert_array_equal(placed['genes'], tree['genes'])
+  np.testing.assert_array_equal(jax.random.key_data(placed['key']),
+                                jax.random.key_data(tree['key']))
+  assert placed['genes'].sharding == parallel.replicated(mesh)
+
+
+def test_on_one_process_the_collectives_are_the_identity():
+  assert distributed.share_from_writer(b'payload') == b'payload'
+  assert distributed.any_process(True) and not distributed.any_process(False)
+  assert distributed.is_writer()
+
+
+def test_a_resume_on_fewer_devices_than_it_recorded_says_so(runs, capsys,
+                                                            monkeypatch):
+  monkeypatch.setattr(rundir, 'checkpoint_devices', lambda run_dir: 64)
+  assert train.main(['--resume', str(runs['pair'])]) == 2
+  err = capsys.readouterr().err
+  assert (f'--resume {runs["pair"]}: the run was split over 64 devices and '
+          'must go on over as many, but JAX has') in err
