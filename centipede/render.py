@@ -30,7 +30,9 @@ def _imageio():
   return imageio
 
 
-def _add_light_marker(scene: mujoco.MjvScene, position: np.ndarray) -> None:
+def add_light_marker(scene: mujoco.MjvScene, position: np.ndarray) -> None:
+  """Adds the light, a yellow sphere at ``position`` (3,), to the scene's
+  geoms (if it has room)."""
   if scene.ngeom >= scene.maxgeom:
     return
   mujoco.mjv_initGeom(scene.geoms[scene.ngeom], mujoco.mjtGeom.mjGEOM_SPHERE,
@@ -46,27 +48,42 @@ def render_frames(compiled: body_lib.CompiledBody, qpos: np.ndarray,
   from a camera that follows the torsos' centre, the light at ``light``
   (3,) shown as a sphere. ``compiled`` is the trial's model (its terrain
   included); this changes only its offscreen buffer size."""
-  spec = compiled.spec
   model = compiled.model
   model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
   model.vis.global_.offheight = max(model.vis.global_.offheight, height)
   data = mujoco.MjData(model)
-  camera = mujoco.MjvCamera()
-  # From behind and to the right, looking ahead (+x) toward the light.
-  camera.azimuth, camera.elevation = 45.0, -25.0
-  body_length = spec.n_segments * spec.segment_spacing
-  camera.distance = 1.2 + 1.3 * body_length
+  camera = follow_camera(compiled, mujoco.MjvCamera())
   frames = []
   with mujoco.Renderer(model, height, width) as renderer:
     for row in qpos[::every]:
       data.qpos[:] = row
       mujoco.mj_kinematics(model, data)
-      centre = data.xpos[compiled.torso_bodies].mean(axis=0)
-      camera.lookat[:] = centre + 0.3 * (np.asarray(light) - centre)
+      aim(camera, compiled, data, light)
       renderer.update_scene(data, camera)
-      _add_light_marker(renderer.scene, light)
+      add_light_marker(renderer.scene, light)
       frames.append(renderer.render())
   return np.stack(frames)
+
+
+def follow_camera(compiled: body_lib.CompiledBody,
+                  camera: mujoco.MjvCamera) -> mujoco.MjvCamera:
+  """Sets ``camera`` (a free one: the offscreen renderer's, or the
+  viewer's) to the view that follows the creature: from behind and to the
+  right, looking ahead (+x) toward the light, far enough back for the whole
+  body. Returns it; ``aim`` then moves it with the creature."""
+  spec = compiled.spec
+  camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+  camera.azimuth, camera.elevation = 45.0, -25.0
+  camera.distance = 1.2 + 1.3 * spec.n_segments * spec.segment_spacing
+  return camera
+
+
+def aim(camera: mujoco.MjvCamera, compiled: body_lib.CompiledBody,
+        data: mujoco.MjData, light: np.ndarray) -> None:
+  """Points the camera a little ahead of the torsos' centre in ``data``
+  (after kinematics), toward the light at ``light`` (3,)."""
+  centre = data.xpos[compiled.torso_bodies].mean(axis=0)
+  camera.lookat[:] = centre + 0.3 * (np.asarray(light) - centre)
 
 
 def write_video(frames: np.ndarray, path: pathlib.Path, fps: float) -> None:

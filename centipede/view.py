@@ -3,11 +3,13 @@ interactive viewer (needs a screen).
 
     python -m centipede.view runs/paper
     python -m centipede.view runs/paper --segments 50
+    python -m centipede.view runs/paper --loops 1    # play once, then close
 
 The trial is replayed once in MJX, exactly as ``centipede.evaluate`` does,
 and its recorded motion is then played in a loop at real time until the
-window is closed. On a machine without a screen, use
-``python -m centipede.evaluate RUN_DIR`` for a video instead.
+window is closed, the camera following the creature as in the video. On a
+machine without a screen, use ``python -m centipede.evaluate RUN_DIR`` for a
+video instead.
 """
 
 from __future__ import annotations
@@ -26,32 +28,50 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
       prog='python -m centipede.view',
       description='Play a run\'s best genome in MuJoCo\'s viewer.')
   evaluate.add_replay_flags(parser)
+  parser.add_argument('--loops', type=cli.at_least(1), metavar='K',
+                      help='close after playing the trial K times (default: '
+                           'play until the window is closed)')
   return parser.parse_args(argv)
 
 
-def play(replay: evaluate.Replay) -> None:
-  """Replays the trial in MJX, then loops its motion in the viewer."""
+def play(replay: evaluate.Replay, loops: int | None = None) -> None:
+  """Replays the trial in MJX, then plays its motion in the viewer, the
+  camera following the creature as in the video (the mouse still turns and
+  zooms it), until the window is closed or after ``loops`` plays."""
   import mujoco  # pylint: disable=g-import-not-at-top
   import mujoco.viewer  # pylint: disable=g-import-not-at-top
   from centipede import body as body_lib  # pylint: disable=g-import-not-at-top
   from centipede import fitness as fitness_lib  # pylint: disable=g-import-not-at-top
+  from centipede import render  # pylint: disable=g-import-not-at-top
+  from centipede import rollout  # pylint: disable=g-import-not-at-top
   config = replay.config
   fitness, trajectory = fitness_lib.replay(replay.genome, config.body,
                                            config.task, config.controller)
   print(f'fitness {fitness:.2f}; close the window to quit', file=sys.stderr)
-  model = body_lib.compile_body(config.body, config.task).model
+  compiled = body_lib.compile_body(config.body, config.task)
+  model = compiled.model
+  light = rollout.light_position(
+      compiled, rollout.settled_start(compiled, config.task), config.task)
   data = mujoco.MjData(model)
   dt = config.body.control_dt
-  with mujoco.viewer.launch_passive(model, data) as viewer:
-    while viewer.is_running():
+  with mujoco.viewer.launch_passive(model, data, show_left_ui=False,
+                                    show_right_ui=False) as viewer:
+    with viewer.lock():
+      render.follow_camera(compiled, viewer.cam)
+      render.add_light_marker(viewer.user_scn, light)
+    played = 0
+    while viewer.is_running() and (loops is None or played < loops):
       for row in trajectory.qpos:
         if not viewer.is_running():
           break
         start = time.perf_counter()
-        data.qpos[:] = row
-        mujoco.mj_forward(model, data)
+        with viewer.lock():
+          data.qpos[:] = row
+          mujoco.mj_forward(model, data)
+          render.aim(viewer.cam, compiled, data, light)
         viewer.sync()
         time.sleep(max(0.0, dt - (time.perf_counter() - start)))
+      played += 1
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -66,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     return cli.usage_error('centipede.view', error)
   cli.use_compile_cache()
   try:
-    play(replay)
+    play(replay, args.loops)
   except RuntimeError as error:  # the viewer could not open a window
     print(f'centipede.view: error: the viewer failed: {error}',
           file=sys.stderr)

@@ -21,6 +21,13 @@ grow with population (20, 64, 256) and segments (8, 16, 50).
     python experiments/benchmark.py --tables     # + scaling (~8 min)
     python experiments/benchmark.py --torso ellipsoid --iterations 3
     python experiments/benchmark.py --substeps 2
+    python experiments/benchmark.py --sweep --quick   # populations of hundreds
+    python experiments/benchmark.py --sweep           # up to 16,384 (a GPU)
+
+--sweep measures MJX alone over large populations instead: compile time,
+seconds per generation, physics steps/s, XLA's memory figure for the
+compiled generation, the device's peak allocation (where the backend
+reports it) and the process's peak RSS.
 """
 
 from __future__ import annotations
@@ -38,6 +45,12 @@ from centipede.config import TORSO_PROXIES, BodySpec
 from centipede.reference import CReference
 
 PAPER_GENERATIONS = 300
+SWEEP_POPULATIONS = (256, 1024, 4096, 16384)
+SWEEP_SEGMENTS = (8, 50)
+# A CPU runs the sweep's small end: 4096 trials of 8 segments take minutes
+# per generation on 2 cores.
+CPU_SWEEP_MAX = 1024
+QUICK = {'populations': {8: (256, 1024), 50: (256,)}, 'steps': 20}
 
 
 def parse_args() -> argparse.Namespace:
@@ -59,6 +72,15 @@ def parse_args() -> argparse.Namespace:
   add('--substeps', type=int, default=BodySpec().substeps,
       help='physics steps per control step (default %(default)s)')
   add('--tables', action='store_true', help='also the scaling tables')
+  add('--sweep', action='store_true',
+      help='instead: MJX alone over large populations (SWEEP_POPULATIONS at '
+           '8 and 50 segments): steps/s, memory, compile time')
+  add('--quick', action='store_true',
+      help='with --sweep: the small end only, short trials (under 10 min '
+           'on a 2-core CPU)')
+  add('--max-population', type=int,
+      help='with --sweep: skip larger populations (default: all on an '
+           f'accelerator, {CPU_SWEEP_MAX} on a CPU)')
   add('--table-steps', type=int, default=50,
       help='control steps per trial in the tables (default %(default)s)')
   return parser.parse_args()
@@ -114,17 +136,31 @@ class Compile(NamedTuple):
     return self.trace + self.xla
 
 
-def time_mjx_generation(config, mesh, n_timed: int, reload: bool = True):
-  """(Compile, first generation s, median later generation s, initial
-  population f32[P, G] as NumPy, its fitness). With ``reload`` it also times
-  loading the program from the persistent compilation cache, which must be
-  on (main puts it in a temporary directory)."""
+class MJXTiming(NamedTuple):
+  """One MJX generation measured: its Compile, the first call's seconds, the
+  median of the later calls, the initial population f32[P, G] and its
+  fitness f32[P] (NumPy), and XLA's own figure for the compiled program's
+  memory (arguments, outputs and scratch, bytes)."""
+  compile: Compile
+  first_s: float
+  generation_s: float
+  population: object
+  fitness: object
+  program_bytes: int
+
+
+def time_mjx_generation(config, mesh, n_timed: int,
+                        reload: bool = True) -> MJXTiming:
+  """Times ``centipede.evolution.compile_generation`` of config over the
+  mesh: the compile, then one call and n_timed more. With ``reload`` it also
+  times loading the program from the persistent compilation cache, which
+  must be on (main puts it in a temporary directory)."""
   import jax  # pylint: disable=g-import-not-at-top
   import numpy as np  # pylint: disable=g-import-not-at-top
   from centipede import controller, evolution, ga, parallel  # pylint: disable=g-import-not-at-top
   state = ga.init(jax.random.key(config.seed),
                   controller.genome_size(config.controller), config.ga)
-  state = jax.device_put(state, parallel.replicated(mesh))
+  state = parallel.put_replicated(state, mesh)
   run_generation = evolution.compile_generation(config, mesh)
   start = time.perf_counter()
   lowered = run_generation.lower(state)
@@ -140,6 +176,9 @@ def time_mjx_generation(config, mesh, n_timed: int, reload: bool = True):
     from_cache = time.perf_counter() - reload_start
   compile_s = Compile(lowered_at - start, compiled_at - lowered_at,
                       from_cache)
+  memory = compiled.memory_analysis()
+  program_bytes = (memory.argument_size_in_bytes + memory.output_size_in_bytes
+                   + memory.temp_size_in_bytes) if memory is not None else 0
   population = np.asarray(state.population)
   start = time.perf_counter()
   state, _ = compiled(state)
@@ -152,8 +191,9 @@ def time_mjx_generation(config, mesh, n_timed: int, reload: bool = True):
     state, _ = compiled(state)
     jax.block_until_ready(state)
     times.append(time.perf_counter() - start)
-  return compile_s, first_s, statistics.median(times), population, \
-      first_fitness
+  return MJXTiming(compile_s, first_s,
+                   statistics.median(times) if times else first_s,
+                   population, first_fitness, program_bytes)
 
 
 def _config(segments: int, population: int, steps: int,
@@ -162,10 +202,14 @@ def _config(segments: int, population: int, steps: int,
   --substeps) of ``physics``."""
   from centipede.config import GASpec, RunConfig, TaskSpec  # pylint: disable=g-import-not-at-top
   base = GASpec()
-  ga = dataclasses.replace(
-      base, population_size=population,
-      parent_pool=min(base.parent_pool, population),
-      n_random=min(base.n_random, population - base.n_elites))
+  if population >= base.population_size:  # the paper's shares, scaled
+    ga = dataclasses.replace(base, population_size=population,
+                             parent_fraction=0.25, random_fraction=0.2)
+  else:
+    ga = dataclasses.replace(
+        base, population_size=population,
+        parent_pool=min(base.parent_pool, population),
+        n_random=min(base.n_random, population - base.n_elites))
   body = BodySpec(n_segments=segments, torso_proxy=physics.torso,
                   solver_iterations=physics.iterations,
                   substeps=physics.substeps)
@@ -183,8 +227,10 @@ def side_by_side(args, mesh) -> None:
   from scipy import stats  # pylint: disable=g-import-not-at-top
   config = _config(args.segments, args.population, args.steps, args)
   body, task, ctrl = config.body, config.task, config.controller
-  compile_s, first_s, generation_s, genomes, mjx_fitness = \
-      time_mjx_generation(config, mesh, args.generations)
+  timing = time_mjx_generation(config, mesh, args.generations)
+  compile_s, first_s, generation_s = (timing.compile, timing.first_s,
+                                      timing.generation_s)
+  genomes, mjx_fitness = timing.population, timing.fitness
   native_values, native_s = time_native(CReference(body, task, ctrl),
                                         genomes)
   pool_values, pool_s = time_native_processes(body, task, ctrl, genomes,
@@ -233,8 +279,9 @@ def tables(args, mesh) -> None:
     for population in (20, 64, 256):
       config = _config(segments, population, args.table_steps, args)
       row_mesh = parallel.population_mesh(min(mesh.size, population))
-      compile_s, _, generation_s, genomes, _ = time_mjx_generation(
-          config, row_mesh, 2, reload=False)
+      timing = time_mjx_generation(config, row_mesh, 2, reload=False)
+      compile_s, generation_s, genomes = (timing.compile, timing.generation_s,
+                                          timing.population)
       body, task, ctrl = config.body, config.task, config.controller
       _, native_s = time_native(CReference(body, task, ctrl), genomes)
       _, pool_s = time_native_processes(body, task, ctrl, genomes,
@@ -243,6 +290,64 @@ def tables(args, mesh) -> None:
       print(f'{segments:>8} {population:>10} {row_mesh.size:>7} {a:>9,.0f} '
             f'{b:>9,.0f} {c:>9,.0f} {a / c:>5.2f} {compile_s.total:>7.1f}s',
             flush=True)
+
+
+def _peak_rss_mb() -> float:
+  """This process's peak resident memory so far, MB (Linux: ru_maxrss)."""
+  import resource  # pylint: disable=g-import-not-at-top
+  return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def _device_peak_mb(mesh) -> float | None:
+  """The largest peak of allocated memory over the mesh's devices, MB, where
+  the backend reports it (GPUs do, CPUs do not)."""
+  peaks = []
+  for device in mesh.devices.flat:
+    stats = device.memory_stats() or {}
+    if 'peak_bytes_in_use' in stats:
+      peaks.append(stats['peak_bytes_in_use'])
+  return max(peaks) / 1e6 if peaks else None
+
+
+def sweep_plan(args, backend: str) -> list[tuple[int, int, int]]:
+  """(segments, population, control steps) of each sweep row."""
+  if args.quick:
+    return [(segments, population, QUICK['steps'])
+            for segments, populations in QUICK['populations'].items()
+            for population in populations]
+  largest = args.max_population or (
+      CPU_SWEEP_MAX if backend == 'cpu' else max(SWEEP_POPULATIONS))
+  return [(segments, population, args.table_steps)
+          for segments in SWEEP_SEGMENTS for population in SWEEP_POPULATIONS
+          if population <= largest]
+
+
+def sweep(args, mesh) -> None:
+  """MJX alone over populations of hundreds to thousands, each generation
+  one compiled call with the whole population split over the devices (on
+  a CPU each device runs its share in batches, elsewhere in one vmap)."""
+  import jax  # pylint: disable=g-import-not-at-top
+  backend = jax.default_backend()
+  devices = mesh.devices.flat[0]
+  print(f'sweep on {mesh.size} {backend} device(s) ({devices.device_kind}); '
+        f'jax {jax.__version__}; the GA breeds from the best quarter '
+        '(ga.parent_fraction 0.25, ga.random_fraction 0.2)')
+  print(f'{"segments":>8} {"population":>10} {"steps":>5} {"compile s":>9} '
+        f'{"s/gen":>8} {"physics steps/s":>15} {"trials/s":>9} '
+        f'{"XLA MB":>8} {"device peak MB":>14} {"peak RSS MB":>11}',
+        flush=True)
+  for segments, population, steps in sweep_plan(args, backend):
+    config = _config(segments, population, steps, args)
+    timing = time_mjx_generation(config, mesh, 1 if args.quick else 2,
+                                 reload=False)
+    device_peak = _device_peak_mb(mesh)
+    device_text = f'{device_peak:,.0f}' if device_peak is not None else '-'
+    print(f'{segments:>8} {population:>10} {steps:>5} '
+          f'{timing.compile.total:>9.1f} {timing.generation_s:>8.2f} '
+          f'{_rate(config, timing.generation_s):>15,.0f} '
+          f'{population / timing.generation_s:>9,.1f} '
+          f'{timing.program_bytes / 1e6:>8,.1f} {device_text:>14} '
+          f'{_peak_rss_mb():>11,.0f}', flush=True)
 
 
 def main() -> None:
@@ -255,6 +360,9 @@ def main() -> None:
   with tempfile.TemporaryDirectory() as cache:
     jax.config.update('jax_compilation_cache_dir', cache)
     jax.config.update('jax_persistent_cache_min_compile_time_secs', 0)
+    if args.sweep:
+      sweep(args, mesh)
+      return
     side_by_side(args, mesh)
     if args.tables:
       tables(args, mesh)

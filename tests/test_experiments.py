@@ -6,7 +6,9 @@ import json
 import pathlib
 
 import jax
+import jax.numpy as jnp
 import numpy as np
+import pytest
 
 import centipede
 
@@ -89,3 +91,36 @@ def test_the_walking_study_runs_resumes_and_tabulates(tmp_path, monkeypatch):
           f'{verdict}') in table
   # Without a paper row to compare with, the cost of transport cannot pass.
   assert "CoT below the paper's" in study.walks([row], None)
+
+
+@pytest.fixture(scope='module')
+def tiny_fitness():
+  """The 2-segment, 20-step fitness, and the same jitted (compiled once for
+  the module's pairs of genomes)."""
+  fitness = centipede.make_fitness(centipede.BodySpec(n_segments=2),
+                                   centipede.TaskSpec(n_steps=20))
+  return fitness, jax.jit(fitness)
+
+
+@pytest.mark.parametrize('name', ['Open_ES', 'SimpleGA'])
+def test_evosax_drives_the_fitness_inside_one_jit_and_beats_standing_still(
+    name, tiny_fitness):
+  search_lib = load('evosax_search')
+  fitness, jitted = tiny_fitness
+  n_genes = centipede.genome_size()
+  algorithm = search_lib.make_algorithm(name, 8, n_genes, sigma=0.1,
+                                        learning_rate=0.05)
+  search = jax.jit(search_lib.make_search(algorithm, fitness, n_genes,
+                                          n_generations=4))
+  best_genome, best, history = search(jax.random.key(0))
+  history = np.asarray(history)
+  assert history.shape == (4,)
+  assert np.all(np.diff(history) <= 0)  # the best so far never worsens
+  assert float(best) == history[-1]
+  # Standing still: no torque at all (the zero genome), the creature stays
+  # where it settled.
+  standing_still, replayed = np.asarray(
+      jitted(jnp.stack([jnp.zeros(n_genes), best_genome])))
+  assert float(best) < standing_still - 0.1, (float(best), standing_still)
+  # The genome returned is the one that scored best.
+  assert replayed == pytest.approx(float(best), rel=1e-5)
