@@ -13,6 +13,12 @@ the generation count. The run itself is ``centipede.evolution.run``; this
 module parses flags, opens the run directory and reports. Bad flags and run
 directories that cannot serve are refused in one line (exit status 2)
 before any compute and without changing a file.
+
+With --coordinator/--processes/--process-id (or --cluster under a launcher)
+each process of a multi-process run runs this command; process 0 opens the
+run directory and reports, the others take part in every generation
+(``centipede.distributed``). If one is lost, the others exit with status 1
+and a one-line message.
 """
 
 from __future__ import annotations
@@ -23,6 +29,7 @@ import json
 import os
 import pathlib
 import sys
+from typing import NoReturn
 
 import jax
 
@@ -217,7 +224,13 @@ def open_multi(args: argparse.Namespace):
   the others. UsageError (on every process) if it cannot serve."""
   if args.devices is not None and args.cluster.n_processes is not None:
     parallel.request_cpu_devices(args.devices // args.cluster.n_processes)
-  distributed.join(args.cluster)
+  try:
+    distributed.join(args.cluster)
+  except Exception as error:  # unreachable coordinator, timeout, launcher
+    raise cli.UsageError(
+        f'cannot join the multi-process run '
+        f'({args.cluster.coordinator or "from the cluster launcher"}): '
+        f'{_first_line(error)}') from None
   mesh = parallel.population_mesh()
   refusal = config = start = None
   if distributed.is_writer():
@@ -266,7 +279,7 @@ def main(argv: list[str] | None = None) -> int:
   except Exception as error:  # any failure, in a multi-process run
     if jax.process_count() == 1:
       raise
-    return _lost_process(start, error)
+    _lost_process(start, error)
   if summary is None:
     if start.writes:
       done = rundir.checkpoint_generation(start.run_dir) or 0
@@ -286,12 +299,16 @@ def main(argv: list[str] | None = None) -> int:
   return 0
 
 
-def _lost_process(start: rundir.Start, error: Exception) -> int:
+def _first_line(error: Exception) -> str:
+  text = str(error).strip()
+  return text.splitlines()[0] if text else type(error).__name__
+
+
+def _lost_process(start: rundir.Start, error: Exception) -> NoReturn:
   """Reports that a multi-process run broke off, and ends this process at
   once with status 1 (JAX's orderly shutdown would wait for the lost
   process)."""
-  reason = str(error).strip().splitlines()[0] if str(error).strip() else \
-      type(error).__name__
+  reason = _first_line(error)
   saved = rundir.checkpoint_generation(start.run_dir) if start.writes else None
   where = (f'; {saved} generations are saved in {start.run_dir}'
            if saved is not None else '')

@@ -205,3 +205,17 @@ def test_a_resume_on_fewer_devices_than_it_recorded_says_so(runs, capsys,
   err = capsys.readouterr().err
   assert (f'--resume {runs["pair"]}: the run was split over 64 devices and '
           'must go on over as many, but JAX has') in err
+
+
+def test_cluster_without_a_launcher_is_refused_in_one_line(tmp_path):
+  env = {name: value for name, value in os.environ.items()
+         if not name.startswith(('SLURM_', 'OMPI_', 'KUBERNETES_'))}
+  result = subprocess.run(
+      [sys.executable, '-m', 'centipede.train', *TINY, '--cluster',
+       '--out', str(tmp_path / 'run')],
+      capture_output=True, text=True, timeout=300, env=env)
+  assert result.returncode == 2
+  assert ('centipede.train: error: cannot join the multi-process run (from '
+          'the cluster launcher): ') in result.stderr
+  assert 'Traceback' not in result.stderr
+  assert not (tmp_path / 'run').exists()
