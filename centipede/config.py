@@ -68,7 +68,7 @@ def _check_nonnegative_reals(spec: Any, *fields: str) -> None:
 
 
 TORSO_PROXIES = ('capsule', 'ellipsoid')
-OSCILLATORS = ('none', 'clock')
+OSCILLATORS = ('none', 'clock', 'coupled')
 TRUNKS = ('rigid', 'passive')
 # sqrt(k / m) * dt of a foot spring must stay below this (explicit Euler).
 SPRING_STABILITY = 1.5
@@ -259,8 +259,16 @@ class ControllerSpec:
       sees sin and cos of a clock phase; the clock's frequency and the phase
       lag from one segment to the next are two more genes, so a positive lag
       is a wave travelling from head to tail on a body of any length.
+      'coupled': each segment has a phase oscillator of its own, pulled
+      toward that lag from its neighbours (Kuramoto coupling) and reset by
+      its feet's floor contact; two more genes, the coupling and reset
+      strengths (docs/spec.md §2).
     clock_max_hz: the clock's frequency is clock_max_hz * (1 + tanh(g)) / 2
       for its gene g, Hz.
+    coupling_max: the coupled oscillators' coupling strength is
+      coupling_max * (1 + tanh(g)) / 2 for its gene g, rad/s.
+    reset_max: their contact reset strength is reset_max * (1 + tanh(g)) / 2
+      for its gene g, rad/s.
     foot_contact: whether each segment's network also sees whether its own
       left and right feet touched the floor after the previous step.
   """
@@ -270,10 +278,13 @@ class ControllerSpec:
   oscillator: str = 'none'
   clock_max_hz: float = 2.0
   foot_contact: bool = False
+  coupling_max: float = 10.0
+  reset_max: float = 10.0
 
   def __post_init__(self):
     _check_positive_ints(self, 'n_hidden')
-    _check_positive_reals(self, 'velocity_scale', 'clock_max_hz')
+    _check_positive_reals(self, 'velocity_scale', 'clock_max_hz',
+                          'coupling_max', 'reset_max')
     _require(self, 'oscillator', self.oscillator in OSCILLATORS,
              f'one of {OSCILLATORS}')
     _require(self, 'foot_contact', isinstance(self.foot_contact, bool),
@@ -501,6 +512,7 @@ ADDED_LATER = {
     'body.trunk_damping': 0.01,
     'task.terrain_amplitude': 0.0, 'task.terrain_feature_size': 0.1,
     'task.terrain_seed': 0,
+    'controller.coupling_max': 10.0, 'controller.reset_max': 10.0,
     'ga.parent_fraction': None, 'ga.random_fraction': None,
 }
 

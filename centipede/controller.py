@@ -17,6 +17,15 @@ The clock of segment i has phase 2 pi (f t - lag i) at time t: segment i+1
 does what segment i did lag cycles earlier, so a positive lag is a wave that
 travels from head to tail (retrograde, as in centipedes) on any body length.
 
+The coupled oscillators (``oscillator='coupled'``) start from the clock's
+phases and then run on their own (``advance_phases``): each turns at 2 pi f,
+is pulled by Kuramoto coupling of strength K toward lag cycles behind the
+segment in front and ahead of the one behind, and is reset by its feet's
+contact, a pull of strength R toward phase 0 while the left foot is on the
+floor and toward pi while the right one is (the continuous form of phase
+resetting in Aoi's and Ambe's decentralised models). With K = R = 0 they
+are the clock.
+
 Every function here is pure and works for a body of any N. It computes with
 ``jax.numpy`` (traceable, jittable), or with NumPy when every array given is
 a NumPy array: the C-MuJoCo reference and the benchmark's native loop run
@@ -42,6 +51,7 @@ N_OUTPUTS = N_SIDES  # 2
 N_CLOCK_INPUTS = 2  # sin, cos of the segment's clock phase
 N_CONTACT_INPUTS = N_SIDES  # own left and right foot on the floor
 N_CLOCK_GENES = 2  # frequency, lag
+N_COUPLED_GENES = 4  # frequency, lag, coupling, reset
 
 
 def array_namespace(*arrays) -> ModuleType:
@@ -55,7 +65,7 @@ def array_namespace(*arrays) -> ModuleType:
 def n_inputs(spec: ControllerSpec = ControllerSpec()) -> int:
   """Inputs of the segment network: 18, plus 2 for the clock, plus 2 for
   foot contact."""
-  return (N_INPUTS + N_CLOCK_INPUTS * (spec.oscillator == 'clock')
+  return (N_INPUTS + N_CLOCK_INPUTS * (spec.oscillator != 'none')
           + N_CONTACT_INPUTS * spec.foot_contact)
 
 
@@ -71,14 +81,15 @@ class MLPParams(NamedTuple):
 def _sizes(spec: ControllerSpec) -> tuple[int, ...]:
   """Gene counts of W1, b1, W2, b2 and the clock genes."""
   h = spec.n_hidden
-  clock = N_CLOCK_GENES if spec.oscillator == 'clock' else 0
-  return (n_inputs(spec) * h, h, h * N_OUTPUTS, N_OUTPUTS, clock)
+  oscillator = {'none': 0, 'clock': N_CLOCK_GENES,
+                'coupled': N_COUPLED_GENES}[spec.oscillator]
+  return (n_inputs(spec) * h, h, h * N_OUTPUTS, N_OUTPUTS, oscillator)
 
 
 def genome_size(spec: ControllerSpec = ControllerSpec()) -> int:
   """Number of genes: 422 for the paper's 18-20-2 network; 464 with the
   clock (20 inputs and 2 clock genes), 504 with foot contact as well (22
-  inputs)."""
+  inputs); the coupled oscillators have 2 genes more than the clock."""
   return sum(_sizes(spec))
 
 
@@ -105,13 +116,60 @@ def unpack(genome: jax.Array,
 def clock(genome: jax.Array,
           spec: ControllerSpec) -> tuple[jax.Array, jax.Array]:
   """(frequency in Hz, lag per segment in cycles) of the clock genes (g_f,
-  g_lag): clock_max_hz * (1 + tanh(g_f)) / 2 and 0.5 * tanh(g_lag)."""
-  if spec.oscillator != 'clock':
+  g_lag), the first two oscillator genes: clock_max_hz * (1 + tanh(g_f)) / 2
+  and 0.5 * tanh(g_lag)."""
+  if spec.oscillator == 'none':
     raise ValueError(f'the oscillator is {spec.oscillator!r}: no clock genes')
   genes = _split(genome, spec)[-1]
   xp = array_namespace(genome)
   return (spec.clock_max_hz * (1 + xp.tanh(genes[0])) / 2,
           0.5 * xp.tanh(genes[1]))
+
+
+def coupling(genome: jax.Array,
+             spec: ControllerSpec) -> tuple[jax.Array, jax.Array]:
+  """(coupling K, reset R), rad/s, of the coupled oscillators' last two
+  genes (g_K, g_R): coupling_max * (1 + tanh(g_K)) / 2 and
+  reset_max * (1 + tanh(g_R)) / 2."""
+  if spec.oscillator != 'coupled':
+    raise ValueError(f'the oscillator is {spec.oscillator!r}: no coupling '
+                     'genes')
+  genes = _split(genome, spec)[-1]
+  xp = array_namespace(genome)
+  return (spec.coupling_max * (1 + xp.tanh(genes[2])) / 2,
+          spec.reset_max * (1 + xp.tanh(genes[3])) / 2)
+
+
+def initial_phases(genome: jax.Array, spec: ControllerSpec,
+                   n_segments: int):
+  """(N,) the coupled oscillators' phases at the start, rad: the clock's,
+  -2 pi lag i."""
+  frequency, lag = clock(genome, spec)
+  return clock_phases(frequency, lag, 0 * frequency, n_segments)
+
+
+def advance_phases(phases, genome: jax.Array, contact, spec: ControllerSpec,
+                   dt: float):
+  """The coupled oscillators' phases (N,) one explicit Euler step of dt
+  seconds later, with contact (N, 2) the feet on the floor:
+
+    dphi_i/dt = 2 pi f + K [sin(phi_{i-1} - phi_i - 2 pi lag)
+                            + sin(phi_{i+1} - phi_i + 2 pi lag)]
+                - R (c_L,i - c_R,i) sin(phi_i)
+
+  (a missing neighbour adds nothing). Phases are kept in (-pi, pi]."""
+  xp = array_namespace(phases, genome)
+  frequency, lag = clock(genome, spec)
+  strength, reset = coupling(genome, spec)
+  offset = 2 * np.pi * lag
+  front = xp.sin(phases[:-1] - phases[1:] - offset)  # on segments 1..N-1
+  behind = xp.sin(phases[1:] - phases[:-1] + offset)  # on segments 0..N-2
+  pull = xp.pad(front, (1, 0)) + xp.pad(behind, (0, 1))
+  contact = xp.asarray(contact, phases.dtype)
+  push = (contact[:, 0] - contact[:, 1]) * xp.sin(phases)
+  rate = 2 * np.pi * frequency + strength * pull - reset * push
+  advanced = phases + dt * rate
+  return xp.arctan2(xp.sin(advanced), xp.cos(advanced))
 
 
 def clock_phases(frequency, lag, time, n_segments: int):
@@ -154,7 +212,7 @@ def mlp(params: MLPParams, inputs: jax.Array) -> jax.Array:
 
 def leg_commands(genome: jax.Array, angles: jax.Array, velocities: jax.Array,
                  spec: ControllerSpec = ControllerSpec(), time=0.0,
-                 contact=None) -> jax.Array:
+                 contact=None, phases=None) -> jax.Array:
   """The whole body's commands, (N, 2) in [-1, 1], from one genome.
 
   Args:
@@ -165,6 +223,9 @@ def leg_commands(genome: jax.Array, angles: jax.Array, velocities: jax.Array,
     time: seconds since the trial's start (read by the clock only).
     contact: (N, 2) bool, whether each foot touches the floor; needed
       with spec.foot_contact, ignored otherwise.
+    phases: (N,) the coupled oscillators' phases (``initial_phases``, then
+      ``advance_phases``); needed with oscillator 'coupled', ignored
+      otherwise.
   """
   inputs = observations(angles, velocities, spec)
   xp = array_namespace(genome, inputs)
@@ -173,6 +234,11 @@ def leg_commands(genome: jax.Array, angles: jax.Array, velocities: jax.Array,
     frequency, lag = clock(genome, spec)
     phase = clock_phases(frequency, lag, time, angles.shape[0])
     extra += [xp.sin(phase)[:, None], xp.cos(phase)[:, None]]
+  elif spec.oscillator == 'coupled':
+    if phases is None:
+      raise ValueError('the oscillators are coupled: leg_commands needs '
+                       'phases')
+    extra += [xp.sin(phases)[:, None], xp.cos(phases)[:, None]]
   if spec.foot_contact:
     if contact is None:
       raise ValueError('foot_contact is on: leg_commands needs contact')

@@ -66,11 +66,15 @@ class CReference:
     genome = np.asarray(genome, np.float32)
     record = _empty_record(task.n_steps, body.n_segments, model.nq)
     leg_contact = compiled.floor_contacts(data)[0]
+    phases = None
+    if self.ctrl_spec.oscillator == 'coupled':
+      phases = controller.initial_phases(genome, self.ctrl_spec,
+                                         body.n_segments)
     for t in range(task.n_steps):
       commands = controller.leg_commands(
           genome, data.qpos[compiled.hip_qpos].astype(np.float32),
           data.qvel[compiled.hip_dof].astype(np.float32), self.ctrl_spec,
-          time=t * body.control_dt, contact=leg_contact)
+          time=t * body.control_dt, contact=leg_contact, phases=phases)
       torques = body.torque_limit * commands.astype(np.float64)
       data.ctrl[compiled.motor] = torques
       work = 0.0
@@ -90,6 +94,9 @@ class CReference:
       record.torso_contact[t] = torso_contact
       record.hip_work[t] = work
       record.qpos[t] = data.qpos
+      if phases is not None:
+        phases = controller.advance_phases(phases, genome, leg_contact,
+                                           self.ctrl_spec, body.control_dt)
     return CTrial(float(fitness_lib.score(record, task)), record)
 
 

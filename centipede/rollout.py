@@ -171,8 +171,8 @@ def _physics_step(sim: Simulation, data: mjx.Data,
 
 def control_step(sim: Simulation, ctrl_spec: ControllerSpec, task: TaskSpec,
                  genome: jax.Array, data: mjx.Data, unstable: jax.Array,
-                 step: jax.Array, leg_contact: jax.Array,
-                 ) -> tuple[mjx.Data, jax.Array, Trajectory]:
+                 step: jax.Array, leg_contact: jax.Array, phases=None,
+                 ) -> tuple[mjx.Data, jax.Array, Trajectory, jax.Array | None]:
   """Advances one control step of 1/60 s.
 
   Args:
@@ -185,15 +185,18 @@ def control_step(sim: Simulation, ctrl_spec: ControllerSpec, task: TaskSpec,
     step: i32 scalar, the control step's index (the clock's time).
     leg_contact: (N, 2) bool, the feet on the floor before the step (the
       foot-contact input).
+    phases: (N,) the coupled oscillators' phases before the step (None for
+      the other controllers).
 
   Returns:
-    (data, unstable, record): the state after the step, the updated flag and
-    this step's row of the Trajectory.
+    (data, unstable, record, phases): the state after the step, the updated
+    flag, this step's row of the Trajectory and the oscillators' phases
+    after it (None unless coupled).
   """
   angles, velocities = hip_state(sim, data)
   commands = controller.leg_commands(genome, angles, velocities, ctrl_spec,
                                      time=step * sim.spec.control_dt,
-                                     contact=leg_contact)
+                                     contact=leg_contact, phases=phases)
   torques = sim.spec.torque_limit * commands
   ctrl = jnp.zeros(sim.compiled.model.nu).at[sim.compiled.motor].set(torques)
   data, hip_work = _physics_step(sim, data.replace(ctrl=ctrl), torques)
@@ -213,7 +216,10 @@ def control_step(sim: Simulation, ctrl_spec: ControllerSpec, task: TaskSpec,
       unstable=unstable,
       qpos=data.qpos,
   )
-  return data, unstable, record
+  if phases is not None:
+    phases = controller.advance_phases(phases, genome, leg_contact, ctrl_spec,
+                                       sim.spec.control_dt)
+  return data, unstable, record, phases
 
 
 def run_trial(sim: Simulation, ctrl_spec: ControllerSpec, task: TaskSpec,
@@ -231,12 +237,17 @@ def run_trial(sim: Simulation, ctrl_spec: ControllerSpec, task: TaskSpec,
   """
 
   def scan_body(carry, step):
-    data, unstable, leg_contact = carry
-    data, unstable, record = control_step(sim, ctrl_spec, task, genome, data,
-                                          unstable, step, leg_contact)
-    return (data, unstable, record.leg_contact), record
+    data, unstable, leg_contact, phases = carry
+    data, unstable, record, phases = control_step(
+        sim, ctrl_spec, task, genome, data, unstable, step, leg_contact,
+        phases)
+    return (data, unstable, record.leg_contact, phases), record
 
-  start = (sim.start, jnp.array(False), jnp.asarray(sim.start_leg_contact))
+  phases = None  # an empty carry for the controllers without state
+  if ctrl_spec.oscillator == 'coupled':
+    phases = controller.initial_phases(genome, ctrl_spec, sim.spec.n_segments)
+  start = (sim.start, jnp.array(False), jnp.asarray(sim.start_leg_contact),
+           phases)
   _, trajectory = jax.lax.scan(scan_body, start,
                                jnp.arange(task.n_steps, dtype=jnp.int32))
   return trajectory

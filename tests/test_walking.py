@@ -152,6 +152,102 @@ def test_the_contact_input_reaches_the_network():
     controller.leg_commands(genome, still, still, spec)
 
 
+COUPLED = ControllerSpec(oscillator='coupled')
+
+
+def coupled_genes(genome, frequency=0.3, lag=0.4, coupling=-50.0,
+                  reset=-50.0):
+  """genome with its four oscillator genes set (-50: a strength of 0)."""
+  genome = np.array(genome, np.float32)
+  genome[-4:] = frequency, lag, coupling, reset
+  return genome
+
+
+def test_coupled_genes_follow_the_layout():
+  assert controller.genome_size(COUPLED) == 20 * 20 + 20 + 40 + 2 + 4
+  genome = coupled_genes(np.zeros(controller.genome_size(COUPLED)),
+                         10.0, -10.0, 10.0, -10.0)
+  frequency, lag = controller.clock(genome, COUPLED)
+  strength, reset = controller.coupling(genome, COUPLED)
+  assert (frequency, lag) == (pytest.approx(2.0), pytest.approx(-0.5))
+  assert (strength, reset) == (pytest.approx(COUPLED.coupling_max),
+                               pytest.approx(0.0, abs=1e-6))
+  with pytest.raises(ValueError, match='no coupling genes'):
+    controller.coupling(np.zeros(464, np.float32),
+                        ControllerSpec(oscillator='clock'))
+
+
+@pytest.mark.parametrize('n_segments', [1, 2, 5, 50])
+def test_uncoupled_oscillators_are_the_clock(n_segments):
+  genome = coupled_genes(np.zeros(controller.genome_size(COUPLED)))
+  frequency, lag = controller.clock(genome, COUPLED)
+  phases = controller.initial_phases(genome, COUPLED, n_segments)
+  contact = np.ones((n_segments, 2), bool)
+  dt = 1 / 60
+  for _ in range(30):
+    phases = controller.advance_phases(phases, genome, contact, COUPLED, dt)
+  clock = controller.clock_phases(frequency, lag, 30 * dt, n_segments)
+  np.testing.assert_allclose(np.cos(phases), np.cos(clock), atol=1e-4)
+  np.testing.assert_allclose(np.sin(phases), np.sin(clock), atol=1e-4)
+
+
+@pytest.mark.parametrize('n_segments', [2, 5, 50])
+def test_coupling_pulls_random_phases_into_the_retrograde_wave(n_segments):
+  genome = coupled_genes(np.zeros(controller.genome_size(COUPLED)),
+                         coupling=1.0)
+  _, lag = controller.clock(genome, COUPLED)
+  assert 0 < lag < 0.5  # a retrograde lag
+  phases = np.random.default_rng(0).uniform(-np.pi, np.pi, n_segments)
+  no_contact = np.zeros((n_segments, 2), bool)
+  for _ in range(20000):  # a chain of 50 settles slowly (time ~ N^2 / K)
+    phases = controller.advance_phases(phases, genome, no_contact, COUPLED,
+                                       1 / 60)
+  # Each segment ends lag cycles behind the one in front: the clock's wave.
+  behind = np.angle(np.exp(1j * (phases[:-1] - phases[1:])))
+  np.testing.assert_allclose(behind, 2 * np.pi * lag, atol=1e-3)
+
+
+def test_a_foot_on_the_floor_resets_its_segment_s_phase():
+  genome = coupled_genes(np.zeros(controller.genome_size(COUPLED)),
+                         frequency=-50.0, reset=1.0)  # no turning, no coupling
+  phases = np.array([1.0, -2.0, 2.5])
+  contact = np.array([[True, False], [False, True], [False, False]])
+  for _ in range(600):
+    phases = controller.advance_phases(phases, genome, contact, COUPLED,
+                                       1 / 60)
+  # Left stance pulls toward 0, right stance toward pi; no contact, nothing.
+  np.testing.assert_allclose(np.cos(phases[:2]), [1.0, -1.0], atol=1e-4)
+  assert phases[2] == pytest.approx(2.5)
+
+
+def test_the_phases_reach_the_network_and_are_required():
+  genome = clock_only_genome(COUPLED, 0.0, 0.0)
+  still = np.zeros((3, 2), np.float32)
+  phases = np.array([0.5, -1.0, 2.0], np.float32)
+  commands = controller.leg_commands(genome, still, still, COUPLED,
+                                     phases=phases)
+  # The test network's outputs are tanh(tanh(sin)) and tanh(tanh(cos)).
+  np.testing.assert_allclose(commands[:, 0], np.tanh(np.tanh(np.sin(phases))),
+                             atol=1e-6)
+  np.testing.assert_allclose(commands[:, 1], np.tanh(np.tanh(np.cos(phases))),
+                             atol=1e-6)
+  with pytest.raises(ValueError, match='needs phases'):
+    controller.leg_commands(genome, still, still, COUPLED)
+
+
+def test_mjx_and_c_agree_with_coupled_oscillators():
+  spec = ControllerSpec(oscillator='coupled', foot_contact=True)
+  body = dataclasses.replace(SMALL_BODY, linesearch_iterations=8)
+  task = TaskSpec(n_steps=20)
+  genome = np.asarray(jax.random.uniform(
+      jax.random.key(4), (controller.genome_size(spec),), minval=-1,
+      maxval=1))
+  _, mjx_trial = fitness_lib.replay(genome, body, task, spec)
+  c_trial = CReference(body, task, spec).run(genome).trajectory
+  np.testing.assert_allclose(mjx_trial.leg_angles, c_trial.leg_angles,
+                             atol=1e-3)
+
+
 def test_the_start_contacts_are_what_mjx_and_c_say():
   sim = rollout.build_simulation(SMALL_BODY, TaskSpec(n_steps=10))
   mjx_legs, _ = rollout.floor_contacts(sim, sim.start)

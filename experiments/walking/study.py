@@ -36,7 +36,12 @@ RUNS = HERE / 'runs'
 STUDY = (
     ('paper', 3), ('combo_compliant', 3), ('combo', 3),
     ('paper_compliant', 2), ('clock', 2), ('legs_only', 2), ('energy', 2),
-    ('combo_passive', 2), ('combo_compliant_rough', 2),
+    ('combo_coupled', 2), ('combo_coupled_compliant', 2),
+    ('combo_compliant_rough', 2),
+    # Last: MJX compiles the passive trunk's deep kinematic tree for the
+    # better part of an hour on 2 busy cores (it had not finished after 38
+    # minutes on 2026-12-15).
+    ('combo_passive', 2),
 )
 # Terrain seeds no run trains on, for the rough-terrain variants.
 UNSEEN_TERRAINS = (101, 102, 103)
