@@ -6,12 +6,12 @@ which ``jax.devices()`` lists every process's devices and the population is
 split over all of them by the same sharding code as on one process
 (``centipede.parallel``). Process 0 is the writer: it alone opens and writes
 the run directory, and hands the run's config and starting point to the
-others with ``share_from_writer``, so that the others need no access to it.
+others with ``share_start``, so that the others need no access to it.
 
 A process that dies breaks the next collective of every other process, which
-then raises; the commands turn that into a one-line message and a non-zero
-exit (``PeerLost``). A process that hangs without dying is noticed by the
-coordination service within HEARTBEAT_TIMEOUT_S.
+then raises; ``centipede.train`` turns that into a one-line message and exit
+status 1. A process that hangs without dying is noticed by the coordination
+service within HEARTBEAT_TIMEOUT_S.
 """
 
 from __future__ import annotations
@@ -73,10 +73,6 @@ class Cluster:
         or not 0 <= self.process_id < self.n_processes):
       raise ValueError(f'the process id must be an integer in [0, '
                        f'{self.n_processes - 1}], got {self.process_id!r}')
-
-
-class PeerLost(RuntimeError):
-  """Another process of the run failed, so this one cannot go on."""
 
 
 def join(cluster: Cluster) -> None:
