@@ -119,7 +119,6 @@ def evaluate(run_dir: pathlib.Path) -> dict[str, Any]:
   deep, which MJX compiles for many CPU-minutes; that replay runs in C
   MuJoCo (``centipede.reference``) instead, with the same controller, start
   and fitness, and the figures say which engine ran."""
-  import dataclasses
 
   import numpy as np
 
@@ -133,8 +132,7 @@ def evaluate(run_dir: pathlib.Path) -> dict[str, Any]:
   figures = {}
   for label, n_segments in (('own', config.body.n_segments),
                             ('N50', TRANSFER_SEGMENTS)):
-    trial = dataclasses.replace(config, body=dataclasses.replace(
-        config.body, n_segments=n_segments))
+    trial = config.replace('body.n_segments', n_segments)
     in_c = trial.body.passive_trunk and n_segments > config.body.n_segments
     if in_c:
       score, trajectory = CReference(trial.body, trial.task,
