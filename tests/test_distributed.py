@@ -26,6 +26,7 @@ from centipede import distributed
 from centipede import parallel
 from centipede import rundir
 from centipede import train
+from run_files import assert_same_checkpoint, without_wall_time
 
 TINY = ['--segments', '2', '--population', '6', '--steps', '30',
         '--generations', '24', '--devices', '2']
@@ -92,21 +93,13 @@ def runs(tmp_path_factory):
               resumed=resumed, pair_outcomes=pair_outcomes)
 
 
-def without_wall_time(rows):
-  return [{k: v for k, v in row.items() if k != 'wall_s'} for row in rows]
-
-
 def assert_same_run(first: pathlib.Path, second: pathlib.Path):
   assert without_wall_time(rundir.read_log(first)) == without_wall_time(
       rundir.read_log(second))
   assert len(rundir.read_log(first)) == 24
   np.testing.assert_array_equal(np.load(first / rundir.BEST_GENOME),
                                 np.load(second / rundir.BEST_GENOME))
-  with np.load(first / rundir.CHECKPOINT) as a, \
-       np.load(second / rundir.CHECKPOINT) as b:
-    assert sorted(a.files) == sorted(b.files)
-    for name in a.files:
-      np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+  assert_same_checkpoint(first, second)
 
 
 def test_two_processes_log_bit_identical_rows_to_one_with_two_devices(runs):

@@ -31,6 +31,7 @@ from centipede import rundir
 from centipede import train
 from centipede.config import BodySpec, ControllerSpec, GASpec, RunConfig
 from centipede.controller import genome_size
+from run_files import assert_same_checkpoint, without_wall_time
 
 TINY = ['--segments', '2', '--population', '6', '--steps', '30']
 GENERATIONS = 24
@@ -103,18 +104,6 @@ def runs(tmp_path_factory):
               cached=cached, resumed=resumed, interrupted=interrupted,
               interrupted_process=(interrupted_run.returncode,
                                    interrupted_out, interrupted_err))
-
-
-def without_wall_time(rows):
-  return [{k: v for k, v in row.items() if k != 'wall_s'} for row in rows]
-
-
-def assert_same_checkpoint(first: pathlib.Path, second: pathlib.Path):
-  with np.load(first / rundir.CHECKPOINT) as a, \
-       np.load(second / rundir.CHECKPOINT) as b:
-    assert sorted(a.files) == sorted(b.files)
-    for name in a.files:
-      np.testing.assert_array_equal(a[name], b[name], err_msg=name)
 
 
 def test_a_killed_run_resumes_bit_identical_to_an_uninterrupted_one(runs):

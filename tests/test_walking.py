@@ -235,15 +235,21 @@ def test_the_phases_reach_the_network_and_are_required():
     controller.leg_commands(genome, still, still, COUPLED)
 
 
-def test_mjx_and_c_agree_with_coupled_oscillators():
-  spec = ControllerSpec(oscillator='coupled', foot_contact=True)
+def mjx_and_c_trials(spec: ControllerSpec, seed: int):
+  """(MJX, C) trajectories of one random genome of ``spec``: 20 steps of
+  the small body, with the line search both engines agree on."""
   body = dataclasses.replace(SMALL_BODY, linesearch_iterations=8)
   task = TaskSpec(n_steps=20)
   genome = np.asarray(jax.random.uniform(
-      jax.random.key(4), (controller.genome_size(spec),), minval=-1,
+      jax.random.key(seed), (controller.genome_size(spec),), minval=-1,
       maxval=1))
   _, mjx_trial = fitness_lib.replay(genome, body, task, spec)
-  c_trial = CReference(body, task, spec).run(genome).trajectory
+  return mjx_trial, CReference(body, task, spec).run(genome).trajectory
+
+
+def test_mjx_and_c_agree_with_coupled_oscillators():
+  mjx_trial, c_trial = mjx_and_c_trials(
+      ControllerSpec(oscillator='coupled', foot_contact=True), seed=4)
   np.testing.assert_allclose(mjx_trial.leg_angles, c_trial.leg_angles,
                              atol=1e-3)
 
@@ -258,14 +264,8 @@ def test_the_start_contacts_are_what_mjx_and_c_say():
 def test_mjx_and_c_agree_with_the_clock_and_contact_inputs():
   """Both engines feed the clock and the previous step's contacts the same
   way: over the first steps their trials agree."""
-  spec = ControllerSpec(oscillator='clock', foot_contact=True)
-  body = dataclasses.replace(SMALL_BODY, linesearch_iterations=8)
-  task = TaskSpec(n_steps=20)
-  genome = np.asarray(jax.random.uniform(
-      jax.random.key(3), (controller.genome_size(spec),), minval=-1,
-      maxval=1))
-  _, mjx_trial = fitness_lib.replay(genome, body, task, spec)
-  c_trial = CReference(body, task, spec).run(genome).trajectory
+  mjx_trial, c_trial = mjx_and_c_trials(
+      ControllerSpec(oscillator='clock', foot_contact=True), seed=3)
   np.testing.assert_allclose(mjx_trial.leg_angles, c_trial.leg_angles,
                              atol=1e-3)
   np.testing.assert_allclose(mjx_trial.hip_work, c_trial.hip_work,
