@@ -75,15 +75,28 @@ def measure(config: RunConfig, fitness: float,
   }
 
 
+def stride_period(gait_figures: dict[str, Any]) -> float | None:
+  """The mean stride period over every leg that made a stride, s (None if
+  none did), from ``gait.gait_metrics``' figures."""
+  periods = [p for side in ('L', 'R')
+             for p in gait_figures[side]['stride_period_s'] if p is not None]
+  return float(np.mean(periods)) if periods else None
+
+
 def walking_row(figures: dict[str, Any]) -> dict[str, Any]:
   """The figures that say whether a trial walks, from ``measure``'s: moved_m,
-  body_lengths_per_s, duty_factor (mean over legs), wave_L / wave_R
-  (retrograde, direct or none) and their consistency, antiphase_fraction,
-  torso_floor_fraction, hip_work_J, cost_of_transport."""
+  body_lengths_per_s, body_lengths_per_stride (distance per stride cycle in
+  body lengths; None without strides), duty_factor (mean over legs),
+  wave_L / wave_R (retrograde, direct or none) and their consistency,
+  antiphase_fraction, torso_floor_fraction, hip_work_J,
+  cost_of_transport."""
   g = figures['gait']
+  period = stride_period(g)
   return {
       'moved_m': figures['moved_toward_light_m'],
       'body_lengths_per_s': figures['body_lengths_per_s'],
+      'body_lengths_per_stride': (None if period is None
+                                  else figures['body_lengths_per_s'] * period),
       'duty_factor': g['mean_duty_factor'],
       'wave_L': g['L']['wave']['direction'],
       'wave_R': g['R']['wave']['direction'],
@@ -116,9 +129,8 @@ def describe(figures: dict[str, Any]) -> str:
   duty = g['mean_duty_factor']
   transport = figures['cost_of_transport']
   transport = 'none' if transport is None else f'{transport:.2f}'
-  periods = [p for p in g['L']['stride_period_s'] + g['R']['stride_period_s']
-             if p is not None]
-  stride = f'{np.mean(periods):.2f} s' if periods else 'none'
+  period = stride_period(g)
+  stride = 'none' if period is None else f'{period:.2f} s'
   return '\n'.join([
       f"{figures['n_segments']} segments, {figures['n_steps']} steps: fitness "
       f"{figures['fitness']:.2f}; the head moved "

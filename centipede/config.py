@@ -69,6 +69,7 @@ def _check_nonnegative_reals(spec: Any, *fields: str) -> None:
 
 TORSO_PROXIES = ('capsule', 'ellipsoid')
 OSCILLATORS = ('none', 'clock', 'coupled')
+WAVES = ('free', 'retrograde')
 TRUNKS = ('rigid', 'passive')
 # sqrt(k / m) * dt of a foot spring must stay below this (explicit Euler).
 SPRING_STABILITY = 1.5
@@ -271,6 +272,11 @@ class ControllerSpec:
       for its gene g, rad/s.
     foot_contact: whether each segment's network also sees whether its own
       left and right feet touched the floor after the previous step.
+    wave: which way the oscillators' wave may travel. 'free' (the default):
+      the lag gene g gives a lag of 0.5 * tanh(g) cycles per segment, either
+      way; 'retrograde': 0.25 * (1 + tanh(g)), in (0, 0.5), so the phase
+      wave always travels from head to tail, as in centipedes (its size
+      still evolves). Needs an oscillator.
   """
 
   n_hidden: int = 20
@@ -280,6 +286,7 @@ class ControllerSpec:
   foot_contact: bool = False
   coupling_max: float = 10.0
   reset_max: float = 10.0
+  wave: str = 'free'
 
   def __post_init__(self):
     _check_positive_ints(self, 'n_hidden')
@@ -289,6 +296,9 @@ class ControllerSpec:
              f'one of {OSCILLATORS}')
     _require(self, 'foot_contact', isinstance(self.foot_contact, bool),
              'True or False')
+    _require(self, 'wave', self.wave in WAVES, f'one of {WAVES}')
+    _require(self, 'wave', self.wave == 'free' or self.oscillator != 'none',
+             "'free' without an oscillator (oscillator 'none' has no wave)")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -313,6 +323,12 @@ class TaskSpec:
     bobbing_cost: added to the fitness per metre of the head's vertical
       travel (the sum of |change of its height| over steps); m/m. 0 turns it
       off.
+    support_cost: the support term: added to the fitness for every control
+      step, times the share of segments with neither foot on the floor, m
+      (1.0 makes a step with every segment unsupported cost half as much as
+      standing at the start). It favours stance-dominated stepping with the
+      legs of a pair in antiphase, the one gait that always keeps a foot of
+      every pair down. 0 turns it off.
     terrain_amplitude: rough terrain (a task option; 0, the paper, is the
       flat floor): the heightfield's highest point above its lowest, m.
     terrain_feature_size: the distance between the terrain's independent
@@ -327,6 +343,7 @@ class TaskSpec:
   torso_contact_cost: float = 0.0
   energy_cost: float = 0.0
   bobbing_cost: float = 0.0
+  support_cost: float = 0.0
   terrain_amplitude: float = 0.0
   terrain_feature_size: float = 0.1
   terrain_seed: int = 0
@@ -335,7 +352,7 @@ class TaskSpec:
     _check_positive_ints(self, 'n_steps')
     _check_positive_reals(self, 'light_distance', 'max_speed')
     _check_nonnegative_reals(self, 'settle_time', 'torso_contact_cost',
-                             'energy_cost', 'bobbing_cost',
+                             'energy_cost', 'bobbing_cost', 'support_cost',
                              'terrain_amplitude')
     _check_positive_reals(self, 'terrain_feature_size')
     _check_nonnegative_ints(self, 'terrain_seed')
@@ -511,8 +528,9 @@ ADDED_LATER = {
     'body.trunk': 'rigid', 'body.trunk_stiffness': 0.5,
     'body.trunk_damping': 0.01,
     'task.terrain_amplitude': 0.0, 'task.terrain_feature_size': 0.1,
-    'task.terrain_seed': 0,
+    'task.terrain_seed': 0, 'task.support_cost': 0.0,
     'controller.coupling_max': 10.0, 'controller.reset_max': 10.0,
+    'controller.wave': 'free',
     'ga.parent_fraction': None, 'ga.random_fraction': None,
 }
 

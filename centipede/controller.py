@@ -15,7 +15,8 @@ torque limit applied to its left and right hip.
 
 The clock of segment i has phase 2 pi (f t - lag i) at time t: segment i+1
 does what segment i did lag cycles earlier, so a positive lag is a wave that
-travels from head to tail (retrograde, as in centipedes) on any body length.
+travels from head to tail (retrograde, as in centipedes) on any body length;
+``ControllerSpec.wave='retrograde'`` keeps the lag positive.
 
 The coupled oscillators (``oscillator='coupled'``) start from the clock's
 phases and then run on their own (``advance_phases``): each turns at 2 pi f,
@@ -117,13 +118,17 @@ def clock(genome: jax.Array,
           spec: ControllerSpec) -> tuple[jax.Array, jax.Array]:
   """(frequency in Hz, lag per segment in cycles) of the clock genes (g_f,
   g_lag), the first two oscillator genes: clock_max_hz * (1 + tanh(g_f)) / 2
-  and 0.5 * tanh(g_lag)."""
+  and 0.5 * tanh(g_lag), or 0.25 * (1 + tanh(g_lag)) with
+  ``spec.wave='retrograde'``."""
   if spec.oscillator == 'none':
     raise ValueError(f'the oscillator is {spec.oscillator!r}: no clock genes')
   genes = _split(genome, spec)[-1]
   xp = array_namespace(genome)
-  return (spec.clock_max_hz * (1 + xp.tanh(genes[0])) / 2,
-          0.5 * xp.tanh(genes[1]))
+  if spec.wave == 'retrograde':
+    lag = 0.25 * (1 + xp.tanh(genes[1]))
+  else:
+    lag = 0.5 * xp.tanh(genes[1])
+  return spec.clock_max_hz * (1 + xp.tanh(genes[0])) / 2, lag
 
 
 def coupling(genome: jax.Array,

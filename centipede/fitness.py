@@ -6,8 +6,8 @@
 The fitness of an individual is the sum over the trial's control steps of the
 distance from its head segment's centre of mass to the light (docs/spec.md
 §3), plus the optional walking terms of ``TaskSpec`` (torso contact, hip
-work, vertical head travel; all off by default); lower is better. A trial
-whose physics diverges scores +inf, never NaN.
+work, vertical head travel, unsupported segments; all off by default);
+lower is better. A trial whose physics diverges scores +inf, never NaN.
 ``fitness`` closes over constant model arrays only, so it may be called inside
 another ``jit``, ``vmap`` or ``lax.scan``.
 """
@@ -36,9 +36,10 @@ def score(trajectory: rollout.Trajectory,
   after any batch axes elsewhere): the summed light distance, plus
   task.torso_contact_cost per step with a torso on the floor, plus
   task.energy_cost per joule of hip work, plus task.bobbing_cost per metre
-  of the head's vertical travel; +inf if the trial diverged. A term whose
-  weight is 0 is not computed at all, so the paper's fitness is exactly the
-  summed distance. JAX or NumPy arrays."""
+  of the head's vertical travel, plus task.support_cost per step times the
+  share of segments with neither foot down; +inf if the trial diverged. A
+  term whose weight is 0 is not computed at all, so the paper's fitness is
+  exactly the summed distance. JAX or NumPy arrays."""
   xp = controller.array_namespace(trajectory.light_distance)
   total = trajectory.light_distance.sum(axis=-1)
   if task.torso_contact_cost:
@@ -50,6 +51,9 @@ def score(trajectory: rollout.Trajectory,
     height = trajectory.head_position[..., 2]
     travel = xp.abs(xp.diff(height, axis=-1)).sum(axis=-1)
     total = total + task.bobbing_cost * travel
+  if task.support_cost:
+    unsupported = (~trajectory.leg_contact.any(axis=-1)).mean(axis=-1)
+    total = total + task.support_cost * unsupported.sum(axis=-1)
   return xp.where(trajectory.unstable[..., -1], xp.inf, total)
 
 

@@ -39,12 +39,12 @@ def test_a_short_evolution_improves_the_best_fitness():
 
 def generation_bytes(n_steps: int, population: int = 4) -> int:
   """Scratch memory (XLA's own figure) of a compiled generation of the
-  2-segment body with trials of n_steps, all four fitness terms on."""
+  2-segment body with trials of n_steps, every fitness term on."""
   config = centipede.RunConfig(
       body=BODY, ga=GASpec(population_size=population, parent_pool=2,
                            n_random=1),
       task=TaskSpec(n_steps=n_steps, torso_contact_cost=1.0, energy_cost=1.0,
-                    bobbing_cost=1.0))
+                    bobbing_cost=1.0, support_cost=1.0))
   mesh = parallel.population_mesh(1)
   state = parallel.put_replicated(
       evolution.initial_state(config, rundir.Start(None, None, [])), mesh)
@@ -54,8 +54,8 @@ def generation_bytes(n_steps: int, population: int = 4) -> int:
 
 def test_training_keeps_no_per_step_trajectory():
   # Memory may grow with the trial only by the per-step terms the score
-  # sums (distance, torso flags, hip work, head position: 23 bytes measured
-  # here, 4 with the paper's fitness alone); the whole trajectory per step
+  # sums (distance, torso flags, hip work, head position, foot flags: 27
+  # bytes measured here, 5 with the paper's fitness alone); the whole trajectory per step
   # (hip angles, contacts, qpos...: 141 bytes for this body) would
   # exceed the bound of 8 numbers.
   short, long = generation_bytes(20), generation_bytes(220)

@@ -91,6 +91,31 @@ def test_the_walking_study_runs_resumes_and_tabulates(tmp_path, monkeypatch):
           f'{verdict}') in table
   # Without a paper row to compare with, the cost of transport cannot pass.
   assert "CoT below the paper's" in study.walks([row], None)
+  # The headline check: the same genome in fine C MuJoCo.
+  fine_replay = load('walking/fine_replay')
+  monkeypatch.setattr(fine_replay, 'study', study)
+  result = fine_replay.replay_fine(run_dir)
+  assert json.loads((run_dir / 'fine_replay.json').read_text()) == result
+  assert result['body']['substeps'] == 40
+  assert result['body']['solver'] == 'Newton'
+  assert not result['body']['collision_proxies']  # rigid legs: full shapes
+  assert result['mjx']['moved_m'] == row['moved_m']
+  assert set(result['fine']) == set(result['mjx'])
+
+
+def test_the_fine_replay_keeps_the_sliding_foot_and_checks_the_bar():
+  fine_replay = load('walking/fine_replay')
+  compliant = fine_replay.fine_body(
+      centipede.BodySpec(leg_spring_stiffness=400.0))
+  assert compliant.collision_proxies and compliant.substeps == 40
+  walking = {'duty_factor': 0.55, 'wave_L': 'retrograde',
+             'wave_R': 'retrograde', 'moved_m': 1.0}
+  assert fine_replay.still_walks(walking, walking) == []
+  assert fine_replay.still_walks(walking, {**walking, 'moved_m': 1.4}) == [
+      'distance within 25% of MJX']
+  wheeling = {**walking, 'duty_factor': 0.2, 'wave_R': 'direct'}
+  assert fine_replay.still_walks(wheeling, walking) == [
+      'duty factor >= 0.5', 'retrograde both sides']
 
 
 @pytest.fixture(scope='module')

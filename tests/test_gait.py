@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from centipede import analysis
 from centipede import gait
 
 DT = 0.01
@@ -157,3 +158,17 @@ def test_fill_gaps_leaves_real_swings_and_the_edges():
   contact = np.array([0, 1, 0, 1, 0, 0, 0, 0, 1, 0], bool)
   np.testing.assert_array_equal(
       gait.fill_gaps(contact, 3), [0, 1, 1, 1, 0, 0, 0, 0, 1, 0])
+
+
+def test_walking_row_gives_the_distance_per_stride_in_body_lengths():
+  def row(contact):
+    return analysis.walking_row({
+        'gait': metrics(contact), 'moved_toward_light_m': 1.0,
+        'body_lengths_per_s': 0.5, 'hip_work_J': 1.0,
+        'cost_of_transport': 2.0})
+
+  stepping = row(wave(6, lag=0.15))
+  assert stepping['body_lengths_per_stride'] == pytest.approx(
+      0.5 * PERIOD * DT)
+  assert stepping['duty_factor'] == pytest.approx(DUTY, abs=0.01)
+  assert row(np.ones((T, 6, 2), bool))['body_lengths_per_stride'] is None

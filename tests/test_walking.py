@@ -25,14 +25,17 @@ BASELINE = pathlib.Path(__file__).parents[1] / 'experiments' / 'paper_baseline'
 COMPLIANT = BodySpec(n_segments=3, leg_spring_stiffness=400.0)
 
 
-def constructed(light, torso, work, height, unstable=False):
-  """A one-trial Trajectory of T steps from per-step values."""
+def constructed(light, torso, work, height, unstable=False, feet=None):
+  """A one-trial Trajectory of T steps from per-step values (feet: bool[T,
+  3, 2], every foot down by default)."""
   steps = len(light)
+  if feet is None:
+    feet = np.ones((steps, 3, 2), bool)
   return rollout.Trajectory(
       head_position=np.stack([np.zeros(steps), np.zeros(steps),
                               np.asarray(height, float)], axis=-1),
       light_distance=np.asarray(light, float), leg_angles=None,
-      leg_contact=None,
+      leg_contact=np.asarray(feet, bool),
       torso_contact=np.asarray(torso, bool)[:, None].repeat(3, axis=1),
       hip_work=np.asarray(work, float),
       unstable=np.full(steps, unstable), qpos=None)
@@ -57,6 +60,36 @@ def test_each_fitness_term_adds_its_weighted_measure():
   assert fitness_lib.score(unstable, TaskSpec(energy_cost=1.0)) == np.inf
 
 
+def test_the_support_term_charges_segments_with_no_foot_down():
+  # 3 segments x 4 steps; True = foot on the floor.
+  feet = np.ones((4, 3, 2), bool)
+  feet[0] = False                 # step 0: every segment in the air
+  feet[1, 0] = False              # step 1: segment 0 in the air
+  feet[2, :, 0] = False           # step 2: every left foot up, rights down
+  trajectory = constructed(light=[1.0] * 4, torso=[False] * 4,
+                           work=[0.0] * 4, height=[0.03] * 4, feet=feet)
+  task = TaskSpec(support_cost=3.0)
+  assert fitness_lib.score(trajectory, task) == pytest.approx(
+      4.0 + 3.0 * (1.0 + 1 / 3))
+
+
+def test_the_support_term_prefers_antiphase_to_in_phase_legs():
+  # The same duty factor 0.5 on every foot; only the pairing differs.
+  stance = np.arange(8) % 4 < 2                     # down, down, up, up
+  in_phase = np.stack([stance, stance], axis=-1)
+  antiphase = np.stack([stance, ~stance], axis=-1)
+  task = TaskSpec(support_cost=1.0)
+
+  def cost(pairs):
+    feet = np.repeat(pairs[:, None, :], 3, axis=1)
+    return fitness_lib.score(constructed(
+        light=[0.0] * 8, torso=[False] * 8, work=[0.0] * 8,
+        height=[0.03] * 8, feet=feet), task)
+
+  assert cost(antiphase) == 0.0
+  assert cost(in_phase) == 4.0
+
+
 def test_a_body_lying_on_the_floor_pays_the_torso_cost_every_step():
   lying = constructed(light=[2.0] * 5, torso=[True] * 5, work=[0.0] * 5,
                       height=[0.02] * 5)
@@ -66,7 +99,8 @@ def test_a_body_lying_on_the_floor_pays_the_torso_cost_every_step():
 
 @pytest.fixture(scope='module')
 def small_trial_with_terms():
-  task = TaskSpec(n_steps=60, torso_contact_cost=2.0, energy_cost=0.5)
+  task = TaskSpec(n_steps=60, torso_contact_cost=2.0, energy_cost=0.5,
+                  support_cost=1.0)
   return task, jax.jit(centipede.make_trial(SMALL_BODY, task))
 
 
@@ -175,6 +209,31 @@ def test_coupled_genes_follow_the_layout():
   with pytest.raises(ValueError, match='no coupling genes'):
     controller.coupling(np.zeros(464, np.float32),
                         ControllerSpec(oscillator='clock'))
+
+
+@pytest.mark.parametrize('oscillator', ['clock', 'coupled'])
+def test_a_retrograde_wave_setting_keeps_every_lag_head_to_tail(oscillator):
+  free = ControllerSpec(oscillator=oscillator, foot_contact=True)
+  retrograde = dataclasses.replace(free, wave='retrograde')
+  genome = np.zeros(controller.genome_size(free), np.float32)
+  lag_gene = 1 - {'clock': controller.N_CLOCK_GENES,
+                  'coupled': controller.N_COUPLED_GENES}[oscillator]
+  lags = []
+  for gene in (-20.0, -1.0, 0.0, 1.0, 20.0):
+    genome[lag_gene] = gene
+    free_lag = controller.clock(genome, free)[1]
+    assert free_lag == np.float32(0.5) * np.tanh(np.float32(gene))
+    lags.append(float(controller.clock(genome, retrograde)[1]))
+  assert lags == sorted(lags) and lags[0] >= 0 and lags[-1] <= 0.5
+  assert lags[2] == 0.25  # the free setting's lag 0 is the middle one here
+
+
+def test_a_wave_setting_needs_an_oscillator():
+  with pytest.raises(ValueError, match=r"ControllerSpec\.wave must be "
+                                       r"'free' without an oscillator"):
+    ControllerSpec(wave='retrograde')
+  with pytest.raises(ValueError, match=r'ControllerSpec\.wave must be one '):
+    ControllerSpec(oscillator='clock', wave='sideways')
 
 
 @pytest.mark.parametrize('n_segments', [1, 2, 5, 50])

@@ -32,11 +32,14 @@ from typing import Any
 HERE = pathlib.Path(__file__).resolve().parent
 VARIANTS = HERE / 'variants'
 RUNS = HERE / 'runs'
-# (variant, seeds): 3 seeds for the paper and the headline candidates.
+# (variant, seeds): 3 seeds for the paper and the headline candidate.
 STUDY = (
-    ('paper', 3), ('combo_compliant', 3), ('combo', 3),
+    ('paper', 3), ('combo_coupled_compliant_support_retrograde', 3),
+    ('combo_coupled_compliant_support', 2),
+    ('combo_compliant', 3), ('combo', 3),
     ('paper_compliant', 2), ('clock', 2), ('legs_only', 2), ('energy', 2),
     ('combo_coupled', 2), ('combo_coupled_compliant', 2),
+    ('combo_coupled_support', 2),
     ('combo_compliant_rough', 2),
     # Last: MJX compiles the passive trunk's deep kinematic tree for the
     # better part of an hour on 2 busy cores (it had not finished after 38
@@ -48,7 +51,8 @@ UNSEEN_TERRAINS = (101, 102, 103)
 TRANSFER_SEGMENTS = 50
 COLUMNS = (
     'variant', 'body', 'seed', 'generations', 'population', 'best_fitness',
-    'moved_m', 'body_lengths_per_s', 'duty_factor', 'wave_L', 'wave_R',
+    'moved_m', 'body_lengths_per_s', 'body_lengths_per_stride',
+    'duty_factor', 'wave_L', 'wave_R',
     'wave_consistency_L', 'wave_consistency_R', 'antiphase_fraction',
     'torso_floor_fraction', 'hip_work_J', 'cost_of_transport',
     'moved_m_N50', 'wave_L_N50', 'wave_R_N50', 'duty_factor_N50',

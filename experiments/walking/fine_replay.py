@@ -1,0 +1,104 @@
+"""Does an evolved gait survive finer physics? The headline check of the study.
+
+    python experiments/walking/fine_replay.py runs/<variant>/seed<k> [...]
+
+Replays each run's best genome in C MuJoCo (float64) with the fine setting
+of ``experiments/physics_fidelity.py`` (a 1/2400 s step, 100 Newton
+iterations, 50 line-search iterations) on the run's own body, and compares
+it with the study's MJX replay (``study.evaluate``): the gait still walks
+if its duty factor stays >= 0.5 with a retrograde wave on both sides, and
+its distance stays within 25 % of the MJX distance. The reference of the
+fidelity check also uses the full collision shapes (torso box, leg
+capsule); a compliant leg's foot is the sphere that slides on its spring,
+so a body with compliant legs keeps its collision shapes and only the step
+and the solver are refined. Writes ``fine_replay.json`` in each run
+directory and prints one line per run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import pathlib
+import sys
+
+import numpy as np
+
+HERE = pathlib.Path(__file__).resolve().parent
+# study.py beside this script, physics_fidelity.py in the folder above.
+sys.path[:0] = [str(HERE), str(HERE.parent)]
+
+import study  # noqa: E402  (this folder's study script)
+from physics_fidelity import REFERENCE  # noqa: E402
+
+DISTANCE_TOLERANCE = 0.25
+
+
+def fine_body(body):
+  """The run's body with the reference's step and solver; the reference's
+  full collision shapes too, unless the legs are compliant."""
+  fine = dataclasses.replace(
+      body, substeps=REFERENCE.substeps, solver=REFERENCE.solver,
+      solver_iterations=REFERENCE.solver_iterations,
+      linesearch_iterations=REFERENCE.linesearch_iterations)
+  if not body.compliant_legs:
+    fine = dataclasses.replace(fine,
+                               collision_proxies=REFERENCE.collision_proxies)
+  return fine
+
+
+def still_walks(fine: dict, mjx: dict) -> list[str]:
+  """What the fine replay misses of the headline check; empty if none."""
+  missed = []
+  if fine['duty_factor'] < 0.5:
+    missed.append('duty factor >= 0.5')
+  if not fine['wave_L'] == fine['wave_R'] == 'retrograde':
+    missed.append('retrograde both sides')
+  if abs(fine['moved_m'] - mjx['moved_m']) > (DISTANCE_TOLERANCE
+                                              * abs(mjx['moved_m'])):
+    missed.append(f'distance within {DISTANCE_TOLERANCE:.0%} of MJX')
+  return missed
+
+
+def replay_fine(run_dir: pathlib.Path) -> dict:
+  from centipede import analysis, rundir
+  from centipede.reference import CReference
+  config = rundir.read_config(run_dir)
+  fine_config = dataclasses.replace(config, body=fine_body(config.body))
+  genome = np.load(run_dir / rundir.BEST_GENOME)
+  trial = CReference(fine_config.body, fine_config.task,
+                     fine_config.controller).run(genome)
+  fine = analysis.walking_row(
+      analysis.measure(fine_config, trial.fitness, trial.trajectory))
+  mjx = analysis.walking_row(study.evaluate(run_dir)['own'])
+  result = {'engine': 'C MuJoCo, float64',
+            'body': dataclasses.asdict(fine_config.body),
+            'fine': fine, 'mjx': mjx, 'missed': still_walks(fine, mjx)}
+  rundir.write_json(run_dir, 'fine_replay.json', result)
+  return result
+
+
+def main() -> int:
+  parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+  parser.add_argument('run_dirs', nargs='+', type=pathlib.Path,
+                      metavar='RUN_DIR')
+  args = parser.parse_args()
+  from centipede import cli, parallel
+  parallel.request_cpu_devices(1)
+  cli.use_compile_cache()
+  for run_dir in args.run_dirs:
+    result = replay_fine(run_dir)
+    fine, mjx = result['fine'], result['mjx']
+    verdict = ('still walks' if not result['missed']
+               else 'misses: ' + ', '.join(result['missed']))
+    print(f"{run_dir}: fine C moved {fine['moved_m']:.2f} m (MJX "
+          f"{mjx['moved_m']:.2f}), duty factor {fine['duty_factor']:.2f} "
+          f"(MJX {mjx['duty_factor']:.2f}), waves {fine['wave_L']}/"
+          f"{fine['wave_R']} (MJX {mjx['wave_L']}/{mjx['wave_R']}), "
+          f"antiphase {fine['antiphase_fraction']:.2f}, torso "
+          f"{fine['torso_floor_fraction']:.3f}: {verdict}")
+  return 0
+
+
+if __name__ == '__main__':
+  sys.exit(main())
