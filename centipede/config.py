@@ -329,6 +329,11 @@ class TaskSpec:
       standing at the start). It favours stance-dominated stepping with the
       legs of a pair in antiphase, the one gait that always keeps a foot of
       every pair down. 0 turns it off.
+    double_support_cost: added to the fitness for every control step, times
+      the share of segments with both feet on the floor, m. With
+      support_cost it favours one foot of each pair down at a time (the
+      legs alternating), against feet that never lift: legs that drag their
+      feet along the floor pay it on every step. 0 turns it off.
     terrain_amplitude: rough terrain (a task option; 0, the paper, is the
       flat floor): the heightfield's highest point above its lowest, m.
     terrain_feature_size: the distance between the terrain's independent
@@ -344,6 +349,7 @@ class TaskSpec:
   energy_cost: float = 0.0
   bobbing_cost: float = 0.0
   support_cost: float = 0.0
+  double_support_cost: float = 0.0
   terrain_amplitude: float = 0.0
   terrain_feature_size: float = 0.1
   terrain_seed: int = 0
@@ -353,7 +359,7 @@ class TaskSpec:
     _check_positive_reals(self, 'light_distance', 'max_speed')
     _check_nonnegative_reals(self, 'settle_time', 'torso_contact_cost',
                              'energy_cost', 'bobbing_cost', 'support_cost',
-                             'terrain_amplitude')
+                             'double_support_cost', 'terrain_amplitude')
     _check_positive_reals(self, 'terrain_feature_size')
     _check_nonnegative_ints(self, 'terrain_seed')
 
@@ -529,6 +535,7 @@ ADDED_LATER = {
     'body.trunk_damping': 0.01,
     'task.terrain_amplitude': 0.0, 'task.terrain_feature_size': 0.1,
     'task.terrain_seed': 0, 'task.support_cost': 0.0,
+    'task.double_support_cost': 0.0,
     'controller.coupling_max': 10.0, 'controller.reset_max': 10.0,
     'controller.wave': 'free',
     'ga.parent_fraction': None, 'ga.random_fraction': None,

@@ -6,7 +6,7 @@
 The fitness of an individual is the sum over the trial's control steps of the
 distance from its head segment's centre of mass to the light (docs/spec.md
 §3), plus the optional walking terms of ``TaskSpec`` (torso contact, hip
-work, vertical head travel, unsupported segments; all off by default);
+work, vertical head travel, feet down per pair; all off by default);
 lower is better. A trial whose physics diverges scores +inf, never NaN.
 ``fitness`` closes over constant model arrays only, so it may be called inside
 another ``jit``, ``vmap`` or ``lax.scan``.
@@ -37,7 +37,8 @@ def score(trajectory: rollout.Trajectory,
   task.torso_contact_cost per step with a torso on the floor, plus
   task.energy_cost per joule of hip work, plus task.bobbing_cost per metre
   of the head's vertical travel, plus task.support_cost per step times the
-  share of segments with neither foot down; +inf if the trial diverged. A
+  share of segments with neither foot down and task.double_support_cost per
+  step times the share with both feet down; +inf if the trial diverged. A
   term whose weight is 0 is not computed at all, so the paper's fitness is
   exactly the summed distance. JAX or NumPy arrays."""
   xp = controller.array_namespace(trajectory.light_distance)
@@ -54,6 +55,9 @@ def score(trajectory: rollout.Trajectory,
   if task.support_cost:
     unsupported = (~trajectory.leg_contact.any(axis=-1)).mean(axis=-1)
     total = total + task.support_cost * unsupported.sum(axis=-1)
+  if task.double_support_cost:
+    doubled = trajectory.leg_contact.all(axis=-1).mean(axis=-1)
+    total = total + task.double_support_cost * doubled.sum(axis=-1)
   return xp.where(trajectory.unstable[..., -1], xp.inf, total)
 
 

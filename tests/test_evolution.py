@@ -44,7 +44,8 @@ def generation_bytes(n_steps: int, population: int = 4) -> int:
       body=BODY, ga=GASpec(population_size=population, parent_pool=2,
                            n_random=1),
       task=TaskSpec(n_steps=n_steps, torso_contact_cost=1.0, energy_cost=1.0,
-                    bobbing_cost=1.0, support_cost=1.0))
+                    bobbing_cost=1.0, support_cost=1.0,
+                    double_support_cost=1.0))
   mesh = parallel.population_mesh(1)
   state = parallel.put_replicated(
       evolution.initial_state(config, rundir.Start(None, None, [])), mesh)

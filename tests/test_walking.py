@@ -60,7 +60,7 @@ def test_each_fitness_term_adds_its_weighted_measure():
   assert fitness_lib.score(unstable, TaskSpec(energy_cost=1.0)) == np.inf
 
 
-def test_the_support_term_charges_segments_with_no_foot_down():
+def test_the_support_terms_charge_segments_by_their_feet_down():
   # 3 segments x 4 steps; True = foot on the floor.
   feet = np.ones((4, 3, 2), bool)
   feet[0] = False                 # step 0: every segment in the air
@@ -71,23 +71,35 @@ def test_the_support_term_charges_segments_with_no_foot_down():
   task = TaskSpec(support_cost=3.0)
   assert fitness_lib.score(trajectory, task) == pytest.approx(
       4.0 + 3.0 * (1.0 + 1 / 3))
+  # Both feet down: segments 1 and 2 at step 1, every segment at step 3.
+  doubled = TaskSpec(double_support_cost=3.0)
+  assert fitness_lib.score(trajectory, doubled) == pytest.approx(
+      4.0 + 3.0 * (2 / 3 + 1.0))
 
 
-def test_the_support_term_prefers_antiphase_to_in_phase_legs():
+def test_the_support_terms_prefer_alternating_legs():
   # The same duty factor 0.5 on every foot; only the pairing differs.
   stance = np.arange(8) % 4 < 2                     # down, down, up, up
   in_phase = np.stack([stance, stance], axis=-1)
   antiphase = np.stack([stance, ~stance], axis=-1)
-  task = TaskSpec(support_cost=1.0)
+  dragging = np.ones((8, 2), bool)                  # feet never lift
 
-  def cost(pairs):
+  def cost(pairs, task):
     feet = np.repeat(pairs[:, None, :], 3, axis=1)
     return fitness_lib.score(constructed(
         light=[0.0] * 8, torso=[False] * 8, work=[0.0] * 8,
         height=[0.03] * 8, feet=feet), task)
 
-  assert cost(antiphase) == 0.0
-  assert cost(in_phase) == 4.0
+  support = TaskSpec(support_cost=1.0)
+  assert cost(antiphase, support) == 0.0
+  assert cost(in_phase, support) == 4.0
+  assert cost(dragging, support) == 0.0
+  # Dragged feet pay the double-support cost every step; alternating legs
+  # pay neither.
+  both = TaskSpec(support_cost=1.0, double_support_cost=0.5)
+  assert cost(antiphase, both) == 0.0
+  assert cost(in_phase, both) == 4.0 + 0.5 * 4
+  assert cost(dragging, both) == 0.5 * 8
 
 
 def test_a_body_lying_on_the_floor_pays_the_torso_cost_every_step():
@@ -100,7 +112,7 @@ def test_a_body_lying_on_the_floor_pays_the_torso_cost_every_step():
 @pytest.fixture(scope='module')
 def small_trial_with_terms():
   task = TaskSpec(n_steps=60, torso_contact_cost=2.0, energy_cost=0.5,
-                  support_cost=1.0)
+                  support_cost=1.0, double_support_cost=0.5)
   return task, jax.jit(centipede.make_trial(SMALL_BODY, task))
 
 
