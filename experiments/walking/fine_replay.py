@@ -50,8 +50,8 @@ def fine_body(body):
 def still_walks(fine: dict, mjx: dict) -> list[str]:
   """What the fine replay misses of the headline check; empty if none."""
   missed = []
-  if fine['duty_factor'] < 0.5:
-    missed.append('duty factor >= 0.5')
+  if fine['duty_factor'] < study.WALKING_DUTY_FACTOR:
+    missed.append(f'duty factor >= {study.WALKING_DUTY_FACTOR}')
   if not fine['wave_L'] == fine['wave_R'] == 'retrograde':
     missed.append('retrograde both sides')
   if abs(fine['moved_m'] - mjx['moved_m']) > (DISTANCE_TOLERANCE

@@ -50,6 +50,9 @@ STUDY = (
 # Terrain seeds no run trains on, for the rough-terrain variants.
 UNSEEN_TERRAINS = (101, 102, 103)
 TRANSFER_SEGMENTS = 50
+# Stance-dominated stepping (docs/spec.md §6): the bar's duty factor, also
+# the fine replay's.
+WALKING_DUTY_FACTOR = 0.5
 COLUMNS = (
     'variant', 'body', 'seed', 'generations', 'population', 'best_fitness',
     'moved_m', 'body_lengths_per_s', 'body_lengths_per_stride',
@@ -204,7 +207,8 @@ def walks(rows: list[dict[str, Any]], paper_transport: float | None
 
   missed = []
   checks = [
-      ('duty factor >= 0.5', (median('duty_factor') or 0) >= 0.5),
+      (f'duty factor >= {WALKING_DUTY_FACTOR}',
+       (median('duty_factor') or 0) >= WALKING_DUTY_FACTOR),
       ('retrograde both sides', retrograde('wave_L') and retrograde('wave_R')),
       ('wave consistency >= 0.6',
        min(median('wave_consistency_L'), median('wave_consistency_R'))
