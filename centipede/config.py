@@ -70,6 +70,8 @@ def _check_nonnegative_reals(spec: Any, *fields: str) -> None:
 TORSO_PROXIES = ('capsule', 'ellipsoid')
 OSCILLATORS = ('none', 'clock', 'coupled')
 WAVES = ('free', 'retrograde')
+SIDES = ('independent', 'antiphase')
+PHASE_INPUTS = ('absolute', 'relative', 'buehler')
 TRUNKS = ('rigid', 'passive')
 # sqrt(k / m) * dt of a foot spring must stay below this (explicit Euler).
 SPRING_STABILITY = 1.5
@@ -277,6 +279,19 @@ class ControllerSpec:
       way; 'retrograde': 0.25 * (1 + tanh(g)), in (0, 0.5), so the phase
       wave always travels from head to tail, as in centipedes (its size
       still evolves). Needs an oscillator.
+    sides: how the network drives a segment's two legs. 'independent' (the
+      paper): two outputs, one per leg; 'antiphase': one output, computed
+      for each leg from its own side (left and right inputs swapped for the
+      right leg) with the right leg's oscillator phase half a cycle on, so
+      the pair is one controller in antiphase (H + 1 genes fewer). Needs
+      an oscillator.
+    phase_input: what the network sees of the oscillator. 'absolute': sin
+      and cos of the segment's phase; 'relative': sin and cos of each leg's
+      angle minus its phase (the right leg's phase half a cycle after the
+      left's), 4 inputs, so that a leg can be made to follow its phase;
+      'buehler': the same, with each leg's phase mapped to the angle of a
+      Buehler clock whose stance share of the cycle and stance arc are two
+      more genes (docs/spec.md §6). Needs an oscillator.
   """
 
   n_hidden: int = 20
@@ -287,6 +302,8 @@ class ControllerSpec:
   coupling_max: float = 10.0
   reset_max: float = 10.0
   wave: str = 'free'
+  sides: str = 'independent'
+  phase_input: str = 'absolute'
 
   def __post_init__(self):
     _check_positive_ints(self, 'n_hidden')
@@ -299,6 +316,16 @@ class ControllerSpec:
     _require(self, 'wave', self.wave in WAVES, f'one of {WAVES}')
     _require(self, 'wave', self.wave == 'free' or self.oscillator != 'none',
              "'free' without an oscillator (oscillator 'none' has no wave)")
+    _require(self, 'sides', self.sides in SIDES, f'one of {SIDES}')
+    _require(self, 'sides',
+             self.sides == 'independent' or self.oscillator != 'none',
+             "'independent' without an oscillator (the half cycle between "
+             "the sides is a shift of the oscillator's phase)")
+    _require(self, 'phase_input', self.phase_input in PHASE_INPUTS,
+             f'one of {PHASE_INPUTS}')
+    _require(self, 'phase_input',
+             self.phase_input == 'absolute' or self.oscillator != 'none',
+             "'absolute' without an oscillator (there is no phase to see)")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -537,7 +564,8 @@ ADDED_LATER = {
     'task.terrain_seed': 0, 'task.support_cost': 0.0,
     'task.double_support_cost': 0.0,
     'controller.coupling_max': 10.0, 'controller.reset_max': 10.0,
-    'controller.wave': 'free',
+    'controller.wave': 'free', 'controller.sides': 'independent',
+    'controller.phase_input': 'absolute',
     'ga.parent_fraction': None, 'ga.random_fraction': None,
 }
 

@@ -13,6 +13,26 @@ and whether its own left and right feet touch the floor
 (``foot_contact``). The two outputs, in [-1, 1], are the fractions of the
 torque limit applied to its left and right hip.
 
+With ``ControllerSpec.phase_input='relative'`` the oscillator inputs are
+instead sin and cos of each leg's angle minus its phase (the left leg's
+phase is the segment's, the right leg's half a cycle on): the leg's lead
+on its oscillator, which a network can turn into a torque that makes the
+leg follow its phase.
+
+With ``phase_input='buehler'`` a leg's phase stands for the angle of a
+Buehler clock (RHex's leg clock), whose stance share of the cycle and
+stance arc are two more genes: the leg sweeps the arc about the foot-down
+angle in that share of the cycle and turns the rest of the circle in the
+rest.
+
+With ``ControllerSpec.sides='antiphase'`` the network has one output, the
+command of one leg, and drives each leg of the pair from that leg's own
+side: the left leg from the inputs above, the right leg from the same
+inputs with left and right swapped (in every neighbour's features and in the
+contact input) and the oscillator phase half a cycle on (sin and cos
+negated). The two legs are then one controller half a cycle apart, the
+left-right antiphase of centipedes and of Aoi's and Ambe's models.
+
 The clock of segment i has phase 2 pi (f t - lag i) at time t: segment i+1
 does what segment i did lag cycles earlier, so a positive lag is a wave that
 travels from head to tail (retrograde, as in centipedes) on any body length;
@@ -48,11 +68,12 @@ N_NEIGHBOURS = 3  # the segment in front, itself, the one behind
 N_SIDES = 2
 N_LEG_FEATURES = 3  # sin, cos, scaled angular velocity
 N_INPUTS = N_NEIGHBOURS * N_SIDES * N_LEG_FEATURES  # 18, the paper's
-N_OUTPUTS = N_SIDES  # 2
+N_OUTPUTS = N_SIDES  # 2, one per leg; 1 with sides='antiphase'
 N_CLOCK_INPUTS = 2  # sin, cos of the segment's clock phase
 N_CONTACT_INPUTS = N_SIDES  # own left and right foot on the floor
 N_CLOCK_GENES = 2  # frequency, lag
 N_COUPLED_GENES = 4  # frequency, lag, coupling, reset
+N_BUEHLER_GENES = 2  # stance share of the cycle, stance half-arc
 
 
 def array_namespace(*arrays) -> ModuleType:
@@ -64,14 +85,24 @@ def array_namespace(*arrays) -> ModuleType:
 
 
 def n_inputs(spec: ControllerSpec = ControllerSpec()) -> int:
-  """Inputs of the segment network: 18, plus 2 for the clock, plus 2 for
-  foot contact."""
-  return (N_INPUTS + N_CLOCK_INPUTS * (spec.oscillator != 'none')
-          + N_CONTACT_INPUTS * spec.foot_contact)
+  """Inputs of the segment network: 18, plus 2 for the oscillator (4 with
+  phase_input 'relative' or 'buehler'), plus 2 for foot contact."""
+  phase_inputs = 0
+  if spec.oscillator != 'none':
+    phase_inputs = N_CLOCK_INPUTS * (
+        1 if spec.phase_input == 'absolute' else N_SIDES)
+  return N_INPUTS + phase_inputs + N_CONTACT_INPUTS * spec.foot_contact
+
+
+def n_outputs(spec: ControllerSpec = ControllerSpec()) -> int:
+  """Outputs of the segment network: 2, one per leg (the paper), or 1, the
+  one leg's command, with sides='antiphase'."""
+  return 1 if spec.sides == 'antiphase' else N_OUTPUTS
 
 
 class MLPParams(NamedTuple):
-  """The network's weights: w1 (I, H), b1 (H,), w2 (H, 2), b2 (2,)."""
+  """The network's weights: w1 (I, H), b1 (H,), w2 (H, O), b2 (O,), with
+  O = n_outputs(spec)."""
 
   w1: jax.Array
   b1: jax.Array
@@ -84,13 +115,18 @@ def _sizes(spec: ControllerSpec) -> tuple[int, ...]:
   h = spec.n_hidden
   oscillator = {'none': 0, 'clock': N_CLOCK_GENES,
                 'coupled': N_COUPLED_GENES}[spec.oscillator]
-  return (n_inputs(spec) * h, h, h * N_OUTPUTS, N_OUTPUTS, oscillator)
+  oscillator += N_BUEHLER_GENES * (spec.phase_input == 'buehler')
+  outputs = n_outputs(spec)
+  return (n_inputs(spec) * h, h, h * outputs, outputs, oscillator)
 
 
 def genome_size(spec: ControllerSpec = ControllerSpec()) -> int:
   """Number of genes: 422 for the paper's 18-20-2 network; 464 with the
   clock (20 inputs and 2 clock genes), 504 with foot contact as well (22
-  inputs); the coupled oscillators have 2 genes more than the clock."""
+  inputs); the coupled oscillators have 2 genes more than the clock;
+  phase_input 'relative' has 2 H more (4 phase inputs), 'buehler' 2 H + 2
+  (and the Buehler clock's genes); sides='antiphase' has H + 1 fewer (one
+  output)."""
   return sum(_sizes(spec))
 
 
@@ -99,8 +135,9 @@ def _split(genome: jax.Array, spec: ControllerSpec) -> list[jax.Array]:
   if genome.shape != (sum(sizes),):
     raise ValueError(
         f'genome must have shape ({sum(sizes)},) for {spec.n_hidden} hidden '
-        f'units, oscillator {spec.oscillator!r} and foot_contact '
-        f'{spec.foot_contact}, got {genome.shape}')
+        f'units, oscillator {spec.oscillator!r}, foot_contact '
+        f'{spec.foot_contact}, sides {spec.sides!r} and phase_input '
+        f'{spec.phase_input!r}, got {genome.shape}')
   edges = np.cumsum(sizes)[:-1].tolist()
   return array_namespace(genome).split(genome, edges)
 
@@ -111,7 +148,7 @@ def unpack(genome: jax.Array,
   w1, b1, w2, b2, _ = _split(genome, spec)
   h = spec.n_hidden
   return MLPParams(w1.reshape(n_inputs(spec), h), b1,
-                   w2.reshape(h, N_OUTPUTS), b2)
+                   w2.reshape(h, n_outputs(spec)), b2)
 
 
 def clock(genome: jax.Array,
@@ -143,6 +180,36 @@ def coupling(genome: jax.Array,
   xp = array_namespace(genome)
   return (spec.coupling_max * (1 + xp.tanh(genes[2])) / 2,
           spec.reset_max * (1 + xp.tanh(genes[3])) / 2)
+
+
+def buehler(genome: jax.Array,
+            spec: ControllerSpec) -> tuple[jax.Array, jax.Array]:
+  """(stance share of the cycle, stance half-arc in rad) of the Buehler
+  clock's genes (g_d, g_a), the last two: 0.5 + 0.45 * tanh(g_d), in
+  (0.05, 0.95), and pi / 2 * (1 + tanh(g_a)), in (0, pi); both genes 0 give
+  the uniform turn."""
+  if spec.phase_input != 'buehler':
+    raise ValueError(f'the phase input is {spec.phase_input!r}: no Buehler '
+                     'clock genes')
+  genes = _split(genome, spec)[-1]
+  xp = array_namespace(genome)
+  return (0.5 + 0.45 * xp.tanh(genes[-2]),
+          np.pi / 2 * (1 + xp.tanh(genes[-1])))
+
+
+def buehler_angle(phase, stance_share, half_arc):
+  """The Buehler clock's leg angle, rad, at oscillator phases (any shape,
+  rad): the leg sweeps from -half_arc to +half_arc (about the foot-down
+  angle 0) in stance_share of the cycle, centred on phase 0, and turns the
+  rest of the circle in the rest of the cycle. Continuous and increasing;
+  stance_share = 0.5 with half_arc = pi / 2 is the phase itself (mod 2
+  pi)."""
+  xp = array_namespace(phase, stance_share, half_arc)
+  cycle = xp.mod(phase / (2 * np.pi) + stance_share / 2, 1.0)
+  stance = -half_arc + 2 * half_arc * cycle / stance_share
+  swing = half_arc + (2 * np.pi - 2 * half_arc) * (
+      (cycle - stance_share) / (1 - stance_share))
+  return xp.where(cycle < stance_share, stance, swing)
 
 
 def initial_phases(genome: jax.Array, spec: ControllerSpec,
@@ -209,7 +276,7 @@ def observations(angles: jax.Array, velocities: jax.Array,
 
 
 def mlp(params: MLPParams, inputs: jax.Array) -> jax.Array:
-  """tanh(tanh(inputs @ w1 + b1) @ w2 + b2): (..., 18) -> (..., 2)."""
+  """tanh(tanh(inputs @ w1 + b1) @ w2 + b2): (..., I) -> (..., O)."""
   xp = array_namespace(inputs, *params)
   hidden = xp.tanh(inputs @ params.w1 + params.b1)
   return xp.tanh(hidden @ params.w2 + params.b2)
@@ -232,23 +299,67 @@ def leg_commands(genome: jax.Array, angles: jax.Array, velocities: jax.Array,
       ``advance_phases``); needed with oscillator 'coupled', ignored
       otherwise.
   """
-  inputs = observations(angles, velocities, spec)
-  xp = array_namespace(genome, inputs)
-  extra = []
-  if spec.oscillator == 'clock':
-    frequency, lag = clock(genome, spec)
-    phase = clock_phases(frequency, lag, time, angles.shape[0])
-    extra += [xp.sin(phase)[:, None], xp.cos(phase)[:, None]]
-  elif spec.oscillator == 'coupled':
-    if phases is None:
-      raise ValueError('the oscillators are coupled: leg_commands needs '
-                       'phases')
-    extra += [xp.sin(phases)[:, None], xp.cos(phases)[:, None]]
+  xp = array_namespace(genome, angles, velocities)
+  phase = _segment_phases(genome, spec, time, angles.shape[0], phases)
   if spec.foot_contact:
     if contact is None:
       raise ValueError('foot_contact is on: leg_commands needs contact')
-    extra.append(xp.asarray(contact, inputs.dtype))
-  if extra:
-    inputs = xp.concatenate([inputs, *[e.astype(inputs.dtype)
-                                       for e in extra]], axis=-1)
-  return mlp(unpack(genome, spec), inputs)
+    contact = xp.asarray(contact)
+  params = unpack(genome, spec)
+  if spec.sides != 'antiphase':
+    return mlp(params,
+               _inputs(genome, angles, velocities, spec, phase, contact))
+  right = _inputs(genome, angles[:, ::-1], velocities[:, ::-1], spec,
+                  None if phase is None else phase + np.pi,
+                  None if contact is None else contact[:, ::-1])
+  left = _inputs(genome, angles, velocities, spec, phase, contact)
+  return xp.concatenate([mlp(params, left), mlp(params, right)], axis=-1)
+
+
+def _segment_phases(genome, spec: ControllerSpec, time, n_segments: int,
+                    phases):
+  """(N,) each segment's oscillator phase, rad, or None without one."""
+  if spec.oscillator == 'clock':
+    frequency, lag = clock(genome, spec)
+    return clock_phases(frequency, lag, time, n_segments)
+  if spec.oscillator == 'coupled':
+    if phases is None:
+      raise ValueError('the oscillators are coupled: leg_commands needs '
+                       'phases')
+    return phases
+  return None
+
+
+def leg_references(genome: jax.Array, phase, spec: ControllerSpec):
+  """(N, 2) the angle that each leg's phase stands for, rad, from the
+  segments' oscillator phases (N,): the left leg's phase is the segment's,
+  the right leg's half a cycle on; the phases themselves, or with
+  spec.phase_input='buehler' their ``buehler_angle``."""
+  xp = array_namespace(genome, phase)
+  both = xp.stack([phase, phase + np.pi], axis=-1)
+  if spec.phase_input == 'buehler':
+    return buehler_angle(both, *buehler(genome, spec))
+  return both
+
+
+def _inputs(genome, angles, velocities, spec: ControllerSpec, phase,
+            contact):
+  """(N, n_inputs(spec)) the network's inputs: the observations, then sin
+  and cos of the phase (N,) if not None (with spec.phase_input 'relative'
+  or 'buehler', sin and cos of each leg's angle minus its
+  ``leg_references``), then the contact (N, 2) if spec.foot_contact."""
+  inputs = observations(angles, velocities, spec)
+  xp = array_namespace(inputs)
+  extra = []
+  if phase is not None and spec.phase_input != 'absolute':
+    offset = angles - leg_references(genome, phase, spec)
+    extra.append(xp.stack([xp.sin(offset), xp.cos(offset)], axis=-1)
+                 .reshape(angles.shape[0], N_SIDES * N_CLOCK_INPUTS))
+  elif phase is not None:
+    extra += [xp.sin(phase)[:, None], xp.cos(phase)[:, None]]
+  if spec.foot_contact:
+    extra.append(contact)
+  if not extra:
+    return inputs
+  return xp.concatenate([inputs, *[xp.asarray(e).astype(inputs.dtype)
+                                   for e in extra]], axis=-1)

@@ -15,12 +15,15 @@ killed at any moment leaves the previous version of each file whole.
 
 ``create`` opens a new run directory and ``resume`` an existing one; both
 check everything before they change a file, and raise ``RunDirError`` with
-a one-line message when the directory cannot serve.
+a one-line message when the directory cannot serve. Before its first write a
+process takes the directory's lock and holds it until it exits, so a second
+process cannot write the same run (``RunInUse``).
 """
 
 from __future__ import annotations
 
 import csv
+import fcntl
 import io
 import json
 import os
@@ -72,6 +75,10 @@ class RunDirError(ValueError):
 
 class RunExists(RunDirError):
   """A new run was asked for in a directory that already holds one."""
+
+
+class RunInUse(RunDirError):
+  """Another process holds the run directory's lock."""
 
 
 class CheckpointError(RunDirError):
@@ -322,9 +329,42 @@ def resume(run_dir: pathlib.Path, config: RunConfig,
   return Start(run_dir, checkpoint, rows[:done])
 
 
+# The run directories this process holds the lock of: resolved path -> the
+# open descriptor that holds it (kept open until the process exits).
+_CLAIMED: dict[pathlib.Path, int] = {}
+
+
+def claim(run_dir: pathlib.Path) -> None:
+  """Takes the lock of the existing directory ``run_dir`` for this process
+  until it exits (an exclusive flock on the directory itself, which the
+  system drops when the process ends, however it ends); claiming a
+  directory this process holds already does nothing.
+
+  Raises:
+    RunInUse: if another process holds it; nothing is changed.
+  """
+  path = pathlib.Path(run_dir).resolve()
+  if path in _CLAIMED:
+    return
+  descriptor = os.open(path, os.O_RDONLY)
+  try:
+    fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)
+  except BlockingIOError:
+    os.close(descriptor)
+    raise RunInUse('another process is writing this run (it holds the run '
+                   "directory's lock); let it finish or stop it first"
+                   ) from None
+  _CLAIMED[path] = descriptor
+
+
 def _write_config_there(run_dir: pathlib.Path, config: RunConfig) -> None:
   try:
     run_dir.mkdir(parents=True, exist_ok=True)
+  except OSError as error:
+    raise RunDirError(
+        f'cannot write there: {error.strerror or error}') from None
+  claim(run_dir)
+  try:
     write_config(run_dir, config)
   except OSError as error:
     raise RunDirError(

@@ -358,3 +358,21 @@ def test_resume_refuses_a_log_that_is_not_text(finished, capsys):
   err = refusal(capsys, ['--resume', str(finished), '--generations', '30'])
   assert f'--resume {finished}: unreadable log.csv' in err
   assert snapshot(finished) == before
+
+
+def test_a_run_another_process_writes_is_refused(tmp_path):
+  run_dir = tmp_path / 'run'
+  config = RunConfig(body=BodySpec(n_segments=2),
+                     ga=GASpec(population_size=6))
+  rundir.create(run_dir, config)  # this process now holds the run
+  before = snapshot(run_dir)
+  other = subprocess.run(command('--resume', str(run_dir)),
+                         capture_output=True, text=True, timeout=600)
+  assert other.returncode == 2, other.stderr
+  assert other.stderr == (
+      f'centipede.train: error: --resume {run_dir}: another process is '
+      "writing this run (it holds the run directory's lock); let it finish "
+      'or stop it first\n')
+  assert snapshot(run_dir) == before
+  # The process that holds the run may go on with it.
+  assert rundir.resume(run_dir, config) == rundir.Start(run_dir, None, [])

@@ -248,6 +248,212 @@ def test_a_wave_setting_needs_an_oscillator():
     ControllerSpec(oscillator='clock', wave='sideways')
 
 
+ANTIPHASE = ControllerSpec(oscillator='coupled', foot_contact=True,
+                           sides='antiphase')
+
+
+def random_state(n_segments: int, seed: int):
+  """(angles, velocities, contact, phases) of a body of n_segments."""
+  rng = np.random.default_rng(seed)
+  return (rng.uniform(-np.pi, np.pi, (n_segments, 2)).astype(np.float32),
+          rng.normal(0, 5, (n_segments, 2)).astype(np.float32),
+          rng.random((n_segments, 2)) < 0.5,
+          rng.uniform(-np.pi, np.pi, n_segments).astype(np.float32))
+
+
+def test_antiphase_sides_have_one_output_less():
+  independent = dataclasses.replace(ANTIPHASE, sides='independent')
+  h = ANTIPHASE.n_hidden
+  assert controller.n_outputs(ANTIPHASE) == 1
+  assert controller.genome_size(ANTIPHASE) == (
+      controller.genome_size(independent) - h - 1) == 22 * h + h + h + 1 + 4
+  params = controller.unpack(
+      np.arange(controller.genome_size(ANTIPHASE), dtype=np.float32),
+      ANTIPHASE)
+  assert params.w2.shape == (h, 1) and params.b2.shape == (1,)
+
+
+@pytest.mark.parametrize('n_segments', [1, 3, 50])
+def test_antiphase_sides_drive_the_right_leg_as_the_mirrored_left(n_segments):
+  genome = np.random.default_rng(1).normal(
+      0, 1, controller.genome_size(ANTIPHASE)).astype(np.float32)
+  angles, velocities, contact, phases = random_state(n_segments, 2)
+  commands = controller.leg_commands(genome, angles, velocities, ANTIPHASE,
+                                     contact=contact, phases=phases)
+  assert commands.shape == (n_segments, 2)
+  # The right leg does what the left would do on the mirrored body with its
+  # phase half a cycle on, and the other way round.
+  mirrored = controller.leg_commands(
+      genome, angles[:, ::-1], velocities[:, ::-1], ANTIPHASE,
+      contact=contact[:, ::-1], phases=phases + np.float32(np.pi))
+  np.testing.assert_allclose(mirrored[:, 0], commands[:, 1], atol=1e-5)
+  np.testing.assert_allclose(mirrored[:, 1], commands[:, 0], atol=1e-5)
+  assert not np.allclose(commands[:, 0], commands[:, 1], atol=1e-3)
+
+
+def test_antiphase_sides_put_the_legs_of_a_pair_half_a_cycle_apart():
+  spec = ControllerSpec(oscillator='clock', sides='antiphase')
+  genome = np.zeros(controller.genome_size(spec), np.float32)
+  h = spec.n_hidden
+  w1 = np.zeros((controller.n_inputs(spec), h), np.float32)
+  w1[controller.N_INPUTS, 0] = w1[controller.N_INPUTS + 1, 1] = 1.0
+  w2 = np.array([[1.0], [0.5]] + [[0.0]] * (h - 2), np.float32)
+  genome[:-2] = np.concatenate([w1.ravel(), np.zeros(h), w2.ravel(), [0.0]])
+  genome[-2:] = 0.3, 0.4
+  frequency, _ = controller.clock(genome, spec)
+  still = np.zeros((4, 2), np.float32)
+  now = controller.leg_commands(genome, still, still, spec, time=0.7)
+  later = controller.leg_commands(genome, still, still, spec,
+                                  time=0.7 + 0.5 / frequency)
+  np.testing.assert_allclose(later[:, 0], now[:, 1], atol=2e-5)
+  np.testing.assert_allclose(later[:, 1], now[:, 0], atol=2e-5)
+  assert np.abs(now[:, 0] - now[:, 1]).min() > 0.1
+
+
+def test_antiphase_sides_run_the_same_in_numpy_and_jitted_jax():
+  genome = np.random.default_rng(3).normal(
+      0, 1, controller.genome_size(ANTIPHASE)).astype(np.float32)
+  state = random_state(5, 4)
+
+  def commands(genome, angles, velocities, contact, phases):
+    return controller.leg_commands(genome, angles, velocities, ANTIPHASE,
+                                   contact=contact, phases=phases)
+
+  in_numpy = commands(genome, *state)
+  assert isinstance(in_numpy, np.ndarray)
+  np.testing.assert_allclose(jax.jit(commands)(genome, *state), in_numpy,
+                             atol=1e-5)
+
+
+TRACKING = dataclasses.replace(ANTIPHASE, phase_input='relative')
+
+
+def phase_reader(spec: ControllerSpec) -> np.ndarray:
+  """A genome whose network reads only the first relative-phase input
+  (sin of the leg's lead on its phase -> hidden 0 -> -3 x the command)."""
+  h = spec.n_hidden
+  w1 = np.zeros((controller.n_inputs(spec), h), np.float32)
+  w1[controller.N_INPUTS, 0] = 3.0
+  w2 = np.zeros((h, controller.n_outputs(spec)), np.float32)
+  w2[0, :] = -3.0
+  genome = np.zeros(controller.genome_size(spec), np.float32)
+  mlp = np.concatenate([w1.ravel(), np.zeros(h), w2.ravel(),
+                        np.zeros(controller.n_outputs(spec))])
+  genome[:mlp.size] = mlp
+  return genome
+
+
+def test_relative_phase_inputs_are_each_leg_s_lead_on_its_phase():
+  assert controller.n_inputs(TRACKING) == 18 + 4 + 2
+  assert controller.genome_size(TRACKING) == 24 * 20 + 20 + 20 + 1 + 4
+  independent = dataclasses.replace(TRACKING, sides='independent')
+  h = independent.n_hidden
+  w1 = np.zeros((24, h), np.float32)
+  for k in range(4):  # sin L, cos L, sin R, cos R of the leads -> hidden k
+    w1[18 + k, k] = 1.0
+  w2 = np.zeros((h, 2), np.float32)
+  w2[0, 0] = w2[2, 1] = 1.0  # the two sines -> left and right commands
+  genome = np.zeros(controller.genome_size(independent), np.float32)
+  genome[:24 * h + h + 2 * h + 2] = np.concatenate(
+      [w1.ravel(), np.zeros(h), w2.ravel(), np.zeros(2)])
+  angles, velocities, contact, phases = random_state(3, 5)
+  commands = controller.leg_commands(genome, angles, velocities, independent,
+                                     contact=contact, phases=phases)
+  lead = angles - np.stack([phases, phases + np.pi], axis=-1)
+  np.testing.assert_allclose(commands, np.tanh(np.tanh(np.sin(lead))),
+                             atol=1e-6)
+
+
+def test_relative_phases_let_a_network_make_each_leg_follow_its_phase():
+  genome = phase_reader(TRACKING)
+  phases = np.array([0.3, -1.2, 2.8], np.float32)
+  still = np.zeros((3, 2), np.float32)
+  contact = np.zeros((3, 2), bool)
+
+  def commands(lead):
+    """The commands with the left leg lead rad ahead of its phase and the
+    right leg lead ahead of its own, half a cycle on."""
+    angles = np.stack([phases + lead, phases + np.pi + lead], axis=-1)
+    return controller.leg_commands(genome, angles.astype(np.float32), still,
+                                   TRACKING, contact=contact, phases=phases)
+
+  np.testing.assert_allclose(commands(0.0), 0.0, atol=1e-5)
+  assert (commands(0.4) < -0.5).all() and (commands(-0.4) > 0.5).all()
+
+
+BUEHLER = dataclasses.replace(ANTIPHASE, phase_input='buehler')
+
+
+def test_buehler_genes_follow_the_layout():
+  assert controller.genome_size(BUEHLER) == (
+      controller.genome_size(TRACKING) + 2) == 527
+  genome = np.zeros(controller.genome_size(BUEHLER), np.float32)
+  share, arc = controller.buehler(genome, BUEHLER)
+  assert (share, arc) == (pytest.approx(0.5), pytest.approx(np.pi / 2))
+  genome[-2:] = 20.0, -20.0
+  share, arc = controller.buehler(genome, BUEHLER)
+  assert (share, arc) == (pytest.approx(0.95), pytest.approx(0.0))
+  # The oscillator's own genes come first, as without the Buehler clock.
+  genome[-6:-2] = 0.3, 0.4, 0.5, 0.6
+  tracking = np.delete(genome, [-2, -1])
+  assert controller.clock(genome, BUEHLER) == controller.clock(tracking,
+                                                               TRACKING)
+  assert controller.coupling(genome, BUEHLER) == controller.coupling(
+      tracking, TRACKING)
+  with pytest.raises(ValueError, match='no Buehler clock genes'):
+    controller.buehler(tracking, TRACKING)
+
+
+def test_the_buehler_clock_sweeps_its_stance_arc_in_its_share_of_the_cycle():
+  phase = np.linspace(-np.pi, np.pi, 7201)[:-1]
+  share, arc = 0.7, 0.6
+  angle = controller.buehler_angle(phase, share, arc)
+  assert controller.buehler_angle(0.0, share, arc) == pytest.approx(0.0)
+  turned = np.diff(np.unwrap(angle))
+  assert (turned > 0).all() and turned.max() < 0.01  # increasing, continuous
+  assert np.unwrap(angle)[-1] - np.unwrap(angle)[0] == pytest.approx(
+      2 * np.pi, abs=0.01)
+  wrapped = np.angle(np.exp(1j * angle))
+  assert np.mean(np.abs(wrapped) <= arc) == pytest.approx(share, abs=1e-3)
+  # Half the cycle over half the circle is the phase itself.
+  np.testing.assert_allclose(
+      np.exp(1j * controller.buehler_angle(phase, 0.5, np.pi / 2)),
+      np.exp(1j * phase), atol=1e-9)
+
+
+def test_the_buehler_clock_sets_the_angle_each_leg_is_led_to():
+  genome = phase_reader(BUEHLER)
+  genome[-2:] = 1.0, -0.5
+  phases = np.array([0.3, -1.2, 2.8], np.float32)
+  references = controller.leg_references(genome, phases, BUEHLER)
+  share, arc = controller.buehler(genome, BUEHLER)
+  np.testing.assert_allclose(
+      references, controller.buehler_angle(
+          np.stack([phases, phases + np.pi], axis=-1), share, arc))
+  still = np.zeros((3, 2), np.float32)
+  commands = controller.leg_commands(
+      genome, references.astype(np.float32), still, BUEHLER,
+      contact=np.zeros((3, 2), bool), phases=phases)
+  np.testing.assert_allclose(commands, 0.0, atol=1e-5)
+
+
+def test_antiphase_sides_and_relative_phases_need_an_oscillator():
+  with pytest.raises(ValueError, match=r"ControllerSpec\.sides must be "
+                                       r"'independent' without an oscillator"):
+    ControllerSpec(sides='antiphase')
+  with pytest.raises(ValueError, match=r'ControllerSpec\.sides must be one '):
+    ControllerSpec(oscillator='clock', sides='mirror')
+  with pytest.raises(ValueError, match=r"ControllerSpec\.phase_input must be "
+                                       r"'absolute' without an oscillator"):
+    ControllerSpec(phase_input='relative')
+  with pytest.raises(ValueError,
+                     match=r'ControllerSpec\.phase_input must be one '):
+    ControllerSpec(oscillator='clock', phase_input='lead')
+  with pytest.raises(ValueError, match=r"ControllerSpec\.phase_input must be "
+                                       r"'absolute' without an oscillator"):
+    ControllerSpec(phase_input='buehler')
+
+
 @pytest.mark.parametrize('n_segments', [1, 2, 5, 50])
 def test_uncoupled_oscillators_are_the_clock(n_segments):
   genome = coupled_genes(np.zeros(controller.genome_size(COUPLED)))
@@ -321,6 +527,12 @@ def mjx_and_c_trials(spec: ControllerSpec, seed: int):
 def test_mjx_and_c_agree_with_coupled_oscillators():
   mjx_trial, c_trial = mjx_and_c_trials(
       ControllerSpec(oscillator='coupled', foot_contact=True), seed=4)
+  np.testing.assert_allclose(mjx_trial.leg_angles, c_trial.leg_angles,
+                             atol=1e-3)
+
+
+def test_mjx_and_c_agree_with_antiphase_sides_and_the_buehler_clock():
+  mjx_trial, c_trial = mjx_and_c_trials(BUEHLER, seed=6)
   np.testing.assert_allclose(mjx_trial.leg_angles, c_trial.leg_angles,
                              atol=1e-3)
 

@@ -34,7 +34,10 @@ VARIANTS = HERE / 'variants'
 RUNS = HERE / 'runs'
 # (variant, seeds): 3 seeds for the paper and the headline candidate.
 STUDY = (
-    ('paper', 3), ('combo_coupled_compliant_alternating', 3),
+    ('paper', 3), ('combo_coupled_compliant_buehler', 3),
+    ('combo_coupled_compliant_tracking', 2),
+    ('combo_coupled_compliant_antiphase', 3),
+    ('combo_coupled_compliant_alternating', 3),
     ('combo_coupled_compliant_support_retrograde', 2),
     ('combo_coupled_compliant_support', 2),
     ('combo_compliant', 3), ('combo', 3),
