@@ -44,7 +44,7 @@ STUDY = (
     ('paper_compliant', 2), ('clock', 2), ('legs_only', 2), ('energy', 2),
     ('combo_coupled', 2), ('combo_coupled_compliant', 2),
     ('combo_coupled_support', 2),
-    ('combo_coupled_compliant_alternating_rough', 2),
+    ('combo_coupled_compliant_buehler_rough', 2),
     # Last: MJX compiles the passive trunk's deep kinematic tree for the
     # better part of an hour on 2 busy cores (it had not finished after 38
     # minutes on 2026-12-15).
