@@ -240,14 +240,6 @@ def test_a_retrograde_wave_setting_keeps_every_lag_head_to_tail(oscillator):
   assert lags[2] == 0.25  # the free setting's lag 0 is the middle one here
 
 
-def test_a_wave_setting_needs_an_oscillator():
-  with pytest.raises(ValueError, match=r"ControllerSpec\.wave must be "
-                                       r"'free' without an oscillator"):
-    ControllerSpec(wave='retrograde')
-  with pytest.raises(ValueError, match=r'ControllerSpec\.wave must be one '):
-    ControllerSpec(oscillator='clock', wave='sideways')
-
-
 ANTIPHASE = ControllerSpec(oscillator='coupled', foot_contact=True,
                            sides='antiphase')
 
@@ -437,21 +429,16 @@ def test_the_buehler_clock_sets_the_angle_each_leg_is_led_to():
   np.testing.assert_allclose(commands, 0.0, atol=1e-5)
 
 
-def test_antiphase_sides_and_relative_phases_need_an_oscillator():
-  with pytest.raises(ValueError, match=r"ControllerSpec\.sides must be "
-                                       r"'independent' without an oscillator"):
-    ControllerSpec(sides='antiphase')
-  with pytest.raises(ValueError, match=r'ControllerSpec\.sides must be one '):
-    ControllerSpec(oscillator='clock', sides='mirror')
-  with pytest.raises(ValueError, match=r"ControllerSpec\.phase_input must be "
-                                       r"'absolute' without an oscillator"):
-    ControllerSpec(phase_input='relative')
-  with pytest.raises(ValueError,
-                     match=r'ControllerSpec\.phase_input must be one '):
-    ControllerSpec(oscillator='clock', phase_input='lead')
-  with pytest.raises(ValueError, match=r"ControllerSpec\.phase_input must be "
-                                       r"'absolute' without an oscillator"):
-    ControllerSpec(phase_input='buehler')
+@pytest.mark.parametrize('field, default, value', [
+    ('wave', 'free', 'retrograde'), ('sides', 'independent', 'antiphase'),
+    ('phase_input', 'absolute', 'relative'),
+    ('phase_input', 'absolute', 'buehler')])
+def test_the_oscillator_settings_need_an_oscillator(field, default, value):
+  with pytest.raises(ValueError, match=rf"ControllerSpec\.{field} must be "
+                                       rf"'{default}' without an oscillator"):
+    ControllerSpec(**{field: value})
+  with pytest.raises(ValueError, match=rf'ControllerSpec\.{field} must be one '):
+    ControllerSpec(oscillator='clock', **{field: 'sideways'})
 
 
 @pytest.mark.parametrize('n_segments', [1, 2, 5, 50])
