@@ -360,11 +360,7 @@ def claim(run_dir: pathlib.Path) -> None:
 def _write_config_there(run_dir: pathlib.Path, config: RunConfig) -> None:
   try:
     run_dir.mkdir(parents=True, exist_ok=True)
-  except OSError as error:
-    raise RunDirError(
-        f'cannot write there: {error.strerror or error}') from None
-  claim(run_dir)
-  try:
+    claim(run_dir)  # RunInUse is no OSError: it passes as it is
     write_config(run_dir, config)
   except OSError as error:
     raise RunDirError(

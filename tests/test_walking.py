@@ -131,19 +131,28 @@ def test_no_torque_does_no_work_and_work_is_reported(small_trial_with_terms,
 # ------------------------------------------------------------ controllers
 
 
+def hand_genome(spec: ControllerSpec, w1: np.ndarray,
+                w2: np.ndarray) -> np.ndarray:
+  """f32[genome_size(spec)]: the network's weights w1 (I, H) and w2 (H, O),
+  every bias and every oscillator gene 0."""
+  genome = np.zeros(controller.genome_size(spec), np.float32)
+  network = np.concatenate([np.ravel(w1), np.zeros(spec.n_hidden),
+                            np.ravel(w2), np.zeros(controller.n_outputs(spec))])
+  genome[:network.size] = network
+  return genome
+
+
 def clock_only_genome(spec: ControllerSpec, frequency_gene: float,
                       lag_gene: float) -> np.ndarray:
   """A genome whose network reads only the clock (sin phase -> hidden 0 ->
   left output; cos phase -> hidden 1 -> right output)."""
-  genome = np.zeros(controller.genome_size(spec), np.float32)
   h = spec.n_hidden
   w1 = np.zeros((controller.n_inputs(spec), h), np.float32)
   w1[controller.N_INPUTS, 0] = 1.0
   w1[controller.N_INPUTS + 1, 1] = 1.0
   w2 = np.zeros((h, 2), np.float32)
   w2[0, 0] = w2[1, 1] = 1.0
-  mlp = np.concatenate([w1.ravel(), np.zeros(h), w2.ravel(), np.zeros(2)])
-  genome[:mlp.size] = mlp
+  genome = hand_genome(spec, w1, w2)
   genome[-2:] = frequency_gene, lag_gene
   return genome
 
@@ -180,14 +189,12 @@ def test_clock_genes_follow_the_layout():
 def test_the_contact_input_reaches_the_network():
   spec = ControllerSpec(foot_contact=True)
   assert controller.n_inputs(spec) == 20
-  genome = np.zeros(controller.genome_size(spec), np.float32)
   h = spec.n_hidden
   w1 = np.zeros((20, h), np.float32)
   w1[18, 0] = w1[19, 1] = 2.0  # left foot -> hidden 0, right foot -> 1
   w2 = np.zeros((h, 2), np.float32)
   w2[0, 0] = w2[1, 1] = 1.0
-  genome[:] = np.concatenate([w1.ravel(), np.zeros(h), w2.ravel(),
-                              np.zeros(2)])
+  genome = hand_genome(spec, w1, w2)
   still = np.zeros((3, 2), np.float32)
   contact = np.array([[True, False], [False, True], [False, False]])
   commands = controller.leg_commands(genome, still, still, spec,
@@ -285,12 +292,11 @@ def test_antiphase_sides_drive_the_right_leg_as_the_mirrored_left(n_segments):
 
 def test_antiphase_sides_put_the_legs_of_a_pair_half_a_cycle_apart():
   spec = ControllerSpec(oscillator='clock', sides='antiphase')
-  genome = np.zeros(controller.genome_size(spec), np.float32)
   h = spec.n_hidden
   w1 = np.zeros((controller.n_inputs(spec), h), np.float32)
   w1[controller.N_INPUTS, 0] = w1[controller.N_INPUTS + 1, 1] = 1.0
   w2 = np.array([[1.0], [0.5]] + [[0.0]] * (h - 2), np.float32)
-  genome[:-2] = np.concatenate([w1.ravel(), np.zeros(h), w2.ravel(), [0.0]])
+  genome = hand_genome(spec, w1, w2)
   genome[-2:] = 0.3, 0.4
   frequency, _ = controller.clock(genome, spec)
   still = np.zeros((4, 2), np.float32)
@@ -328,11 +334,7 @@ def phase_reader(spec: ControllerSpec) -> np.ndarray:
   w1[controller.N_INPUTS, 0] = 3.0
   w2 = np.zeros((h, controller.n_outputs(spec)), np.float32)
   w2[0, :] = -3.0
-  genome = np.zeros(controller.genome_size(spec), np.float32)
-  mlp = np.concatenate([w1.ravel(), np.zeros(h), w2.ravel(),
-                        np.zeros(controller.n_outputs(spec))])
-  genome[:mlp.size] = mlp
-  return genome
+  return hand_genome(spec, w1, w2)
 
 
 def test_relative_phase_inputs_are_each_leg_s_lead_on_its_phase():
@@ -345,9 +347,7 @@ def test_relative_phase_inputs_are_each_leg_s_lead_on_its_phase():
     w1[18 + k, k] = 1.0
   w2 = np.zeros((h, 2), np.float32)
   w2[0, 0] = w2[2, 1] = 1.0  # the two sines -> left and right commands
-  genome = np.zeros(controller.genome_size(independent), np.float32)
-  genome[:24 * h + h + 2 * h + 2] = np.concatenate(
-      [w1.ravel(), np.zeros(h), w2.ravel(), np.zeros(2)])
+  genome = hand_genome(independent, w1, w2)
   angles, velocities, contact, phases = random_state(3, 5)
   commands = controller.leg_commands(genome, angles, velocities, independent,
                                      contact=contact, phases=phases)
