@@ -27,6 +27,7 @@ from centipede import controller
 from centipede import fitness as fitness_lib
 from centipede import ga
 from centipede import parallel
+from centipede import rollout
 from centipede import rundir
 from centipede.config import RunConfig
 
@@ -48,7 +49,8 @@ def compile_generation(config: RunConfig, mesh):
     return step(ga.generation_key(state), state)
 
   return jax.jit(run_generation, in_shardings=state_sharding,
-                 out_shardings=state_sharding)
+                 out_shardings=state_sharding,
+                 compiler_options=rollout.compiler_options(config.body))
 
 
 def evolve(run_generation, state: ga.GAState, n_generations: int,

@@ -101,7 +101,9 @@ def make_fitness(body: BodySpec = BodySpec(), task: TaskSpec = TaskSpec(),
     ctrl_spec: the shared segment controller (G = genome_size(ctrl_spec)).
 
   Returns:
-    A pure function; unstable trials score +inf.
+    A pure function; unstable trials score +inf. Jit it with
+    ``compiler_options=rollout.compiler_options(body)``: for a passive
+    trunk XLA's defaults make a program exponentially slow in N.
   """
   trial = make_trial(body, task, ctrl_spec)
   return lambda genomes: trial(genomes)[0]
@@ -113,7 +115,8 @@ def replay(genome: jax.Array, body: BodySpec = BodySpec(),
            ) -> tuple[float, rollout.Trajectory]:
   """One genome's trial, f32[G] -> (fitness, Trajectory of NumPy arrays with
   leading axis T). Compiles a batch-of-one trial on each call."""
-  fitness, trajectory = jax.jit(make_trial(body, task, ctrl_spec))(
-      jnp.asarray(genome)[None])
+  trial = jax.jit(make_trial(body, task, ctrl_spec),
+                  compiler_options=rollout.compiler_options(body))
+  fitness, trajectory = trial(jnp.asarray(genome)[None])
   return float(fitness[0]), jax.tree.map(lambda x: np.asarray(x)[0],
                                          trajectory)

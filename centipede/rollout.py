@@ -129,6 +129,22 @@ def build_simulation(body: BodySpec = BodySpec(),
   )
 
 
+def compiler_options(body: BodySpec) -> dict[str, str] | None:
+  """XLA options for compiling trials of this body (``jax.jit``'s
+  compiler_options), or None for XLA's defaults.
+
+  A passive trunk nests every segment in the one in front, so MJX's
+  kinematics walks a chain N + 2 bodies deep. XLA's algebraic simplifier
+  rewrites that chain into a program whose size grows exponentially with
+  the depth (docs/performance.md), so it is switched off for these bodies;
+  the other bodies keep the defaults, and with them their committed runs
+  bit for bit.
+  """
+  if body.passive_trunk:
+    return {'xla_disable_hlo_passes': 'algsimp'}
+  return None
+
+
 def hip_state(sim: Simulation, data: mjx.Data) -> tuple[jax.Array, jax.Array]:
   """(angles, velocities), each (N, 2), of the hips in ``data``."""
   return data.qpos[sim.compiled.hip_qpos], data.qvel[sim.compiled.hip_dof]

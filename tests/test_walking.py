@@ -499,10 +499,11 @@ def test_the_phases_reach_the_network_and_are_required():
     controller.leg_commands(genome, still, still, COUPLED)
 
 
-def mjx_and_c_trials(spec: ControllerSpec, seed: int):
+def mjx_and_c_trials(spec: ControllerSpec, seed: int,
+                     body: BodySpec = SMALL_BODY):
   """(MJX, C) trajectories of one random genome of ``spec``: 20 steps of
-  the small body, with the line search both engines agree on."""
-  body = dataclasses.replace(SMALL_BODY, linesearch_iterations=8)
+  ``body``, with the line search both engines agree on."""
+  body = dataclasses.replace(body, linesearch_iterations=8)
   task = TaskSpec(n_steps=20)
   genome = np.asarray(jax.random.uniform(
       jax.random.key(seed), (controller.genome_size(spec),), minval=-1,
@@ -626,6 +627,23 @@ def test_a_passive_trunk_chains_the_segments_on_pitch_and_yaw_hinges():
   assert compiled.hip_qpos.shape == (3, 2)
   assert len(set(compiled.hip_qpos.ravel().tolist())) == 6
 
+
+def test_only_a_passive_trunk_compiles_without_the_algebraic_simplifier():
+  assert rollout.compiler_options(BodySpec()) is None
+  assert rollout.compiler_options(BodySpec(leg_spring_stiffness=400.0)) is None
+  options = rollout.compiler_options(BodySpec(trunk='passive'))
+  assert 'algsimp' in options['xla_disable_hlo_passes'].split(',')
+
+
+def test_mjx_and_c_agree_on_a_passive_trunk():
+  """The trunk's program, compiled with its own XLA options, is still the
+  physics C MuJoCo computes."""
+  body = dataclasses.replace(SMALL_BODY, trunk='passive', trunk_stiffness=0.7)
+  mjx_trial, c_trial = mjx_and_c_trials(
+      ControllerSpec(oscillator='clock', foot_contact=True), seed=5, body=body)
+  np.testing.assert_allclose(mjx_trial.leg_angles, c_trial.leg_angles,
+                             atol=1e-3)
+  np.testing.assert_allclose(mjx_trial.qpos, c_trial.qpos, atol=1e-3)
 
 
 

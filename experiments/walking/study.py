@@ -44,11 +44,10 @@ STUDY = (
     ('paper_compliant', 2), ('clock', 2), ('legs_only', 2), ('energy', 2),
     ('combo_coupled', 2), ('combo_coupled_compliant', 2),
     ('combo_coupled_support', 2),
-    ('combo_coupled_compliant_buehler_rough', 2),
-    # Last: MJX compiles the passive trunk's deep kinematic tree for the
-    # better part of an hour on 2 busy cores (it had not finished after 38
-    # minutes on 2026-12-15).
     ('combo_passive', 2),
+    # Last: rough terrain costs about ten times the flat floor per
+    # generation (docs/performance.md), hours per run on 2 cores.
+    ('combo_coupled_compliant_buehler_rough', 2),
 )
 # Terrain seeds no run trains on, for the rough-terrain variants.
 UNSEEN_TERRAINS = (101, 102, 103)
@@ -127,7 +126,7 @@ def train(name: str, seed: int, mesh) -> bool:
 def evaluate(run_dir: pathlib.Path) -> dict[str, Any]:
   """The run's best genome on its body and on 50 segments (cached in
   evaluation.json). A passive trunk of 50 segments is a kinematic tree 52
-  deep, which MJX compiles for many CPU-minutes; that replay runs in C
+  deep, a large MJX program to compile level by level; that replay runs in C
   MuJoCo (``centipede.reference``) instead, with the same controller, start
   and fitness, and the figures say which engine ran."""
 
