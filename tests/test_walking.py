@@ -646,7 +646,6 @@ def test_mjx_and_c_agree_on_a_passive_trunk():
   np.testing.assert_allclose(mjx_trial.qpos, c_trial.qpos, atol=1e-3)
 
 
-
 # ------------------------------------------------------------ rough terrain
 
 ROUGH = TaskSpec(n_steps=30, terrain_amplitude=0.02, terrain_seed=4)
