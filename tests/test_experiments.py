@@ -101,6 +101,21 @@ def test_the_walking_study_runs_resumes_and_tabulates(tmp_path, monkeypatch):
   assert not result['body']['collision_proxies']  # rigid legs: full shapes
   assert result['mjx']['moved_m'] == row['moved_m']
   assert set(result['fine']) == set(result['mjx'])
+  # The flat-floor genome on a rough variant's unseen terrain (one seed).
+  (tmp_path / 'variants' / 'rough.json').write_text(json.dumps({
+      'task': {'terrain_amplitude': 0.02, 'terrain_feature_size': 0.05}}))
+  monkeypatch.setattr(study, 'UNSEEN_TERRAINS', (101,))
+  terrain_transfer = load('walking/terrain_transfer')
+  monkeypatch.setattr(terrain_transfer, 'study', study)
+  with pytest.raises(SystemExit, match='tiny'):
+    terrain_transfer.transfer(run_dir, 'tiny')  # a flat-floor variant
+  rough = terrain_transfer.transfer(run_dir, 'rough')
+  assert rough['terrain_amplitude'] == 0.02
+  assert rough['terrain_seeds'] == [101]
+  [on_terrain] = rough['per_terrain']
+  assert set(on_terrain) == set(result['mjx'])
+  assert rough['mean']['moved_m'] == on_terrain['moved_m']
+  assert on_terrain['moved_m'] != row['moved_m']  # not the flat floor
 
 
 def test_the_fine_replay_keeps_the_sliding_foot_and_checks_the_bar():

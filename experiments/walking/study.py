@@ -124,11 +124,12 @@ def train(name: str, seed: int, mesh) -> bool:
 
 
 def evaluate(run_dir: pathlib.Path) -> dict[str, Any]:
-  """The run's best genome on its body and on 50 segments (cached in
-  evaluation.json). A passive trunk of 50 segments is a kinematic tree 52
-  deep, a large MJX program to compile level by level; that replay runs in C
-  MuJoCo (``centipede.reference``) instead, with the same controller, start
-  and fitness, and the figures say which engine ran."""
+  """The run's best genome on its body, on 50 segments and, if it trained on
+  rough terrain, on the unseen terrains (cached in evaluation.json). A
+  passive trunk of 50 segments is a kinematic tree 52 deep, a large MJX
+  program to compile level by level; that replay runs in C MuJoCo
+  (``centipede.reference``) instead, with the same controller, start and
+  fitness, and the figures say which engine ran."""
 
   import numpy as np
 
@@ -153,14 +154,22 @@ def evaluate(run_dir: pathlib.Path) -> dict[str, Any]:
     figures[label] = analysis.measure(trial, score, trajectory)
     figures[label]['engine'] = 'C MuJoCo' if in_c else 'MJX'
   if config.task.terrain_amplitude > 0:
-    figures['unseen_terrain'] = []
-    for terrain_seed in UNSEEN_TERRAINS:
-      trial = config.replace('task.terrain_seed', terrain_seed)
-      score, trajectory = fitness.replay(genome, trial.body, trial.task,
-                                         trial.controller)
-      figures['unseen_terrain'].append(
-          analysis.measure(trial, score, trajectory))
+    figures['unseen_terrain'] = unseen_terrain_figures(config, genome)
   rundir.write_json(run_dir, cached.name, figures)
+  return figures
+
+
+def unseen_terrain_figures(config, genome) -> list[dict[str, Any]]:
+  """The genome (f32[G]) replayed in MJX on each of UNSEEN_TERRAINS with
+  config's body, controller and terrain amplitude and feature size: one
+  ``analysis.measure`` dict per terrain seed."""
+  from centipede import analysis, fitness
+  figures = []
+  for terrain_seed in UNSEEN_TERRAINS:
+    trial = config.replace('task.terrain_seed', terrain_seed)
+    score, trajectory = fitness.replay(genome, trial.body, trial.task,
+                                       trial.controller)
+    figures.append(analysis.measure(trial, score, trajectory))
   return figures
 
 
