@@ -107,7 +107,8 @@ def test_the_walking_study_runs_resumes_and_tabulates(tmp_path, monkeypatch):
   monkeypatch.setattr(study, 'UNSEEN_TERRAINS', (101,))
   terrain_transfer = load('walking/terrain_transfer')
   monkeypatch.setattr(terrain_transfer, 'study', study)
-  with pytest.raises(SystemExit, match='tiny'):
+  from centipede import cli
+  with pytest.raises(cli.UsageError, match='tiny'):
     terrain_transfer.transfer(run_dir, 'tiny')  # a flat-floor variant
   rough = terrain_transfer.transfer(run_dir, 'rough')
   assert rough['terrain_amplitude'] == 0.02

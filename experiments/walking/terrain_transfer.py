@@ -34,14 +34,22 @@ MEAN_COLUMNS = ('moved_m', 'duty_factor', 'antiphase_fraction',
                 'torso_floor_fraction', 'cost_of_transport')
 
 
+def rough_ground(terrain_variant: str):
+  """The variant's TaskSpec; cli.UsageError naming the variant if there is
+  none of that name or it trains on the flat floor."""
+  from centipede import cli
+  ground = study.variant_config(terrain_variant, 0).task
+  if ground.terrain_amplitude == 0:
+    raise cli.UsageError(f'--terrain-from {terrain_variant}: that variant '
+                         'trains on the flat floor')
+  return ground
+
+
 def transfer(run_dir: pathlib.Path, terrain_variant: str) -> dict:
   """The run's best genome on terrain_variant's unseen terrains; the dict
   written to terrain_transfer.json."""
   from centipede import analysis, rundir
-  ground = study.variant_config(terrain_variant, 0).task
-  if ground.terrain_amplitude == 0:
-    raise SystemExit(f'terrain_transfer: --terrain-from {terrain_variant}: '
-                     'that variant trains on the flat floor')
+  ground = rough_ground(terrain_variant)
   config = (rundir.read_config(run_dir)
             .replace('task.terrain_amplitude', ground.terrain_amplitude)
             .replace('task.terrain_feature_size', ground.terrain_feature_size))
@@ -77,6 +85,15 @@ def main() -> int:
                       metavar='VARIANT')
   args = parser.parse_args()
   from centipede import cli, parallel, rundir
+  try:  # every bad argument before any replay
+    rough_ground(args.terrain_from)
+  except cli.UsageError as error:
+    return cli.usage_error('terrain_transfer', error)
+  for run_dir in args.run_dirs:
+    try:
+      rundir.read_config(run_dir)
+    except rundir.RunDirError as error:
+      return cli.usage_error('terrain_transfer', f'{run_dir}: {error}')
   parallel.request_cpu_devices(1)
   cli.use_compile_cache()
   for run_dir in args.run_dirs:
