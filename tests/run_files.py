@@ -1,5 +1,15 @@
-"""Comparing run directories, for the tests that run the real command."""
+"""Comparing run directories, for the tests that run the real command.
 
+Two rules, one for each kind of comparison (docs/performance.md,
+*Determinism*): on one machine a run is the same run bit for bit
+(``without_wall_time`` rows equal, ``assert_same_checkpoint``); against a
+run committed from another machine only ``assert_follows_reference`` holds,
+since XLA compiles for the CPU it runs on and float32 rounding, and with it
+a GA's whole course, differs between CPUs.
+"""
+
+import itertools
+import math
 import pathlib
 
 import numpy as np
@@ -19,3 +29,31 @@ def assert_same_checkpoint(first: pathlib.Path, second: pathlib.Path):
     assert sorted(a.files) == sorted(b.files)
     for name in a.files:
       np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+
+
+# How far generation 0's best and mean fitness may lie from a committed
+# log's made on another CPU: the same initial population, its trials rounded
+# differently. Measured for the paper's baseline (docs/performance.md,
+# *Determinism*): at most 0.7 % over four x86 instruction sets, so 2 % leaves
+# room for CPUs not tried. Later generations breed from different parents
+# and are not compared.
+REFERENCE_TOLERANCE = 0.02
+
+
+def assert_follows_reference(rows, reference_rows):
+  """``rows`` (log.csv rows) are a run of the committed ``reference_rows``'
+  config, made on any machine: as many generations as asked (the first
+  len(rows) of the reference), every figure finite, the best never worse
+  than the generation before, and generation 0's best and mean within
+  REFERENCE_TOLERANCE of the reference's."""
+  assert [row['generation'] for row in rows] == [
+      row['generation'] for row in reference_rows[:len(rows)]]
+  for row in rows:
+    for field in ('best', 'mean', 'worst'):
+      assert math.isfinite(float(row[field])), (row['generation'], field)
+  bests = [float(row['best']) for row in rows]
+  assert all(later <= earlier for earlier, later in itertools.pairwise(bests))
+  for field in ('best', 'mean'):
+    got, reference = float(rows[0][field]), float(reference_rows[0][field])
+    assert abs(got - reference) <= REFERENCE_TOLERANCE * abs(reference), (
+        field, got, reference)

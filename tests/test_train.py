@@ -4,6 +4,7 @@ test_reliability.py."""
 
 import json
 import os
+import pathlib
 import subprocess
 import sys
 
@@ -14,6 +15,9 @@ from centipede import cli
 from centipede import rundir
 from centipede import train
 from centipede.config import ControllerSpec, GASpec, RunConfig
+from run_files import assert_follows_reference, without_wall_time
+
+BASELINE = pathlib.Path(__file__).parents[1] / 'experiments' / 'paper_baseline'
 
 def run_cli(*args, timeout=300):
   return subprocess.run([sys.executable, '-m', 'centipede.train', *args],
@@ -36,7 +40,8 @@ def test_help_shows_the_paper_defaults():
     (['--segments', 'two'], "argument --segments: must be an integer, got 'two'"),
     (['--frobnicate'], 'unrecognized arguments: --frobnicate'),
     (['--population', '3'],
-     '--population 3: GASpec.parent_pool must be <= population_size (3), got 5'),
+     '--population 3: GASpec.population_size must be >= parent_pool (5), the '
+     'individuals the parents are drawn from, got 3'),
     (['--out', 'a', '--resume', 'b'], 'give --resume DIR or --out DIR, not both'),
 ])
 def test_bad_flags_exit_with_one_line(argv, message, capsys, tmp_path):
@@ -232,3 +237,22 @@ def test_a_resume_takes_a_config_file_that_only_extends_the_run(tmp_path,
       "another config (the run's vs the one asked for): body.n_segments 2 "
       'vs 3\n')
   assert (run_dir / rundir.CONFIG).read_bytes() == before
+
+
+def test_the_paper_default_follows_the_committed_log_and_resumes_bit_for_bit(
+    tmp_path):
+  """Three generations of the paper's run (``train`` with no setting but
+  the generations) against the committed baseline, which another CPU made:
+  a reference to a tolerance, not bit for bit. On this machine the same run
+  stopped after 2 generations and resumed gives the same 3 rows bit for bit.
+  The population is split over 2 devices, as in the baseline: a different
+  split is a different program."""
+  straight, stopped = tmp_path / 'straight', tmp_path / 'stopped'
+  for args in (['--generations', '3', '--out', straight],
+               ['--generations', '2', '--out', stopped],
+               ['--generations', '3', '--resume', stopped]):
+    done = run_cli('--devices', '2', *map(str, args), timeout=1200)
+    assert done.returncode == 0, done.stderr
+  rows = rundir.read_log(straight)
+  assert_follows_reference(rows, rundir.read_log(BASELINE))
+  assert without_wall_time(rundir.read_log(stopped)) == without_wall_time(rows)

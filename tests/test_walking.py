@@ -1,10 +1,8 @@
 """The walking options (docs/spec.md §6): fitness terms, the clock and the
-foot-contact input, compliant legs; and the paper's default untouched."""
+foot-contact input, compliant legs. (The paper's default against its
+committed log: test_train.py.)"""
 
 import dataclasses
-import pathlib
-import subprocess
-import sys
 
 import jax
 import mujoco
@@ -16,12 +14,10 @@ from centipede import body as body_lib
 from centipede import controller
 from centipede import fitness as fitness_lib
 from centipede import rollout
-from centipede import rundir
 from centipede.config import BodySpec, ControllerSpec, TaskSpec
 from centipede.reference import CReference
 from conftest import SMALL_BODY, ZERO
 
-BASELINE = pathlib.Path(__file__).parents[1] / 'experiments' / 'paper_baseline'
 COMPLIANT = BodySpec(n_segments=3, leg_spring_stiffness=400.0)
 
 
@@ -582,25 +578,6 @@ def test_a_spring_too_stiff_for_the_step_is_refused():
   # The stability check needs a valid step: a bad one is named first.
   with pytest.raises(ValueError, match=r'^BodySpec\.control_dt must be'):
     BodySpec(control_dt=float('nan'))
-
-
-# ------------------------------------------------------- the paper untouched
-
-
-def test_the_paper_default_reproduces_the_baseline_log(tmp_path):
-  """Three generations of the paper's run match the committed log bit for
-  bit. The log was made on this project's machine with the population split
-  over 2 CPU devices; a different split rounds differently, so the command
-  is given the same 2."""
-  run_dir = tmp_path / 'paper'
-  done = subprocess.run(
-      [sys.executable, '-m', 'centipede.train', '--generations', '3',
-       '--devices', '2', '--out', str(run_dir)],
-      capture_output=True, text=True, timeout=1200)
-  assert done.returncode == 0, done.stderr
-  drop = lambda rows: [{k: v for k, v in row.items() if k != 'wall_s'}  # noqa: E731
-                       for row in rows]
-  assert drop(rundir.read_log(run_dir)) == drop(rundir.read_log(BASELINE)[:3])
 
 
 # ----------------------------------------------------------- passive trunk
