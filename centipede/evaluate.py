@@ -31,21 +31,19 @@ import dataclasses
 import json
 import pathlib
 import sys
+import zipfile
 from typing import Any
 
 import numpy as np
 
 from centipede import analysis
 from centipede import cli
+from centipede import extras
 from centipede import fitness as fitness_lib
 from centipede import gait
-from centipede import rollout
 from centipede import rundir
-from centipede.body import compile_body
 from centipede.config import RunConfig
 from centipede.controller import genome_size
-
-VIDEO_FPS = 30.0
 
 
 # What evaluate's config flags may change: the trial, not what made the genome.
@@ -124,18 +122,26 @@ def load_replay(args: argparse.Namespace) -> Replay:
     raise cli.UsageError(f'{run_dir}: {error}') from None
   config = replay_config(args, run_config)
   genome_path = args.genome or run_dir / rundir.BEST_GENOME
+  where = f'--genome {genome_path}' if args.genome else str(genome_path)
+  n_genes = genome_size(run_config.controller)
+  expected = (f'a genome is a NumPy .npy file of float[{n_genes}], as train '
+              f'writes to {rundir.BEST_GENOME}')
   try:
     genome = np.load(genome_path, allow_pickle=False)
-  except (OSError, ValueError) as error:
+  except OSError as error:
     raise cli.UsageError(
-        f'{genome_path}: cannot read a genome: {error}') from None
-  n_genes = genome_size(run_config.controller)
-  if genome.shape != (n_genes,) or not np.issubdtype(genome.dtype,
-                                                     np.floating):
-    raise cli.UsageError(f'{genome_path}: a genome must be float[{n_genes}], '
-                         f'got {genome.dtype}{list(genome.shape)}')
+        f'{where}: cannot read it: {error.strerror or error}') from None
+  except (ValueError, EOFError, zipfile.BadZipFile):  # text, pickle, empty
+    raise cli.UsageError(f'{where}: not a genome ({expected})') from None
+  if (not isinstance(genome, np.ndarray) or genome.shape != (n_genes,)
+      or not np.issubdtype(genome.dtype, np.floating)):
+    got = (f'{genome.dtype}{list(genome.shape)}'
+           if isinstance(genome, np.ndarray) else 'a .npz archive')
+    if isinstance(genome, np.lib.npyio.NpzFile):
+      genome.close()
+    raise cli.UsageError(f'{where}: not a genome, got {got} ({expected})')
   if not np.all(np.isfinite(genome)):
-    raise cli.UsageError(f'{genome_path}: the genome has non-finite genes')
+    raise cli.UsageError(f'{where}: the genome has non-finite genes')
   return Replay(config, genome.astype(np.float32), genome_path, run_config)
 
 
@@ -166,10 +172,9 @@ def _check_extras(video: str) -> None:
     needs['imageio'] = 'the video (or pass --video none)'
   for module, what in needs.items():
     try:
-      __import__(module)
-    except ImportError:
-      raise cli.UsageError(f"{what} need {module}: pip install "
-                           "'centipede[viz]'") from None
+      extras.require(module, what)
+    except ImportError as error:
+      raise cli.UsageError(str(error)) from None
 
 
 def evaluate(args: argparse.Namespace, replay: Replay,
@@ -200,13 +205,8 @@ def evaluate(args: argparse.Namespace, replay: Replay,
                         f'{args.run_dir.name}: fitness per generation')
   if args.video != 'none':
     from centipede import render  # pylint: disable=g-import-not-at-top
-    every = max(1, round(1 / (config.body.control_dt * VIDEO_FPS)))
-    compiled = compile_body(config.body, config.task)
-    light = rollout.light_position(
-        compiled, rollout.settled_start(compiled, config.task), config.task)
-    frames = render.render_frames(compiled, trajectory.qpos, light, every)
-    render.write_video(frames, out / f'trial.{args.video}',
-                       1 / (every * config.body.control_dt))
+    render.write_trial_video(config, trajectory.qpos,
+                             out / f'trial.{args.video}')
   return figures
 
 

@@ -1,5 +1,6 @@
 """Pictures of a run: the gait diagram (the paper's Fig. 1) and the fitness
-curve, as PNG files. Needs matplotlib (``pip install 'centipede[viz]'``)."""
+curve, as PNG files. Needs matplotlib (the ``viz``
+extra, ``centipede.extras``)."""
 
 from __future__ import annotations
 
@@ -7,15 +8,12 @@ import pathlib
 
 import numpy as np
 
+from centipede import extras
 from centipede import gait
 
 
 def _pyplot():
-  try:
-    import matplotlib  # pylint: disable=g-import-not-at-top
-  except ImportError:
-    raise ImportError("the pictures need matplotlib: pip install "
-                      "'centipede[viz]'") from None
+  matplotlib = extras.require('matplotlib', 'the pictures')
   matplotlib.use('Agg')  # files only, no screen needed
   import matplotlib.pyplot as plt  # pylint: disable=g-import-not-at-top
   return plt

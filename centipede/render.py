@@ -4,7 +4,7 @@ The trial's recorded ``qpos`` is replayed in C MuJoCo (kinematics only, no
 simulation), the camera following the creature, the light drawn as a yellow
 sphere. On a machine without a screen set ``MUJOCO_GL=egl`` (or osmesa).
 Writing MP4 needs imageio with imageio-ffmpeg, GIF imageio alone
-(``pip install 'centipede[viz]'``).
+(the ``viz`` extra, ``centipede.extras``).
 """
 
 from __future__ import annotations
@@ -16,18 +16,19 @@ import mujoco
 import numpy as np
 
 from centipede import body as body_lib
+from centipede import extras
+from centipede import rollout
+from centipede.config import RunConfig
 
 LIGHT_RADIUS = 0.06
 LIGHT_RGBA = np.array([1.0, 0.85, 0.1, 1.0], np.float32)
+# Frames per second of a trial's video, at most (a whole number of control
+# steps per frame).
+VIDEO_FPS = 30.0
 
 
 def _imageio():
-  try:
-    import imageio.v2 as imageio  # pylint: disable=g-import-not-at-top
-  except ImportError:
-    raise ImportError("the video needs imageio: pip install "
-                      "'centipede[viz]'") from None
-  return imageio
+  return extras.require('imageio.v2', 'the video')
 
 
 def add_light_marker(scene: mujoco.MjvScene, position: np.ndarray) -> None:
@@ -102,3 +103,19 @@ def write_video(frames: np.ndarray, path: pathlib.Path, fps: float) -> None:
     else:
       imageio.mimsave(path, list(frames), fps=fps, codec='libx264',
                       quality=6, macro_block_size=8)
+
+
+def write_trial_video(config: RunConfig, qpos: np.ndarray,
+                      path: pathlib.Path, fps: float = VIDEO_FPS,
+                      height: int = 360, width: int = 640) -> None:
+  """Writes the replayed trial of ``config`` (its body and task; ``qpos``
+  f[T, nq], one row per control step) as an MP4 or GIF at ``path``, at
+  ``fps`` or the nearest lower rate that shows a whole number of control
+  steps per frame, ``height`` x ``width`` pixels."""
+  dt = config.body.control_dt
+  every = max(1, round(1 / (dt * fps)))
+  compiled = body_lib.compile_body(config.body, config.task)
+  light = rollout.light_position(
+      compiled, rollout.settled_start(compiled, config.task), config.task)
+  frames = render_frames(compiled, qpos, light, every, height, width)
+  write_video(frames, path, 1 / (every * dt))
