@@ -470,22 +470,29 @@ class GASpec:
       _require(self, field,
                value is None or (_is_real(value) and 0 < value <= 1),
                'null (use the count) or a share in (0, 1]')
-    pool_field = 'parent_pool' if self.parent_fraction is None \
-        else 'parent_fraction'
+    # A count too large for the population is named from the population's
+    # side, which is what a user usually changed (--population); a parent
+    # pool given as a share of the population always fits it.
     _require(
-        self, pool_field, self.n_parents <= self.population_size,
-        f'<= population_size ({self.population_size})',
+        self, 'population_size', self.n_parents <= self.population_size,
+        f'>= parent_pool ({self.parent_pool}), the individuals the parents '
+        'are drawn from',
     )
-    random_field = 'n_random' if self.random_fraction is None \
-        else 'random_fraction'
-    makes = ('' if self.random_fraction is None else
-             f' (it makes {self.n_newcomers} newcomers)')
-    _require(
-        self, random_field,
-        self.n_elites + self.n_newcomers <= self.population_size,
-        f'<= population_size - n_elites '
-        f'({self.population_size - self.n_elites}){makes}',
-    )
+    if self.random_fraction is None:
+      _require(
+          self, 'population_size',
+          self.n_elites + self.n_newcomers <= self.population_size,
+          f'>= n_elites + n_random ({self.n_elites} + {self.n_random}), the '
+          'individuals kept and the newcomers of each generation',
+      )
+    else:
+      _require(
+          self, 'random_fraction',
+          self.n_elites + self.n_newcomers <= self.population_size,
+          f'<= population_size - n_elites '
+          f'({self.population_size - self.n_elites}) (it makes '
+          f'{self.n_newcomers} newcomers)',
+      )
 
   @property
   def n_parents(self) -> int:

@@ -75,15 +75,32 @@ class Cluster:
                        f'{self.n_processes - 1}], got {self.process_id!r}')
 
 
+class NoLauncher(RuntimeError):
+  """A run that was to read its processes from a cluster launcher found
+  none."""
+
+
 def join(cluster: Cluster) -> None:
   """Starts JAX's multi-process runtime for this process. Call it before JAX
-  touches a device; on a CPU the collectives go over Gloo (TCP)."""
+  touches a device; on a CPU the collectives go over Gloo (TCP). NoLauncher
+  if the cluster's addresses were to come from a launcher and JAX found
+  none."""
   jax.config.update('jax_cpu_collectives_implementation', 'gloo')
-  jax.distributed.initialize(
-      coordinator_address=cluster.coordinator,
-      num_processes=cluster.n_processes, process_id=cluster.process_id,
-      initialization_timeout=JOIN_TIMEOUT_S,
-      heartbeat_timeout_seconds=HEARTBEAT_TIMEOUT_S)
+  try:
+    jax.distributed.initialize(
+        coordinator_address=cluster.coordinator,
+        num_processes=cluster.n_processes, process_id=cluster.process_id,
+        initialization_timeout=JOIN_TIMEOUT_S,
+        heartbeat_timeout_seconds=HEARTBEAT_TIMEOUT_S)
+  except ValueError as error:
+    # JAX's words when no launcher filled in what was left unset:
+    # 'coordinator_address should be defined.' and the like.
+    if cluster.coordinator is None and 'defined' in str(error):
+      raise NoLauncher('no cluster launcher found here (JAX reads SLURM, '
+                       'Open MPI, Kubernetes and Cloud TPU): start the '
+                       'command under one, or give --coordinator, '
+                       '--processes and --process-id') from None
+    raise
 
 
 def is_writer() -> bool:

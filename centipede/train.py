@@ -226,6 +226,8 @@ def open_multi(args: argparse.Namespace):
     parallel.request_cpu_devices(args.devices // args.cluster.n_processes)
   try:
     distributed.join(args.cluster)
+  except distributed.NoLauncher as error:
+    raise cli.UsageError(f'--cluster: {error}') from None
   except Exception as error:  # unreachable coordinator, timeout, launcher
     raise cli.UsageError(
         f'cannot join the multi-process run '

@@ -77,11 +77,11 @@ def play(replay: evaluate.Replay, loops: int | None = None) -> None:
 def main(argv: list[str] | None = None) -> int:
   try:
     args = parse_args(argv)
+    replay = evaluate.load_replay(args)  # a bad run is named first
     if not has_screen():
       raise cli.UsageError(
           'no screen here (DISPLAY is not set); for a video run: '
           f'python -m centipede.evaluate {args.run_dir}')
-    replay = evaluate.load_replay(args)
   except (cli.UsageError, ValueError) as error:
     return cli.usage_error('centipede.view', error)
   cli.use_compile_cache()

@@ -208,7 +208,8 @@ def test_cluster_without_a_launcher_is_refused_in_one_line(tmp_path):
        '--out', str(tmp_path / 'run')],
       capture_output=True, text=True, timeout=300, env=env)
   assert result.returncode == 2
-  assert ('centipede.train: error: cannot join the multi-process run (from '
-          'the cluster launcher): ') in result.stderr
-  assert 'Traceback' not in result.stderr
+  assert result.stderr == (
+      'centipede.train: error: --cluster: no cluster launcher found here (JAX '
+      'reads SLURM, Open MPI, Kubernetes and Cloud TPU): start the command '
+      'under one, or give --coordinator, --processes and --process-id\n')
   assert not (tmp_path / 'run').exists()

@@ -119,7 +119,7 @@ def test_gif_frames_are_written(tmp_path):
 @pytest.mark.parametrize('make_args, message', [
     (lambda run, tmp: [str(tmp)], 'no config.json there (not a run directory)'),
     (lambda run, tmp: [str(run), '--genome', str(tmp / 'none.npy')],
-     'cannot read a genome'),
+     "none.npy: cannot read it: No such file or directory"),
     (lambda run, tmp: [str(run), '--segments', '0'],
      'argument --segments: must be >= 1, got 0'),
 ])
@@ -130,11 +130,40 @@ def test_bad_input_is_one_line(run_dir, tmp_path, capsys, make_args, message):
   assert err.count('\n') == 1
 
 
-def test_a_genome_of_the_wrong_length_is_named(run_dir, tmp_path, capsys):
-  np.save(tmp_path / 'short.npy', np.zeros(10, np.float32))
-  assert evaluate.main([str(run_dir), '--genome',
-                        str(tmp_path / 'short.npy')]) == 2
-  assert 'a genome must be float[422], got float32[10]' in capsys.readouterr().err
+NOT_A_GENOME = ('a genome is a NumPy .npy file of float[422], as train '
+                'writes to best_genome.npy')
+
+
+@pytest.mark.parametrize('write, got', [
+    (lambda path: np.save(path, np.zeros(10, np.float32)),
+     ', got float32[10]'),
+    (lambda path: np.save(path, np.zeros(422, np.int32)), ', got int32[422]'),
+    (lambda path: np.savez(path.open('wb'), genome=np.zeros(422)),
+     ', got a .npz archive'),
+    (lambda path: np.save(path, np.array([{'a': 1}], dtype=object)), ''),
+    (lambda path: path.write_text('0.1 0.2 0.3\n'), ''),
+    (lambda path: path.write_bytes(b''), ''),
+    (lambda path: path.write_bytes(b'PK\x03\x04 not a zip'), ''),
+])
+def test_a_file_that_is_not_a_genome_is_named_in_one_line(
+    run_dir, tmp_path, capsys, write, got):
+  path = tmp_path / 'genome.npy'
+  write(path)
+  assert evaluate.main([str(run_dir), '--genome', str(path)]) == 2
+  assert capsys.readouterr().err == (
+      f'centipede.evaluate: error: --genome {path}: not a genome{got} '
+      f'({NOT_A_GENOME})\n')
+
+
+def test_view_of_a_directory_that_is_not_a_run_says_so_before_the_screen(
+    tmp_path, capsys, monkeypatch):
+  monkeypatch.delenv('DISPLAY', raising=False)
+  monkeypatch.delenv('WAYLAND_DISPLAY', raising=False)
+  monkeypatch.setattr(sys, 'platform', 'linux')
+  assert view.main([str(tmp_path)]) == 2
+  assert capsys.readouterr().err == (
+      f'centipede.view: error: {tmp_path}: no config.json there (not a run '
+      'directory)\n')
 
 
 def test_view_without_a_screen_says_so(run_dir, capsys, monkeypatch):

@@ -293,8 +293,11 @@ def test_init_draws_uniformly_in_range_and_is_unevaluated():
 
 @pytest.mark.parametrize('changes, message', [
     ({'population_size': 0}, 'GASpec.population_size must be an integer >= 1'),
-    ({'parent_pool': 21}, r'GASpec.parent_pool must be <= population_size'),
-    ({'n_random': 20}, r'GASpec.n_random must be <= population_size - n_elites'),
+    ({'parent_pool': 21},
+     r'GASpec.population_size must be >= parent_pool \(21\), the individuals '
+     r'the parents are drawn from, got 20'),
+    ({'n_random': 20},
+     r'GASpec.population_size must be >= n_elites \+ n_random \(1 \+ 20\)'),
     ({'mutation_rate': 1.5}, 'GASpec.mutation_rate must be a probability'),
     ({'crossover_rate': -0.1}, 'GASpec.crossover_rate must be a probability'),
     ({'mutation_sigma': float('nan')}, 'GASpec.mutation_sigma must be'),
