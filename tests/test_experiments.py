@@ -91,6 +91,7 @@ def test_the_walking_study_runs_resumes_and_tabulates(tmp_path, monkeypatch):
           f'{verdict}') in table
   # Without a paper row to compare with, the cost of transport cannot pass.
   assert "CoT below the paper's" in study.walks([row], None)
+  assert (tmp_path / 'results.png').read_bytes()[:4] == b'\x89PNG'
   # The headline check: the same genome in fine C MuJoCo.
   fine_replay = load('walking/fine_replay')
   monkeypatch.setattr(fine_replay, 'study', study)

@@ -16,7 +16,9 @@ and on 50 segments, and a rough-terrain run's also on 3 terrain seeds it
 never trained on (``runs/<name>/seed<k>/evaluation.json`` keeps them all,
 so a report does not replay again), and ``results.csv`` and ``results.md`` are
 written beside this file: one row per variant x seed, and per variant the
-median over its seeds against the walking bar of docs/spec.md §6.
+median over its seeds against the walking bar of docs/spec.md §6; and
+``results.png``, the study at a glance: duty factor, antiphase and distance
+per variant, each seed a point, the bar's thresholds drawn.
 """
 
 from __future__ import annotations
@@ -266,17 +268,65 @@ def write_results(rows: list[dict[str, Any]]) -> None:
   lines += ['', '| variant | seeds | median moved (m) | median duty factor | '
             'walks? (what the median misses) |', '| --- | --- | --- | --- | '
             '--- |']
+  walking = set()
   for name, _ in STUDY:
     mine = [row for row in rows if row['variant'] == name]
     if not mine:
       continue
     missed = walks(mine, paper_transport)
+    if not missed:
+      walking.add(name)
     lines.append(
         f'| {name} | {len(mine)} | '
         f'{statistics.median(r["moved_m"] for r in mine):.2f} | '
         f'{statistics.median(r["duty_factor"] for r in mine):.2f} | '
         f'{"yes" if not missed else "no: " + ", ".join(missed)} |')
   (HERE / 'results.md').write_text('\n'.join(lines) + '\n')
+  write_figure(rows, walking)
+
+
+# The panels of results.png: (column, axis label, the bar's threshold).
+FIGURE_PANELS = (
+    ('duty_factor', 'duty factor', WALKING_DUTY_FACTOR),
+    ('antiphase_fraction', 'pairs in antiphase', 0.75),
+    ('moved_m', 'moved toward the light (m)', 0.6),
+)
+
+
+def write_figure(rows: list[dict[str, Any]], walking: set[str]) -> None:
+  """results.png: one row per variant (STUDY's order, the ones that walk by
+  the bar in bold), one panel per FIGURE_PANELS column, each seed a point
+  and the median a bar, the threshold a dashed line."""
+  from centipede import extras
+  matplotlib = extras.require('matplotlib', 'the study\'s figure')
+  matplotlib.use('Agg')
+  import matplotlib.pyplot as plt
+  names = [name for name, _ in STUDY
+           if any(row['variant'] == name for row in rows)]
+  figure, axes = plt.subplots(
+      1, len(FIGURE_PANELS), sharey=True, constrained_layout=True,
+      figsize=(4 + 2.6 * len(FIGURE_PANELS), 1.2 + 0.32 * len(names)))
+  for ax, (column, label, threshold) in zip(axes, FIGURE_PANELS, strict=True):
+    for y, name in enumerate(names):
+      values = [row[column] for row in rows
+                if row['variant'] == name and row[column] is not None]
+      ax.plot(values, [y] * len(values), 'o', color='tab:blue', alpha=0.7,
+              markersize=5)
+      if values:
+        median = statistics.median(values)
+        ax.plot([median] * 2, [y - 0.3, y + 0.3], color='black', lw=2)
+    ax.axvline(threshold, color='tab:red', ls='--', lw=1)
+    ax.set_xlabel(label)
+    ax.grid(axis='x', alpha=0.3)
+  axes[0].set_yticks(range(len(names)), names, fontsize=8)
+  for tick, name in zip(axes[0].get_yticklabels(), names, strict=True):
+    tick.set_fontweight('bold' if name in walking else 'normal')
+  axes[0].set_ylim(len(names) - 0.5, -0.5)
+  figure.suptitle('Walking study: each seed a point, the median a bar, the '
+                  'bar\'s threshold dashed (bold: walks by the bar)',
+                  fontsize=10)
+  figure.savefig(HERE / 'results.png', dpi=100)
+  plt.close(figure)
 
 
 def main() -> int:
