@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import pathlib
 import sys
+import tomllib
 from collections.abc import Sequence
 
 from centipede import cli
@@ -22,6 +23,9 @@ MODEL_FILES = (
     ('centipede_50.xml', BodySpec(n_segments=50)),
 )
 PROG = 'centipede.make_models'
+# The project's name in pyproject.toml (the distribution; the import name is
+# centipede), by which the repository is recognised.
+DISTRIBUTION = 'centipede-evo'
 
 
 def write_models(out_dir: pathlib.Path) -> list[pathlib.Path]:
@@ -38,11 +42,13 @@ def write_models(out_dir: pathlib.Path) -> list[pathlib.Path]:
 
 def repository_models(cwd: pathlib.Path) -> pathlib.Path | None:
   """cwd/models if cwd is this project's repository (its pyproject.toml
-  names the centipede project), else None."""
-  pyproject = cwd / 'pyproject.toml'
-  if not pyproject.is_file():
+  names the DISTRIBUTION), else None."""
+  try:
+    project = tomllib.loads((cwd / 'pyproject.toml').read_text())['project']
+  except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, KeyError,
+          TypeError):
     return None
-  if 'name = "centipede"' not in pyproject.read_text():
+  if not isinstance(project, dict) or project.get('name') != DISTRIBUTION:
     return None
   return cwd / 'models'
 

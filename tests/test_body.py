@@ -242,6 +242,19 @@ def test_make_models_defaults_to_the_repository_models(tmp_path, capsys,
   assert not list(tmp_path.iterdir())
 
 
+@pytest.mark.parametrize('pyproject', [
+    '[project]\nname = "centipede"\n',  # the unrelated project of that name
+    '[project]\nname = "centipede-evo"\n[project',  # not TOML
+    '[tool.ruff]\nline-length = 80\n',  # no project table
+])
+def test_only_this_project_is_taken_for_the_repository(tmp_path, pyproject):
+  (tmp_path / 'pyproject.toml').write_text(pyproject)
+  assert make_models.repository_models(tmp_path) is None
+  (tmp_path / 'pyproject.toml').write_text(
+      f'[project]\nname = "{make_models.DISTRIBUTION}"\n')
+  assert make_models.repository_models(tmp_path) == tmp_path / 'models'
+
+
 def test_spec_replace_keeps_validation():
   with pytest.raises(ValueError, match='n_segments'):
     dataclasses.replace(BodySpec(), n_segments=-3)
