@@ -181,7 +181,7 @@ def evaluate(args: argparse.Namespace, replay: Replay,
              out: pathlib.Path) -> dict[str, Any]:
   """Replays, measures and writes every file into ``out``; returns the
   figures written to evaluation.json."""
-  from centipede import plots  # pylint: disable=g-import-not-at-top
+  from centipede import plots
   config = replay.config
   fitness, trajectory = fitness_lib.replay(replay.genome, config.body,
                                            config.task, config.controller)
@@ -204,7 +204,7 @@ def evaluate(args: argparse.Namespace, replay: Replay,
     plots.fitness_curve(log, out / 'fitness.png',
                         f'{args.run_dir.name}: fitness per generation')
   if args.video != 'none':
-    from centipede import render  # pylint: disable=g-import-not-at-top
+    from centipede import render
     render.write_trial_video(config, trajectory.qpos,
                              out / f'trial.{args.video}')
   return figures

@@ -1,6 +1,6 @@
 """Pictures of a run: the gait diagram (the paper's Fig. 1) and the fitness
-curve, as PNG files. Needs matplotlib (the ``viz``
-extra, ``centipede.extras``)."""
+curve, as PNG files. Needs matplotlib (the ``viz`` extra,
+``centipede.extras``)."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from centipede import gait
 def _pyplot():
   matplotlib = extras.require('matplotlib', 'the pictures')
   matplotlib.use('Agg')  # files only, no screen needed
-  import matplotlib.pyplot as plt  # pylint: disable=g-import-not-at-top
+  import matplotlib.pyplot as plt
   return plt
 
 

@@ -22,8 +22,8 @@ from centipede.config import RunConfig
 
 LIGHT_RADIUS = 0.06
 LIGHT_RGBA = np.array([1.0, 0.85, 0.1, 1.0], np.float32)
-# Frames per second of a trial's video, at most (a whole number of control
-# steps per frame).
+# Frames per second of a trial's video (as near as a whole number of
+# control steps per frame allows).
 VIDEO_FPS = 30.0
 
 
@@ -110,8 +110,8 @@ def write_trial_video(config: RunConfig, qpos: np.ndarray,
                       height: int = 360, width: int = 640) -> None:
   """Writes the replayed trial of ``config`` (its body and task; ``qpos``
   f[T, nq], one row per control step) as an MP4 or GIF at ``path``, at
-  ``fps`` or the nearest lower rate that shows a whole number of control
-  steps per frame, ``height`` x ``width`` pixels."""
+  the rate nearest ``fps`` that shows a whole number of control steps per
+  frame, ``height`` x ``width`` pixels."""
   dt = config.body.control_dt
   every = max(1, round(1 / (dt * fps)))
   compiled = body_lib.compile_body(config.body, config.task)

@@ -27,7 +27,7 @@ from centipede.config import BodySpec, ControllerSpec, TaskSpec
 # mujoco.mjx prints "Failed to import warp" when the optional GPU backend is
 # absent, which it always is here; keep that out of every user's output.
 with contextlib.redirect_stdout(io.StringIO()):
-  from mujoco import mjx  # pylint: disable=g-import-not-at-top
+  from mujoco import mjx
 
 
 class Trajectory(NamedTuple):
@@ -154,7 +154,7 @@ def floor_contacts(sim: Simulation,
                    data: mjx.Data) -> tuple[jax.Array, jax.Array]:
   """(leg_contact (N, 2), torso_contact (N,)): which parts penetrate the
   floor, i.e. have a contact with negative distance, after the last step."""
-  contact = data._impl.contact  # pylint: disable=protected-access
+  contact = data._impl.contact  # MJX's JAX-implementation fields
   touching = contact.dist < 0
   ngeom = sim.compiled.model.ngeom
   by_geom = (jnp.zeros(ngeom, bool).at[contact.geom1].max(touching)
@@ -278,7 +278,7 @@ def run_population(sim: Simulation, ctrl_spec: ControllerSpec, task: TaskSpec,
   def trial(genome):
     return run_trial(sim, ctrl_spec, task, genome)
 
-  jacobian = sim.start._impl.efc_J  # pylint: disable=protected-access
+  jacobian = sim.start._impl.efc_J  # MJX's JAX-implementation fields
   size = parallel.batch_size(jacobian.nbytes, genomes.shape[0])
   if size is None or genomes.shape[0] <= size:
     return jax.vmap(trial)(genomes)

@@ -38,12 +38,12 @@ def play(replay: evaluate.Replay, loops: int | None = None) -> None:
   """Replays the trial in MJX, then plays its motion in the viewer, the
   camera following the creature as in the video (the mouse still turns and
   zooms it), until the window is closed or after ``loops`` plays."""
-  import mujoco  # pylint: disable=g-import-not-at-top
-  import mujoco.viewer  # pylint: disable=g-import-not-at-top
-  from centipede import body as body_lib  # pylint: disable=g-import-not-at-top
-  from centipede import fitness as fitness_lib  # pylint: disable=g-import-not-at-top
-  from centipede import render  # pylint: disable=g-import-not-at-top
-  from centipede import rollout  # pylint: disable=g-import-not-at-top
+  import mujoco
+  import mujoco.viewer
+  from centipede import body as body_lib
+  from centipede import fitness as fitness_lib
+  from centipede import render
+  from centipede import rollout
   config = replay.config
   fitness, trajectory = fitness_lib.replay(replay.genome, config.body,
                                            config.task, config.controller)

@@ -155,9 +155,9 @@ def time_mjx_generation(config, mesh, n_timed: int,
   mesh: the compile, then one call and n_timed more. With ``reload`` it also
   times loading the program from the persistent compilation cache, which
   must be on (main puts it in a temporary directory)."""
-  import jax  # pylint: disable=g-import-not-at-top
-  import numpy as np  # pylint: disable=g-import-not-at-top
-  from centipede import controller, evolution, ga, parallel  # pylint: disable=g-import-not-at-top
+  import jax
+  import numpy as np
+  from centipede import controller, evolution, ga, parallel
   state = ga.init(jax.random.key(config.seed),
                   controller.genome_size(config.controller), config.ga)
   state = parallel.put_replicated(state, mesh)
@@ -200,7 +200,7 @@ def _config(segments: int, population: int, steps: int,
             physics: argparse.Namespace):
   """The run of that size with the physics flags (--torso, --iterations,
   --substeps) of ``physics``."""
-  from centipede.config import GASpec, RunConfig, TaskSpec  # pylint: disable=g-import-not-at-top
+  from centipede.config import GASpec, RunConfig, TaskSpec
   base = GASpec()
   if population >= base.population_size:  # the paper's shares, scaled
     ga = dataclasses.replace(base, population_size=population,
@@ -223,8 +223,8 @@ def _rate(config, seconds: float) -> float:
 
 
 def side_by_side(args, mesh) -> None:
-  import numpy as np  # pylint: disable=g-import-not-at-top
-  from scipy import stats  # pylint: disable=g-import-not-at-top
+  import numpy as np
+  from scipy import stats
   config = _config(args.segments, args.population, args.steps, args)
   body, task, ctrl = config.body, config.task, config.controller
   timing = time_mjx_generation(config, mesh, args.generations)
@@ -272,7 +272,7 @@ def tables(args, mesh) -> None:
   print(f'\nscaling, {args.table_steps}-step trials; physics steps/s '
         f'(MJX generation | native 1 process | native {args.processes} '
         f'processes), MJX compile s')
-  from centipede import parallel  # pylint: disable=g-import-not-at-top
+  from centipede import parallel
   print(f'{"segments":>8} {"population":>10} {"devices":>7} {"MJX":>9} '
         f'{"native":>9} {"native xP":>9} {"a/c":>5} {"compile":>8}')
   for segments in (8, 16, 50):
@@ -294,7 +294,7 @@ def tables(args, mesh) -> None:
 
 def _peak_rss_mb() -> float:
   """This process's peak resident memory so far, MB (Linux: ru_maxrss)."""
-  import resource  # pylint: disable=g-import-not-at-top
+  import resource
   return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
@@ -326,7 +326,7 @@ def sweep(args, mesh) -> None:
   """MJX alone over populations of hundreds to thousands, each generation
   one compiled call with the whole population split over the devices (on
   a CPU each device runs its share in batches, elsewhere in one vmap)."""
-  import jax  # pylint: disable=g-import-not-at-top
+  import jax
   backend = jax.default_backend()
   devices = mesh.devices.flat[0]
   print(f'sweep on {mesh.size} {backend} device(s) ({devices.device_kind}); '
@@ -352,9 +352,9 @@ def sweep(args, mesh) -> None:
 
 def main() -> None:
   args = parse_args()
-  from centipede import parallel  # pylint: disable=g-import-not-at-top
+  from centipede import parallel
   parallel.request_cpu_devices(args.devices)
-  import jax  # pylint: disable=g-import-not-at-top
+  import jax
   mesh = parallel.population_mesh(min(args.devices, len(jax.devices())))
   # A cache of its own, so that the cold compile is measured on every run.
   with tempfile.TemporaryDirectory() as cache:

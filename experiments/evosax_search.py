@@ -25,8 +25,8 @@ import jax.numpy as jnp
 import centipede
 
 try:
-  import evosax.algorithms as evosax_algorithms  # pylint: disable=g-import-not-at-top
-  import optax  # pylint: disable=g-import-not-at-top
+  import evosax.algorithms as evosax_algorithms
+  import optax
 except ImportError as error:  # pragma: no cover - a message, not a traceback
   raise SystemExit(f'evosax_search.py needs evosax: pip install -e '
                    f"'.[experiments]' ({error})") from None

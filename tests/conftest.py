@@ -1,6 +1,8 @@
 """Shared, compiled-once fixtures: MJX compiles take seconds, so every test of
 a trial uses one of these small bodies and the functions jitted here."""
 
+import os
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -18,6 +20,13 @@ def compile_cache(tmp_path_factory):
   with pytest.MonkeyPatch.context() as patch:
     patch.setenv(cli.CACHE_ENV, str(tmp_path_factory.mktemp('jax-cache')))
     yield
+
+
+@pytest.fixture
+def keep_xla_flags(monkeypatch):
+  """For the tests that call a command's main() in this process: main()
+  sets XLA_FLAGS for its devices; this keeps that out of other tests."""
+  monkeypatch.setenv('XLA_FLAGS', os.environ.get('XLA_FLAGS', ''))
 
 
 # A 3-segment body over the paper's full 500-step trial: small enough to

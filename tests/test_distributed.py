@@ -28,6 +28,9 @@ from centipede import rundir
 from centipede import train
 from run_files import assert_same_checkpoint, without_wall_time
 
+# Some tests call train.main() in this process (conftest.py).
+pytestmark = pytest.mark.usefixtures('keep_xla_flags')
+
 TINY = ['--segments', '2', '--population', '6', '--steps', '30',
         '--generations', '24', '--devices', '2']
 # How long the survivor of a killed process may take to stop: a dead peer
@@ -133,12 +136,6 @@ def test_the_killed_run_resumed_by_two_processes_ends_bit_identical(runs):
 
 
 # ------------------------------------------------------ without processes
-
-
-@pytest.fixture(autouse=True)
-def keep_environment(monkeypatch):
-  """main() sets XLA_FLAGS for its devices; keep that out of other tests."""
-  monkeypatch.setenv('XLA_FLAGS', os.environ.get('XLA_FLAGS', ''))
 
 
 @pytest.mark.parametrize('argv, message', [

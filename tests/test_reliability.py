@@ -33,6 +33,9 @@ from centipede.config import BodySpec, ControllerSpec, GASpec, RunConfig
 from centipede.controller import genome_size
 from run_files import assert_same_checkpoint, without_wall_time
 
+# Some tests call train.main() in this process (conftest.py).
+pytestmark = pytest.mark.usefixtures('keep_xla_flags')
+
 TINY = ['--segments', '2', '--population', '6', '--steps', '30']
 GENERATIONS = 24
 
@@ -175,12 +178,6 @@ def test_run_files_hold_the_config_log_and_summary(runs):
 
 
 # ------------------------------------------------------------- refusals
-
-
-@pytest.fixture(autouse=True)
-def keep_environment(monkeypatch):
-  """main() sets XLA_FLAGS for its devices; keep that out of other tests."""
-  monkeypatch.setenv('XLA_FLAGS', os.environ.get('XLA_FLAGS', ''))
 
 
 def snapshot(directory: pathlib.Path) -> dict[str, bytes]:
