@@ -86,7 +86,11 @@ def test_state_tracks_the_best_genome(run):
   states, metrics = run
   final = states[-1]
   assert final.best_fitness == metrics[-1].best_so_far
-  assert sphere(final.best_genome[None])[0] == final.best_fitness
+  # Rescored alone, in another compiled program than the step's batch: the
+  # same to float32 rounding, which differs between CPUs (one ulp with
+  # --xla_cpu_max_isa=AVX).
+  assert float(sphere(final.best_genome[None])[0]) == pytest.approx(
+      float(final.best_fitness), rel=1e-6)
   assert int(final.generation) == 10
 
 
@@ -233,7 +237,8 @@ def test_nan_fitness_never_wins_and_is_stored_as_inf():
     assert int(metrics.n_unstable) == np.sum(np.isinf(state.fitness)) > 0
     assert np.isfinite(metrics.best) and np.isfinite(metrics.mean)
     assert np.isfinite(state.best_fitness)
-    assert nan_for_small(state.best_genome[None]) == state.best_fitness
+    assert float(nan_for_small(state.best_genome[None])[0]) == pytest.approx(
+        float(state.best_fitness), rel=1e-6)  # rescored alone: float32 rounding
 
 
 def test_a_wholly_unstable_population_gives_inf_not_nan():
