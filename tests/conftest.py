@@ -13,6 +13,17 @@ from centipede import cli
 from centipede.config import BodySpec, TaskSpec
 
 
+# Module fixtures that train or replay for real: every test built on one is
+# slow, however quick its own body.
+SLOW_FIXTURES = {'runs', 'finished', 'evaluated', 'shots'}
+
+
+def pytest_collection_modifyitems(items):
+  for item in items:
+    if SLOW_FIXTURES & set(getattr(item, 'fixturenames', ())):
+      item.add_marker(pytest.mark.slow)
+
+
 @pytest.fixture(scope='session', autouse=True)
 def compile_cache(tmp_path_factory):
   """A compilation cache of the session's own for every command the tests run

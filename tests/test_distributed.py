@@ -197,6 +197,7 @@ def test_a_resume_on_fewer_devices_than_it_recorded_says_so(runs, capsys,
           'must go on over as many, but JAX has') in err
 
 
+@pytest.mark.slow
 def test_cluster_without_a_launcher_is_refused_in_one_line(tmp_path):
   env = {name: value for name, value in os.environ.items()
          if not name.startswith(('SLURM_', 'OMPI_', 'KUBERNETES_'))}

@@ -75,6 +75,7 @@ def test_the_video_moves(evaluated):
   assert np.abs(frames[0].astype(int) - frames[-1].astype(int)).mean() > 0.5
 
 
+@pytest.mark.slow
 def test_transfer_to_fifty_segments(run_dir):
   assert evaluate.main([str(run_dir), '--segments', '50', '--steps', '10',
                         '--video', 'none']) == 0
@@ -87,6 +88,7 @@ def test_transfer_to_fifty_segments(run_dir):
   assert not (out / 'trial.mp4').exists()
 
 
+@pytest.mark.slow
 def test_config_overrides_change_the_replayed_trial(run_dir):
   assert evaluate.main([str(run_dir), '--steps', '10', '--set',
                         'body.friction=0.5', '--video', 'none']) == 0

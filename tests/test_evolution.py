@@ -7,6 +7,7 @@ generation on one CPU core.
 
 import jax
 import numpy as np
+import pytest
 
 import centipede
 from centipede import evolution
@@ -20,6 +21,7 @@ TASK = TaskSpec(n_steps=60)
 SPEC = GASpec()
 
 
+@pytest.mark.slow
 def test_a_short_evolution_improves_the_best_fitness():
   step = ga.make_step(centipede.make_fitness(BODY, TASK), SPEC)
   run_generation = jax.jit(lambda state: step(ga.generation_key(state), state))
@@ -53,6 +55,7 @@ def generation_bytes(n_steps: int, population: int = 4) -> int:
   return compiled.memory_analysis().temp_size_in_bytes
 
 
+@pytest.mark.slow
 def test_training_keeps_no_per_step_trajectory():
   # Memory may grow with the trial only by the per-step terms the score
   # sums (distance, torso flags, hip work, head position, foot flags: 27

@@ -7,6 +7,7 @@ import sys
 
 import nbclient
 import nbformat
+import pytest
 
 EXAMPLES = pathlib.Path(__file__).parents[1] / 'examples'
 
@@ -31,6 +32,7 @@ def this_python_kernel(tmp_path, monkeypatch) -> str:
   return spec.name
 
 
+@pytest.mark.slow
 def test_the_replay_notebook_draws_the_gait_and_shows_the_video(
     tmp_path, monkeypatch):
   # The committed headline run, on a trial of 60 control steps (1 s).

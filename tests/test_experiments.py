@@ -23,6 +23,7 @@ def load(name):
   return module
 
 
+@pytest.mark.slow
 def test_the_evolution_strategy_runs_the_fitness_inside_one_jit():
   es = load('evolution_strategy')
   fitness = centipede.make_fitness(centipede.BodySpec(n_segments=2),
@@ -58,6 +59,7 @@ def test_the_native_baseline_times_the_c_reference():
   assert values[0] != values[1] and np.isfinite(values).all()
 
 
+@pytest.mark.slow
 def test_the_walking_study_runs_resumes_and_tabulates(tmp_path, monkeypatch):
   """The study on a tiny variant: it trains, skips a finished run, and writes
   one results row per run with the columns the study promises."""
@@ -145,6 +147,7 @@ def tiny_fitness():
 
 
 @pytest.mark.parametrize('name', ['Open_ES', 'SimpleGA'])
+@pytest.mark.slow
 def test_evosax_drives_the_fitness_inside_one_jit_and_beats_standing_still(
     name, tiny_fitness):
   search_lib = load('evosax_search')

@@ -127,6 +127,7 @@ def test_nan_genome_scores_worst_and_leaves_others_alone(small_result):
   assert np.all(np.isfinite(fit[:NAN]))
 
 
+@pytest.mark.slow
 def test_divergence_bound_gives_inf():
   """A trial whose speed exceeds TaskSpec.max_speed is unstable: +inf."""
   task = TaskSpec(n_steps=20, max_speed=0.5)
@@ -147,6 +148,7 @@ def tiny():
   return centipede.make_fitness(BodySpec(n_segments=1), TaskSpec(n_steps=10))
 
 
+@pytest.mark.slow
 def test_jit_equals_eager(tiny):
   genomes = jax.random.uniform(jax.random.key(3), (2, 422), minval=-1,
                                maxval=1)
@@ -154,6 +156,7 @@ def test_jit_equals_eager(tiny):
                              rtol=1e-5)
 
 
+@pytest.mark.slow
 def test_fitness_composes_with_user_jit_vmap_and_scan(tiny):
   """Another optimiser can call the fitness inside its own compiled loop."""
   genomes = jax.random.uniform(jax.random.key(4), (3, 2, 422), minval=-1,

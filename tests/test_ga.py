@@ -115,6 +115,7 @@ def test_breed_keeps_population_size(spec):
   assert bred.shape == population.shape
 
 
+@pytest.mark.slow
 def test_children_take_each_gene_from_one_of_two_parents_at_two_cuts():
   children_seen = 0
   for seed in range(20):
@@ -251,6 +252,7 @@ def test_a_wholly_unstable_population_gives_inf_not_nan():
   assert np.all(np.isfinite(state.population))
 
 
+@pytest.mark.slow
 def test_the_generation_step_traces_once():
   traces = []
 
@@ -353,6 +355,7 @@ def test_the_first_ask_is_the_initial_population_and_later_ones_breed():
   assert not np.array_equal(second[1:], first[1:])
 
 
+@pytest.mark.slow
 def test_the_c_reference_can_drive_the_paper_ga():
   """Any fitness can drive the GA through ask/tell: here C MuJoCo on a tiny
   body, one genome at a time."""
@@ -404,6 +407,7 @@ def test_with_a_parent_fraction_parents_come_from_that_many_best():
   assert set(np.unique(np.asarray(parents))) == best_ten
 
 
+@pytest.mark.slow
 def test_with_a_random_fraction_that_many_newcomers_are_drawn():
   spec = dataclasses.replace(NO_MUTATION, population_size=40,
                              random_fraction=0.25)

@@ -12,6 +12,7 @@ import dataclasses
 
 import jax
 import numpy as np
+import pytest
 
 import centipede
 from centipede.config import TaskSpec
@@ -30,6 +31,7 @@ ANGLE_TOLERANCE_RAD = 5e-4
 FITNESS_RTOL = 1e-5
 
 
+@pytest.mark.slow
 def test_mjx_matches_c_mujoco(genomes):
   task = TaskSpec(n_steps=COMPARED_STEPS)
   pair = genomes[np.array([RANDOM_A, RANDOM_B])]

@@ -9,6 +9,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from centipede import parallel
 
@@ -36,6 +37,7 @@ np.savez(sys.argv[1], values=np.stack(values), spread=spread)
 '''
 
 
+@pytest.mark.slow
 def test_two_devices_give_the_same_fitness_as_one(tmp_path):
   env = {**os.environ,
          'XLA_FLAGS': '--xla_force_host_platform_device_count=2'}
@@ -84,6 +86,7 @@ def test_terrain_contacts_count_in_the_batch_size():
   assert parallel.batch_size(rough, 10) < parallel.batch_size(flat, 10)
 
 
+@pytest.mark.slow
 def test_chunked_evaluation_scores_like_one_batch(monkeypatch):
   import jax
   import centipede

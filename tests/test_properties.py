@@ -185,6 +185,7 @@ def test_ranking_sorts_best_first_nan_last_ties_in_order(data):
 
 @SETTINGS
 @given(populations(min_size=1), st.integers(0, 2**31 - 1))
+@pytest.mark.slow
 def test_roulette_picks_a_usable_member_whenever_there_is_one(data, seed):
   _, fitness, p, _ = data
   pick = int(ga.roulette(jax.random.key(seed), fitness))
@@ -197,6 +198,7 @@ def test_roulette_picks_a_usable_member_whenever_there_is_one(data, seed):
 
 @FEW
 @given(st.data())
+@pytest.mark.slow
 def test_parents_come_from_the_pool_of_the_best(data):
   _, fitness, p, _ = data.draw(populations())
   spec = data.draw(ga_specs(p))
@@ -221,6 +223,7 @@ def test_crossover_takes_one_contiguous_block_from_the_second(g, seed):
 
 @FEW
 @given(st.data())
+@pytest.mark.slow
 def test_breed_keeps_elites_and_takes_genes_from_parents(data):
   population, fitness, p, g = data.draw(populations())
   spec = dataclasses.replace(data.draw(ga_specs(p)), mutation_rate=0.0)
@@ -250,6 +253,7 @@ def test_mutation_moves_only_hit_genes_and_keeps_them_finite(data):
 
 @FEW
 @given(st.data())
+@pytest.mark.slow
 def test_a_generation_keeps_the_best_and_never_stores_nan(data):
   population, fitness, p, g = data.draw(populations())
   spec = data.draw(ga_specs(p))

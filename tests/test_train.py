@@ -239,6 +239,7 @@ def test_a_resume_takes_a_config_file_that_only_extends_the_run(tmp_path,
   assert (run_dir / rundir.CONFIG).read_bytes() == before
 
 
+@pytest.mark.slow
 def test_the_paper_default_follows_the_committed_log_and_resumes_bit_for_bit(
     tmp_path):
   """Three generations of the paper's run (``train`` with no setting but

@@ -104,6 +104,7 @@ def shots(screen, tmp_path_factory):
   return first, second
 
 
+@pytest.mark.slow
 def test_the_viewer_shows_the_creature_moving_on_a_real_screen(shots):
   first, second = shots
   for image in shots:

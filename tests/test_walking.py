@@ -112,6 +112,7 @@ def small_trial_with_terms():
   return task, jax.jit(centipede.make_trial(SMALL_BODY, task))
 
 
+@pytest.mark.slow
 def test_no_torque_does_no_work_and_work_is_reported(small_trial_with_terms,
                                                      genomes):
   task, trial = small_trial_with_terms
@@ -508,6 +509,7 @@ def mjx_and_c_trials(spec: ControllerSpec, seed: int,
   return mjx_trial, CReference(body, task, spec).run(genome).trajectory
 
 
+@pytest.mark.slow
 def test_mjx_and_c_agree_with_coupled_oscillators():
   mjx_trial, c_trial = mjx_and_c_trials(
       ControllerSpec(oscillator='coupled', foot_contact=True), seed=4)
@@ -515,6 +517,7 @@ def test_mjx_and_c_agree_with_coupled_oscillators():
                              atol=1e-3)
 
 
+@pytest.mark.slow
 def test_mjx_and_c_agree_with_antiphase_sides_and_the_buehler_clock():
   mjx_trial, c_trial = mjx_and_c_trials(BUEHLER, seed=6)
   np.testing.assert_allclose(mjx_trial.leg_angles, c_trial.leg_angles,
@@ -528,6 +531,7 @@ def test_the_start_contacts_are_what_mjx_and_c_say():
   assert sim.start_leg_contact.all()  # the settled creature stands
 
 
+@pytest.mark.slow
 def test_mjx_and_c_agree_with_the_clock_and_contact_inputs():
   """Both engines feed the clock and the previous step's contacts the same
   way: over the first steps their trials agree."""
@@ -612,6 +616,7 @@ def test_only_a_passive_trunk_compiles_without_the_algebraic_simplifier():
   assert 'algsimp' in options['xla_disable_hlo_passes'].split(',')
 
 
+@pytest.mark.slow
 def test_mjx_and_c_agree_on_a_passive_trunk():
   """The trunk's program, compiled with its own XLA options, is still the
   physics C MuJoCo computes."""
@@ -680,6 +685,7 @@ def test_the_creature_rests_on_the_terrain():
   assert 0 < start.qpos[2] - flat.qpos[2] < ROUGH.terrain_amplitude + 2e-3
 
 
+@pytest.mark.slow
 def test_mjx_matches_c_on_the_terrain(genomes):
   """MJX's heightfield contacts are computed differently from C MuJoCo's,
   so on rough ground the two trials part sooner than on the flat floor
