@@ -133,13 +133,14 @@ def load_replay(args: argparse.Namespace) -> Replay:
         f'{where}: cannot read it: {error.strerror or error}') from None
   except (ValueError, EOFError, zipfile.BadZipFile):  # text, pickle, empty
     raise cli.UsageError(f'{where}: not a genome ({expected})') from None
-  if (not isinstance(genome, np.ndarray) or genome.shape != (n_genes,)
-      or not np.issubdtype(genome.dtype, np.floating)):
-    got = (f'{genome.dtype}{list(genome.shape)}'
-           if isinstance(genome, np.ndarray) else 'a .npz archive')
-    if isinstance(genome, np.lib.npyio.NpzFile):
-      genome.close()
-    raise cli.UsageError(f'{where}: not a genome, got {got} ({expected})')
+  if isinstance(genome, np.lib.npyio.NpzFile):
+    genome.close()
+    raise cli.UsageError(
+        f'{where}: not a genome, got a .npz archive ({expected})')
+  if genome.shape != (n_genes,) or not np.issubdtype(genome.dtype,
+                                                     np.floating):
+    raise cli.UsageError(f'{where}: not a genome, got '
+                         f'{genome.dtype}{list(genome.shape)} ({expected})')
   if not np.all(np.isfinite(genome)):
     raise cli.UsageError(f'{where}: the genome has non-finite genes')
   return Replay(config, genome.astype(np.float32), genome_path, run_config)

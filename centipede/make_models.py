@@ -45,8 +45,7 @@ def repository_models(cwd: pathlib.Path) -> pathlib.Path | None:
   names the DISTRIBUTION), else None."""
   try:
     project = tomllib.loads((cwd / 'pyproject.toml').read_text())['project']
-  except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, KeyError,
-          TypeError):
+  except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, KeyError):
     return None
   if not isinstance(project, dict) or project.get('name') != DISTRIBUTION:
     return None

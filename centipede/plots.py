@@ -12,9 +12,11 @@ from centipede import extras
 from centipede import gait
 
 
-def _pyplot():
+def pyplot():
+  """matplotlib.pyplot on the file-only Agg backend (no screen needed);
+  ImportError with the install hint without matplotlib."""
   matplotlib = extras.require('matplotlib', 'the pictures')
-  matplotlib.use('Agg')  # files only, no screen needed
+  matplotlib.use('Agg')
   import matplotlib.pyplot as plt
   return plt
 
@@ -30,7 +32,7 @@ def gait_diagram(leg_contact: np.ndarray, dt: float, path: pathlib.Path,
   """Writes the gait diagram of bool[T, N, 2] leg contact to a PNG: one row
   per leg, L1 ... LN then R1 ... RN from the top, a bar where the leg is in
   stance (its tip on the floor), time in s on the x axis."""
-  plt = _pyplot()
+  plt = pyplot()
   n_steps, n_segments, _ = leg_contact.shape
   rows = [(f'L{i + 1}', leg_contact[:, i, 0]) for i in range(n_segments)]
   rows += [(f'R{i + 1}', leg_contact[:, i, 1]) for i in range(n_segments)]
@@ -57,7 +59,7 @@ def fitness_curve(log_rows: list[dict[str, str]], path: pathlib.Path,
                   title: str = '') -> None:
   """Writes best and mean fitness per generation, from log.csv's rows, to a
   PNG (lower is better; generations with no finite mean are left out)."""
-  plt = _pyplot()
+  plt = pyplot()
   generation = np.array([int(row['generation']) for row in log_rows])
   best = np.array([float(row['best']) for row in log_rows])
   mean = np.array([float(row['mean']) for row in log_rows])

@@ -105,6 +105,15 @@ def write_video(frames: np.ndarray, path: pathlib.Path, fps: float) -> None:
                       quality=6, macro_block_size=8)
 
 
+def scene(config: RunConfig) -> tuple[body_lib.CompiledBody, np.ndarray]:
+  """What a replay of ``config``'s trial is drawn in: its compiled body (on
+  its task's terrain) and the light's position (3,) for its settled start."""
+  compiled = body_lib.compile_body(config.body, config.task)
+  light = rollout.light_position(
+      compiled, rollout.settled_start(compiled, config.task), config.task)
+  return compiled, light
+
+
 def write_trial_video(config: RunConfig, qpos: np.ndarray,
                       path: pathlib.Path, fps: float = VIDEO_FPS,
                       height: int = 360, width: int = 640) -> None:
@@ -114,8 +123,6 @@ def write_trial_video(config: RunConfig, qpos: np.ndarray,
   frame, ``height`` x ``width`` pixels."""
   dt = config.body.control_dt
   every = max(1, round(1 / (dt * fps)))
-  compiled = body_lib.compile_body(config.body, config.task)
-  light = rollout.light_position(
-      compiled, rollout.settled_start(compiled, config.task), config.task)
+  compiled, light = scene(config)
   frames = render_frames(compiled, qpos, light, every, height, width)
   write_video(frames, path, 1 / (every * dt))

@@ -40,18 +40,14 @@ def play(replay: evaluate.Replay, loops: int | None = None) -> None:
   zooms it), until the window is closed or after ``loops`` plays."""
   import mujoco
   import mujoco.viewer
-  from centipede import body as body_lib
   from centipede import fitness as fitness_lib
   from centipede import render
-  from centipede import rollout
   config = replay.config
   fitness, trajectory = fitness_lib.replay(replay.genome, config.body,
                                            config.task, config.controller)
   print(f'fitness {fitness:.2f}; close the window to quit', file=sys.stderr)
-  compiled = body_lib.compile_body(config.body, config.task)
+  compiled, light = render.scene(config)
   model = compiled.model
-  light = rollout.light_position(
-      compiled, rollout.settled_start(compiled, config.task), config.task)
   data = mujoco.MjData(model)
   dt = config.body.control_dt
   with mujoco.viewer.launch_passive(model, data, show_left_ui=False,

@@ -297,10 +297,8 @@ def write_figure(rows: list[dict[str, Any]], walking: set[str]) -> None:
   """results.png: one row per variant (STUDY's order, the ones that walk by
   the bar in bold), one panel per FIGURE_PANELS column, each seed a point
   and the median a bar, the threshold a dashed line."""
-  from centipede import extras
-  matplotlib = extras.require('matplotlib', 'the study\'s figure')
-  matplotlib.use('Agg')
-  import matplotlib.pyplot as plt
+  from centipede import plots
+  plt = plots.pyplot()
   names = [name for name, _ in STUDY
            if any(row['variant'] == name for row in rows)]
   figure, axes = plt.subplots(
