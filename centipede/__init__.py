@@ -35,7 +35,7 @@ from centipede.config import TaskSpec
 from centipede.controller import genome_size
 from centipede.fitness import make_fitness
 from centipede.fitness import make_trial
-from centipede.rollout import Trajectory
+from centipede.trial import Trajectory
 
 __all__ = [
     'BodySpec',

@@ -19,7 +19,7 @@ import numpy as np
 from centipede import gait
 from centipede.body import CompiledBody, compile_body
 from centipede.config import RunConfig
-from centipede.rollout import Trajectory
+from centipede.trial import Trajectory
 
 
 def torso_heights(compiled: CompiledBody, qpos: np.ndarray) -> np.ndarray:

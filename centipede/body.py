@@ -250,9 +250,9 @@ class CompiledBody:
   floor_geom: int
 
   def head_position(self, xipos):
-    """Head segment's centre of mass (3,) from the bodies' centres of mass
-    xipos (nbody, 3); works on NumPy and JAX arrays."""
-    return self.head_mass_fraction @ xipos[self.head_bodies]
+    """Head segment's centre of mass (..., 3) from the bodies' centres of
+    mass xipos (..., nbody, 3); works on NumPy and JAX arrays."""
+    return self.head_mass_fraction @ xipos[..., self.head_bodies, :]
 
   @property
   def mass(self) -> float:
@@ -264,17 +264,6 @@ class CompiledBody:
     """The whole creature's weight under the model's gravity, N."""
     return self.mass * float(np.linalg.norm(self.model.opt.gravity))
 
-  def floor_contacts(self, data: mujoco.MjData
-                     ) -> tuple[np.ndarray, np.ndarray]:
-    """(leg_contact bool (N, 2), torso_contact bool (N,)) of a C MuJoCo
-    state: the parts with a floor contact at negative distance (the rule
-    of rollout.floor_contacts)."""
-    contact = data.contact
-    touching = np.zeros(self.model.ngeom, bool)
-    penetrating = contact.dist < 0
-    touching[contact.geom1[penetrating]] = True
-    touching[contact.geom2[penetrating]] = True
-    return touching[self.leg_geoms], touching[self.torso_geoms]
 
 
 def _floor_xml(field: terrain.Heightfield | None) -> str:

@@ -10,16 +10,17 @@ bad setting fails before any model is built or any JAX code is traced.
 
 A run can be configured without code: ``RunConfig.from_dict`` reads a whole
 or partial JSON config over a base, and ``RunConfig.with_assignment`` sets
-one field from ``section.field=value`` text, typed from the dataclasses.
+one field from ``section.field=value`` text, typed from the dataclasses
+(the reading of text, paths and stored configs is config_text.py's).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import fractions
 import math
-import typing
 from typing import Any
+
+from centipede import config_text
 
 
 def _require(spec: Any, field: str, ok: bool, requirement: str) -> None:
@@ -76,6 +77,7 @@ TRUNKS = ('rigid', 'passive')
 # sqrt(k / m) * dt of a foot spring must stay below this (explicit Euler).
 SPRING_STABILITY = 1.5
 SOLVERS = ('Newton', 'CG')
+ENGINES = ('mjx', 'warp', 'reference')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -147,6 +149,11 @@ class BodySpec:
       explicitly, so sqrt(leg_spring_stiffness / foot_mass) * timestep must
       stay below 1.5: a 2 g foot on 400 N/m bounces the body off the floor
       at 1/180 s; the default 10 g settles.
+    engine: the physics engine of the trial (docs/spec.md §3): 'mjx' (MJX's
+      JAX implementation, float32, the default; training runs in it),
+      'warp' (MJX's Warp implementation, for GPUs; the ``warp`` extra) or
+      'reference' (C MuJoCo in float64, one trial at a time, outside JAX:
+      for replays and checks, not for training).
   """
 
   n_segments: int = 8
@@ -177,6 +184,7 @@ class BodySpec:
   trunk: str = 'rigid'
   trunk_stiffness: float = 0.5
   trunk_damping: float = 0.01
+  engine: str = 'mjx'
 
   def __post_init__(self):
     _check_positive_ints(
@@ -201,6 +209,7 @@ class BodySpec:
     _require(self, 'torso_proxy', self.torso_proxy in TORSO_PROXIES,
              f'one of {TORSO_PROXIES}')
     _require(self, 'solver', self.solver in SOLVERS, f'one of {SOLVERS}')
+    _require(self, 'engine', self.engine in ENGINES, f'one of {ENGINES}')
     _require(
         self, 'torso_height', self.torso_height <= self.torso_width,
         f'<= torso_width ({self.torso_width}) so the torso capsule fits',
@@ -522,74 +531,6 @@ SECTIONS = {'body': BodySpec, 'controller': ControllerSpec, 'task': TaskSpec,
 RESUMABLE = frozenset({'ga.n_generations'})
 
 
-def _parse_bool(text: str) -> bool:
-  lowered = text.strip().lower()
-  if lowered not in ('true', 'false'):
-    raise ValueError(f'expected true or false, got {text!r}')
-  return lowered == 'true'
-
-
-def _parse_int(text: str) -> int:
-  try:
-    return int(text)
-  except ValueError:
-    raise ValueError(f'expected an integer, got {text!r}') from None
-
-
-def _parse_float(text: str) -> float:
-  try:
-    if '/' in text:  # a fraction such as 1/60
-      return float(fractions.Fraction(text.strip()))
-    return float(text)
-  except (ValueError, ZeroDivisionError):
-    raise ValueError(f'expected a number, got {text!r}') from None
-
-
-_PARSERS = {bool: _parse_bool, int: _parse_int, float: _parse_float, str: str}
-
-
-def _parse(text: str, kind: Any) -> Any:
-  """--set text as a value of a field of type ``kind``; for an optional
-  field (``float | None``) 'null' or 'none' is None."""
-  options = [option for option in typing.get_args(kind)
-             if option is not type(None)]
-  if options:  # X | None
-    if text.strip().lower() in ('null', 'none'):
-      return None
-    kind = options[0]
-  return _PARSERS[kind](text)
-
-
-# Fields added after runs were stored, with the value that reproduces what
-# those runs did: a stored config without one of them takes that value, so
-# that the runs stay readable and resumable. Any other missing field is an
-# error (a stored run must not take a default that changed).
-ADDED_LATER = {
-    'body.trunk': 'rigid', 'body.trunk_stiffness': 0.5,
-    'body.trunk_damping': 0.01,
-    'task.terrain_amplitude': 0.0, 'task.terrain_feature_size': 0.1,
-    'task.terrain_seed': 0, 'task.support_cost': 0.0,
-    'task.double_support_cost': 0.0,
-    'controller.coupling_max': 10.0, 'controller.reset_max': 10.0,
-    'controller.wave': 'free', 'controller.sides': 'independent',
-    'controller.phase_input': 'absolute',
-    'ga.parent_fraction': None, 'ga.random_fraction': None,
-}
-
-
-def _field_types(cls: type) -> dict[str, type]:
-  return typing.get_type_hints(cls)
-
-
-def _from_json(value: Any, kind: Any) -> Any:
-  """A JSON value for a field of ``kind``: a float field (optional or not)
-  takes an integer as a float; everything else is left to the spec's own
-  check."""
-  if (kind is float or float in typing.get_args(kind)) and _is_int(value):
-    return float(value)
-  return value
-
-
 @dataclasses.dataclass(frozen=True)
 class RunConfig:
   """Everything that decides a training run's result.
@@ -623,13 +564,13 @@ class RunConfig:
 
   def get(self, path: str) -> Any:
     """The value of the field at ``path`` (ValueError if there is none)."""
-    section, field = _split_path(path)
+    section, field = config_text.split_path(SECTIONS, path)
     return getattr(getattr(self, section) if section else self, field)
 
   def replace(self, path: str, value: Any) -> RunConfig:
     """A copy with the field at ``path`` set to ``value``; ValueError from
     the spec's own check if the value is not valid there."""
-    section, field = _split_path(path)
+    section, field = config_text.split_path(SECTIONS, path)
     if section is None:
       return dataclasses.replace(self, seed=value)
     return dataclasses.replace(self, **{section: dataclasses.replace(
@@ -648,9 +589,10 @@ class RunConfig:
     try:
       if not sign:
         raise ValueError('expected section.field=value')
-      section, field = _split_path(path)
-      kind = _field_types(SECTIONS[section] if section else RunConfig)[field]
-      return self.replace(path, _parse(text.strip(), kind))
+      section, field = config_text.split_path(SECTIONS, path)
+      kind = config_text.field_types(
+          SECTIONS[section] if section else RunConfig)[field]
+      return self.replace(path, config_text.parse(text.strip(), kind))
     except ValueError as error:
       raise ValueError(f'{assignment}: {error}') from None
 
@@ -685,8 +627,9 @@ class RunConfig:
 
     Without ``base`` the dict must be whole, as ``to_dict`` writes it (a
     stored run must not take a default that changed between versions), but
-    for the ADDED_LATER fields, which take their listed values; with
-    ``base`` it may be partial, and what it leaves out is base's.
+    for the fields added later (``config_text.ADDED_LATER``), which take
+    their listed values; with ``base`` it may be partial, and what it
+    leaves out is base's.
 
     Raises:
       ValueError: naming any unknown section or field, any missing one
@@ -695,58 +638,16 @@ class RunConfig:
     if not isinstance(data, dict):
       raise ValueError(f'a run config must be a JSON object, got {data!r}')
     names = set(SECTIONS) | {'seed'}
-    _check_names('run config', 'section', set(data), names, base is None)
+    config_text.check_names('run config', 'section', set(data), names,
+                            base is None)
     config = base or cls()
     for name, spec_cls in SECTIONS.items():
       if name in data:
-        config = dataclasses.replace(config, **{name: _section_from_dict(
-            name, spec_cls, data[name], getattr(config, name), base is None)})
+        section = config_text.section_from_dict(
+            name, spec_cls, data[name], getattr(config, name), base is None)
+        config = dataclasses.replace(config, **{name: section})
     if 'seed' in data:
       config = dataclasses.replace(config, seed=data['seed'])
     return config
 
 
-def _check_names(where: str, kind: str, given: set[str], expected: set[str],
-                 whole: bool, may_miss: frozenset[str] = frozenset()) -> None:
-  """ValueError naming the unknown names in ``given`` and, if it must be
-  ``whole``, the missing ones but those it ``may_miss``."""
-  problems = []
-  if given - expected:
-    problems.append(f'unknown {kind} {", ".join(sorted(given - expected))}')
-  missing = expected - given - may_miss
-  if whole and missing:
-    problems.append(f'missing {kind} {", ".join(sorted(missing))}')
-  if problems:
-    raise ValueError(f'{where}: {"; ".join(problems)} (expected '
-                     f'{", ".join(sorted(expected))})')
-
-
-def _split_path(path: str) -> tuple[str | None, str]:
-  """'section.field' -> (section, field); 'seed' -> (None, 'seed')."""
-  if path == 'seed':
-    return None, 'seed'
-  section, _, field = path.partition('.')
-  if section not in SECTIONS:
-    raise ValueError(f'unknown setting {path!r}: a path is seed or '
-                     f'section.field with a section of {sorted(SECTIONS)}')
-  fields = [f.name for f in dataclasses.fields(SECTIONS[section])]
-  if field not in fields:
-    raise ValueError(f'unknown setting {path!r}: {section} has {fields}')
-  return section, field
-
-
-def _section_from_dict(name: str, spec_cls: type, fields: Any, base: Any,
-                       whole: bool) -> Any:
-  if not isinstance(fields, dict):
-    raise ValueError(f'run config section {name!r} must be a JSON object, '
-                     f'got {fields!r}')
-  types = _field_types(spec_cls)
-  later = {path.partition('.')[2]: value for path, value in ADDED_LATER.items()
-           if path.partition('.')[0] == name}
-  _check_names(f'run config section {name!r}', 'field', set(fields),
-               set(types), whole, frozenset(later))
-  if whole:
-    fields = {**later, **fields}
-  return dataclasses.replace(base, **{
-      field: _from_json(value, types[field])
-      for field, value in fields.items()})

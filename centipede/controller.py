@@ -1,79 +1,60 @@
 """The segment controller: one tanh MLP shared by every segment
-(docs/spec.md §2).
+(docs/spec.md §2), with its options as small tables of pure functions.
 
-The genome is one flat float32 vector, laid out as
-W1 (I x H, row-major), b1 (H), W2 (H x 2, row-major), b2 (2), then, with the
-clock oscillator, its frequency and lag genes. With the paper's I = 18 inputs
-and H = 20 hidden units that is 422 genes. Segment i sees, for the segment in
-front (i-1), itself (i) and the one behind (i+1), for its left then right
-leg: sin(angle), cos(angle), velocity_scale * angular velocity (18 inputs; a
-missing neighbour contributes zeros). The options add, in this order: sin
-and cos of the segment's clock phase (``ControllerSpec.oscillator='clock'``)
-and whether its own left and right feet touch the floor
-(``foot_contact``). The two outputs, in [-1, 1], are the fractions of the
-torque limit applied to its left and right hip.
+    state = controller.init(genome, spec, n_segments)
+    commands, state = controller.step(genome, spec, state, observation)
 
-With ``ControllerSpec.phase_input='relative'`` the oscillator inputs are
-instead sin and cos of each leg's angle minus its phase (the left leg's
-phase is the segment's, the right leg's half a cycle on): the leg's lead
-on its oscillator, which a network can turn into a torque that makes the
-leg follow its phase.
+``commands`` (N, 2) in [-1, 1] are the fractions of the torque limit applied
+to each segment's left and right hip. Segment i's network sees, for the
+segment in front (i-1), itself (i) and the one behind (i+1), for its left
+then right leg: sin(angle), cos(angle), velocity_scale * angular velocity
+(the paper's 18 inputs; a missing neighbour contributes zeros), then the
+inputs that the options add, in the order of ``OPTION_FAMILIES``.
 
-With ``phase_input='buehler'`` a leg's phase stands for the angle of a
-Buehler clock (RHex's leg clock), whose stance share of the cycle and
-stance arc are two more genes: the leg sweeps the arc about the foot-down
-angle in that share of the cycle and turns the rest of the circle in the
-rest.
+Each option family of ``ControllerSpec`` is a table here, one entry per
+option, each entry a few pure functions chosen once from the spec:
 
-With ``ControllerSpec.sides='antiphase'`` the network has one output, the
-command of one leg, and drives each leg of the pair from that leg's own
-side: the left leg from the inputs above, the right leg from the same
-inputs with left and right swapped (in every neighbour's features and in the
-contact input) and the oscillator phase half a cycle on (sin and cos
-negated). The two legs are then one controller half a cycle apart, the
-left-right antiphase of centipedes and of Aoi's and Ambe's models.
+  oscillator   OSCILLATORS   its genes, its initial State, the segments'
+                             phases at a step and the State after it
+  wave         WAVES         the lag per segment from the lag gene
+  phase_input  PHASE_INPUTS  its genes and the inputs made of the phases
+  foot_contact FOOT_CONTACT  the inputs made of the feet's floor contact
+  sides        SIDES         the outputs and how they drive the two legs
 
-The clock of segment i has phase 2 pi (f t - lag i) at time t: segment i+1
-does what segment i did lag cycles earlier, so a positive lag is a wave that
-travels from head to tail (retrograde, as in centipedes) on any body length;
-``ControllerSpec.wave='retrograde'`` keeps the lag positive.
+The genome is one flat float32 vector laid out by ``layout(spec)``: the
+network's W1 (I x H, row-major), b1 (H), W2 (H x O, row-major), b2 (O), then
+the genes of the oscillator and of the phase input, named by their tables.
+Adding an option is adding one entry to its table (and its name to the
+option's tuple in config.py, which validates specs without importing this
+module; ``_check_tables`` fails on import if the two disagree).
 
-The coupled oscillators (``oscillator='coupled'``) start from the clock's
-phases and then run on their own (``advance_phases``): each turns at 2 pi f,
-is pulled by Kuramoto coupling of strength K toward lag cycles behind the
-segment in front and ahead of the one behind, and is reset by its feet's
-contact, a pull of strength R toward phase 0 while the left foot is on the
-floor and toward pi while the right one is (the continuous form of phase
-resetting in Aoi's and Ambe's decentralised models). With K = R = 0 they
-are the clock.
-
-Every function here is pure and works for a body of any N. It computes with
-``jax.numpy`` (traceable, jittable), or with NumPy when every array given is
-a NumPy array: the C-MuJoCo reference and the benchmark's native loop run
-the same controller without JAX.
+Every function is pure, works for a body of any N, and computes with
+``jax.numpy`` (traceable, jittable) or, when every array given is a NumPy
+array, with NumPy: the C-MuJoCo engines run the same controller without JAX.
+Genomes and observations may carry leading batch axes (..., G) and
+(..., N, 2): the native engine computes a whole population in one call.
 """
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Callable
 from types import ModuleType
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from centipede import config
 from centipede.config import ControllerSpec
 
 N_NEIGHBOURS = 3  # the segment in front, itself, the one behind
 N_SIDES = 2
 N_LEG_FEATURES = 3  # sin, cos, scaled angular velocity
 N_INPUTS = N_NEIGHBOURS * N_SIDES * N_LEG_FEATURES  # 18, the paper's
-N_OUTPUTS = N_SIDES  # 2, one per leg; 1 with sides='antiphase'
-N_CLOCK_INPUTS = 2  # sin, cos of the segment's clock phase
-N_CONTACT_INPUTS = N_SIDES  # own left and right foot on the floor
-N_CLOCK_GENES = 2  # frequency, lag
-N_COUPLED_GENES = 4  # frequency, lag, coupling, reset
-N_BUEHLER_GENES = 2  # stance share of the cycle, stance half-arc
+
+Genes = dict[str, Any]  # a genome split by ``layout``: name -> (..., size)
 
 
 def array_namespace(*arrays) -> ModuleType:
@@ -84,25 +65,40 @@ def array_namespace(*arrays) -> ModuleType:
   return jnp
 
 
-def n_inputs(spec: ControllerSpec = ControllerSpec()) -> int:
-  """Inputs of the segment network: 18, plus 2 for the oscillator (4 with
-  phase_input 'relative' or 'buehler'), plus 2 for foot contact."""
-  phase_inputs = 0
-  if spec.oscillator != 'none':
-    phase_inputs = N_CLOCK_INPUTS * (
-        1 if spec.phase_input == 'absolute' else N_SIDES)
-  return N_INPUTS + phase_inputs + N_CONTACT_INPUTS * spec.foot_contact
+class Observation(NamedTuple):
+  """What the controller reads of the body at a control step.
+
+  Attributes:
+    angles: (..., N, 2) hip angles of each segment's left and right leg, rad.
+    velocities: (..., N, 2) their angular velocities, rad/s.
+    contact: (..., N, 2) bool, whether each foot touched the floor after the
+      previous step (read by foot_contact and the coupled oscillators).
+    time: seconds since the trial's start (read by the clock).
+    dt: seconds since the previous control step (the coupled oscillators'
+      Euler step).
+  """
+
+  angles: Any
+  velocities: Any
+  contact: Any
+  time: Any
+  dt: float
 
 
-def n_outputs(spec: ControllerSpec = ControllerSpec()) -> int:
-  """Outputs of the segment network: 2, one per leg (the paper), or 1, the
-  one leg's command, with sides='antiphase'."""
-  return 1 if spec.sides == 'antiphase' else N_OUTPUTS
+class State(NamedTuple):
+  """The controller's running state between control steps.
+
+  Attributes:
+    phases: (..., N) the coupled oscillators' phases at the last control
+      step, rad; (..., 0) for the other oscillators, which have no state.
+  """
+
+  phases: Any
 
 
 class MLPParams(NamedTuple):
-  """The network's weights: w1 (I, H), b1 (H,), w2 (H, O), b2 (O,), with
-  O = n_outputs(spec)."""
+  """The network's weights: w1 (..., I, H), b1 (..., H), w2 (..., H, O),
+  b2 (..., O), with I = n_inputs(spec) and O = n_outputs(spec)."""
 
   w1: jax.Array
   b1: jax.Array
@@ -110,91 +106,355 @@ class MLPParams(NamedTuple):
   b2: jax.Array
 
 
-def _sizes(spec: ControllerSpec) -> tuple[int, ...]:
-  """Gene counts of W1, b1, W2, b2 and the clock genes."""
-  h = spec.n_hidden
-  oscillator = {'none': 0, 'clock': N_CLOCK_GENES,
-                'coupled': N_COUPLED_GENES}[spec.oscillator]
-  oscillator += N_BUEHLER_GENES * (spec.phase_input == 'buehler')
-  outputs = n_outputs(spec)
-  return (n_inputs(spec) * h, h, h * outputs, outputs, oscillator)
+# --- oscillator: none, clock, coupled --------------------------------------
+
+@dataclasses.dataclass(frozen=True)
+class Oscillator:
+  """One oscillator option.
+
+  Attributes:
+    genes: the names of its genes, in genome order (one gene each).
+    phase_inputs: whether the network may see a phase (then the phase input
+      adds its inputs).
+    initial: (genes, spec, n_segments) -> State.phases at the start.
+    phases: (genes, spec, state, observation) -> (phase (..., N) or None,
+      State.phases after this step).
+  """
+
+  genes: tuple[str, ...]
+  phase_inputs: bool
+  initial: Callable[..., Any]
+  phases: Callable[..., tuple[Any, Any]]
+
+
+def _no_phases(genes: Genes, spec: ControllerSpec, n_segments: int):
+  return _xp(genes).zeros((*_lead(genes), 0), np.float32)
+
+
+def _clock_now(genes: Genes, spec: ControllerSpec, state: State,
+               observation: Observation):
+  frequency, lag = clock_parameters(genes, spec)
+  n_segments = observation.angles.shape[-2]
+  return (clock_phases(frequency, lag, observation.time, n_segments),
+          state.phases)
+
+
+def _coupled_initial(genes: Genes, spec: ControllerSpec, n_segments: int):
+  frequency, lag = clock_parameters(genes, spec)
+  return clock_phases(frequency, lag, 0 * _per_segment(frequency), n_segments)
+
+
+def _coupled_now(genes: Genes, spec: ControllerSpec, state: State,
+                 observation: Observation):
+  # The phases move on over the interval that ended at this step, pulled by
+  # the contact seen at its end; at the first step there is no interval.
+  xp = array_namespace(state.phases, observation.contact)
+  advanced = advance_phases(genes, spec, state.phases, observation.contact,
+                            observation.dt)
+  phases = xp.where(observation.time > 0, advanced, state.phases)
+  return phases, phases
+
+
+OSCILLATORS: dict[str, Oscillator] = {
+    'none': Oscillator((), False, _no_phases,
+                       lambda genes, spec, state, obs: (None, state.phases)),
+    'clock': Oscillator(('frequency', 'lag'), True, _no_phases, _clock_now),
+    'coupled': Oscillator(('frequency', 'lag', 'coupling', 'reset'), True,
+                          _coupled_initial, _coupled_now),
+}
+
+
+# --- wave: the lag per segment from its gene -------------------------------
+
+WAVES: dict[str, Callable[[Any, ModuleType], Any]] = {
+    'free': lambda gene, xp: 0.5 * xp.tanh(gene),  # (-0.5, 0.5) cycles
+    'retrograde': lambda gene, xp: 0.25 * (1 + xp.tanh(gene)),  # (0, 0.5)
+}
+
+
+# --- phase input: absolute, relative, buehler ------------------------------
+
+@dataclasses.dataclass(frozen=True)
+class PhaseInput:
+  """One phase-input option.
+
+  Attributes:
+    genes: the names of its genes, in genome order.
+    n_inputs: the inputs it adds when there is a phase.
+    references: (genes, spec, phase (..., N)) -> (..., N, 2) the angle each
+      leg's phase stands for, rad, or None if its inputs are the phase's own.
+  """
+
+  genes: tuple[str, ...]
+  n_inputs: int
+  references: Callable[..., Any]
+
+
+def _leg_phases(phase):
+  """(..., N, 2): the left leg's phase is the segment's, the right leg's
+  half a cycle on."""
+  xp = array_namespace(phase)
+  return xp.stack([phase, phase + np.pi], axis=-1)
+
+
+def _buehler_references(genes: Genes, spec: ControllerSpec, phase):
+  stance_share, half_arc = buehler_parameters(genes)
+  return buehler_angle(_leg_phases(phase), stance_share[..., None, None],
+                       half_arc[..., None, None])
+
+
+PHASE_INPUTS: dict[str, PhaseInput] = {
+    'absolute': PhaseInput((), 2, lambda genes, spec, phase: None),
+    'relative': PhaseInput((), 4,
+                           lambda genes, spec, phase: _leg_phases(phase)),
+    'buehler': PhaseInput(('stance_share', 'half_arc'), 4,
+                          _buehler_references),
+}
+
+
+# --- foot contact: off, on -------------------------------------------------
+
+FOOT_CONTACT: dict[bool, int] = {False: 0, True: N_SIDES}  # inputs added
+
+
+# --- sides: independent, antiphase -----------------------------------------
+
+@dataclasses.dataclass(frozen=True)
+class Sides:
+  """One sides option.
+
+  Attributes:
+    n_outputs: the network's outputs.
+    commands: (network, inputs, observation, phase) -> (..., N, 2), where
+      network maps inputs (..., N, I) to outputs (..., N, n_outputs) and
+      inputs(angles, velocities, phase, contact) builds them.
+  """
+
+  n_outputs: int
+  commands: Callable[..., Any]
+
+
+def _antiphase_commands(network, inputs, observation: Observation, phase):
+  """The right leg's command is the left leg's network seen from the right:
+  left and right swapped in every input, its phase half a cycle on."""
+  xp = array_namespace(observation.angles, observation.velocities)
+  swap = lambda pair: pair[..., ::-1]  # noqa: E731
+  right = inputs(swap(observation.angles), swap(observation.velocities),
+                 phase + np.pi, swap(observation.contact))
+  left = inputs(observation.angles, observation.velocities, phase,
+                observation.contact)
+  return xp.concatenate([network(left), network(right)], axis=-1)
+
+
+SIDES: dict[str, Sides] = {
+    'independent': Sides(N_SIDES, lambda network, inputs, obs, phase: network(
+        inputs(obs.angles, obs.velocities, phase, obs.contact))),
+    'antiphase': Sides(1, _antiphase_commands),
+}
+
+OPTION_FAMILIES = ('oscillator', 'phase_input', 'foot_contact', 'sides')
+
+
+def _check_tables() -> None:
+  """Each table names exactly the options that config.py accepts."""
+  for table, names in ((OSCILLATORS, config.OSCILLATORS),
+                       (WAVES, config.WAVES), (SIDES, config.SIDES),
+                       (PHASE_INPUTS, config.PHASE_INPUTS)):
+    if tuple(table) != names:
+      raise ImportError(f'controller options {tuple(table)} differ from '
+                        f"config's {names}")
+
+
+_check_tables()
+
+
+# --- the gene layout, derived from the tables ------------------------------
+
+_NETWORK = ('w1', 'b1', 'w2', 'b2')
+
+def n_outputs(spec: ControllerSpec = ControllerSpec()) -> int:
+  """Outputs of the segment network: 2, one per leg (the paper), or 1 with
+  sides='antiphase'."""
+  return SIDES[spec.sides].n_outputs
+
+
+def n_inputs(spec: ControllerSpec = ControllerSpec()) -> int:
+  """Inputs of the segment network: the paper's 18 plus what the options
+  add (``PHASE_INPUTS``' n_inputs when there is an oscillator,
+  ``FOOT_CONTACT``'s)."""
+  phase = (PHASE_INPUTS[spec.phase_input].n_inputs
+           if OSCILLATORS[spec.oscillator].phase_inputs else 0)
+  return N_INPUTS + phase + FOOT_CONTACT[spec.foot_contact]
+
+
+def layout(spec: ControllerSpec = ControllerSpec()
+           ) -> tuple[tuple[str, int], ...]:
+  """The genome's blocks in order, (name, gene count): w1, b1, w2, b2, then
+  one gene per name of the oscillator's and the phase input's ``genes``."""
+  h, outputs = spec.n_hidden, n_outputs(spec)
+  network = tuple(zip(_NETWORK, (n_inputs(spec) * h, h, h * outputs,
+                                 outputs), strict=False))
+  names = (OSCILLATORS[spec.oscillator].genes
+           + PHASE_INPUTS[spec.phase_input].genes)
+  return network + tuple((name, 1) for name in names)
+
+
+def gene_index(spec: ControllerSpec, name: str) -> int:
+  """Where the single gene ``name`` of ``layout(spec)`` sits in the genome;
+  ValueError if the spec has no such gene."""
+  start = 0
+  for block, size in layout(spec):
+    if block == name and name not in _NETWORK:
+      return start
+    start += size
+  raise ValueError(f'{spec} has no gene {name!r}')
 
 
 def genome_size(spec: ControllerSpec = ControllerSpec()) -> int:
-  """Number of genes: 422 for the paper's 18-20-2 network; 464 with the
-  clock (20 inputs and 2 clock genes), 504 with foot contact as well (22
-  inputs); the coupled oscillators have 2 genes more than the clock;
-  phase_input 'relative' has 2 H more (4 phase inputs), 'buehler' 2 H + 2
-  (and the Buehler clock's genes); sides='antiphase' has H + 1 fewer (one
-  output)."""
-  return sum(_sizes(spec))
+  """Number of genes, the sum of ``layout(spec)``: 422 for the paper's
+  18-20-2 network."""
+  return sum(size for _, size in layout(spec))
 
 
-def _split(genome: jax.Array, spec: ControllerSpec) -> list[jax.Array]:
-  sizes = _sizes(spec)
-  if genome.shape != (sum(sizes),):
+def split_genes(genome, spec: ControllerSpec) -> Genes:
+  """genome (..., genome_size(spec)) split by ``layout``: the network's
+  blocks (..., size) and each single gene (...,); ValueError naming the
+  options if the length is wrong."""
+  blocks = layout(spec)
+  size = sum(n for _, n in blocks)
+  if genome.shape[-1:] != (size,):
     raise ValueError(
-        f'genome must have shape ({sum(sizes)},) for {spec.n_hidden} hidden '
+        f'genome must have shape ({size},) for {spec.n_hidden} hidden '
         f'units, oscillator {spec.oscillator!r}, foot_contact '
         f'{spec.foot_contact}, sides {spec.sides!r} and phase_input '
         f'{spec.phase_input!r}, got {genome.shape}')
-  edges = np.cumsum(sizes)[:-1].tolist()
-  return array_namespace(genome).split(genome, edges)
+  genes, start = {}, 0
+  for name, n in blocks:
+    genes[name] = (genome[..., start:start + n] if name in _NETWORK
+                   else genome[..., start])
+    start += n
+  return genes
 
 
-def unpack(genome: jax.Array,
-           spec: ControllerSpec = ControllerSpec()) -> MLPParams:
-  """The network's weights from a genome f32[genome_size(spec)]."""
-  w1, b1, w2, b2, _ = _split(genome, spec)
-  h = spec.n_hidden
-  return MLPParams(w1.reshape(n_inputs(spec), h), b1,
-                   w2.reshape(h, n_outputs(spec)), b2)
+
+def _xp(genes: Genes) -> ModuleType:
+  return array_namespace(genes['b2'])
 
 
-def clock(genome: jax.Array,
-          spec: ControllerSpec) -> tuple[jax.Array, jax.Array]:
-  """(frequency in Hz, lag per segment in cycles) of the clock genes (g_f,
-  g_lag), the first two oscillator genes: clock_max_hz * (1 + tanh(g_f)) / 2
-  and 0.5 * tanh(g_lag), or 0.25 * (1 + tanh(g_lag)) with
-  ``spec.wave='retrograde'``."""
-  if spec.oscillator == 'none':
-    raise ValueError(f'the oscillator is {spec.oscillator!r}: no clock genes')
-  genes = _split(genome, spec)[-1]
-  xp = array_namespace(genome)
-  if spec.wave == 'retrograde':
-    lag = 0.25 * (1 + xp.tanh(genes[1]))
-  else:
-    lag = 0.5 * xp.tanh(genes[1])
-  return spec.clock_max_hz * (1 + xp.tanh(genes[0])) / 2, lag
+def _lead(genes: Genes) -> tuple[int, ...]:
+  return genes['b2'].shape[:-1]
 
 
-def coupling(genome: jax.Array,
-             spec: ControllerSpec) -> tuple[jax.Array, jax.Array]:
-  """(coupling K, reset R), rad/s, of the coupled oscillators' last two
-  genes (g_K, g_R): coupling_max * (1 + tanh(g_K)) / 2 and
+def unpack(genome, spec: ControllerSpec = ControllerSpec()) -> MLPParams:
+  """The network's weights from a genome (..., genome_size(spec))."""
+  return _network(split_genes(genome, spec), spec)
+
+
+def _network(genes: Genes, spec: ControllerSpec) -> MLPParams:
+  lead, h = _lead(genes), spec.n_hidden
+  return MLPParams(genes['w1'].reshape(*lead, n_inputs(spec), h), genes['b1'],
+                   genes['w2'].reshape(*lead, h, n_outputs(spec)),
+                   genes['b2'])
+
+
+def clock_parameters(genes: Genes, spec: ControllerSpec):
+  """(frequency in Hz, lag per segment in cycles), each (...,), of the genes
+  'frequency' (g_f) and 'lag' (g_lag): clock_max_hz * (1 + tanh(g_f)) / 2
+  and the lag of ``WAVES[spec.wave]``."""
+  xp = _xp(genes)
+  return (spec.clock_max_hz * (1 + xp.tanh(genes['frequency'])) / 2,
+          WAVES[spec.wave](genes['lag'], xp))
+
+
+def coupling_parameters(genes: Genes, spec: ControllerSpec):
+  """(coupling K, reset R), rad/s, of the genes 'coupling' (g_K) and
+  'reset' (g_R): coupling_max * (1 + tanh(g_K)) / 2 and
   reset_max * (1 + tanh(g_R)) / 2."""
-  if spec.oscillator != 'coupled':
-    raise ValueError(f'the oscillator is {spec.oscillator!r}: no coupling '
-                     'genes')
-  genes = _split(genome, spec)[-1]
-  xp = array_namespace(genome)
-  return (spec.coupling_max * (1 + xp.tanh(genes[2])) / 2,
-          spec.reset_max * (1 + xp.tanh(genes[3])) / 2)
+  xp = _xp(genes)
+  return (spec.coupling_max * (1 + xp.tanh(genes['coupling'])) / 2,
+          spec.reset_max * (1 + xp.tanh(genes['reset'])) / 2)
 
 
-def buehler(genome: jax.Array,
-            spec: ControllerSpec) -> tuple[jax.Array, jax.Array]:
-  """(stance share of the cycle, stance half-arc in rad) of the Buehler
-  clock's genes (g_d, g_a), the last two: 0.5 + 0.45 * tanh(g_d), in
+def buehler_parameters(genes: Genes):
+  """(stance share of the cycle, stance half-arc in rad) of the genes
+  'stance_share' (g_d) and 'half_arc' (g_a): 0.5 + 0.45 * tanh(g_d), in
   (0.05, 0.95), and pi / 2 * (1 + tanh(g_a)), in (0, pi); both genes 0 give
   the uniform turn."""
-  if spec.phase_input != 'buehler':
+  xp = _xp(genes)
+  return (0.5 + 0.45 * xp.tanh(genes['stance_share']),
+          np.pi / 2 * (1 + xp.tanh(genes['half_arc'])))
+
+
+def clock(genome, spec: ControllerSpec):
+  """``clock_parameters`` of a genome; ValueError without an oscillator."""
+  if 'frequency' not in OSCILLATORS[spec.oscillator].genes:
+    raise ValueError(f'the oscillator is {spec.oscillator!r}: no clock genes')
+  return clock_parameters(split_genes(genome, spec), spec)
+
+
+def coupling(genome, spec: ControllerSpec):
+  """``coupling_parameters`` of a genome; ValueError if its oscillator has
+  no coupling genes."""
+  if 'coupling' not in OSCILLATORS[spec.oscillator].genes:
+    raise ValueError(f'the oscillator is {spec.oscillator!r}: no coupling '
+                     'genes')
+  return coupling_parameters(split_genes(genome, spec), spec)
+
+
+def buehler(genome, spec: ControllerSpec):
+  """``buehler_parameters`` of a genome; ValueError if its phase input has
+  no Buehler clock genes."""
+  if 'stance_share' not in PHASE_INPUTS[spec.phase_input].genes:
     raise ValueError(f'the phase input is {spec.phase_input!r}: no Buehler '
                      'clock genes')
-  genes = _split(genome, spec)[-1]
-  xp = array_namespace(genome)
-  return (0.5 + 0.45 * xp.tanh(genes[-2]),
-          np.pi / 2 * (1 + xp.tanh(genes[-1])))
+  return buehler_parameters(split_genes(genome, spec))
+
+
+# --- the dynamics ----------------------------------------------------------
+
+def clock_phases(frequency, lag, time, n_segments: int):
+  """(..., N) phase of each segment's clock at ``time`` s, rad:
+  2 pi (frequency * time - lag * i), for frequency and lag of shape (...,).
+  Segment i+1 does what segment i did lag cycles earlier, so a positive lag
+  is a wave from head to tail (retrograde, as in centipedes)."""
+  xp = array_namespace(frequency, lag, time)
+  segment = xp.arange(n_segments)
+  return 2 * np.pi * (_per_segment(frequency) * time
+                      - _per_segment(lag) * segment)
+
+
+def _per_segment(value):
+  """value (...,) as (..., 1), to broadcast over segments."""
+  return value[..., None]
+
+
+def advance_phases(genes: Genes, spec: ControllerSpec, phases, contact,
+                   dt: float):
+  """The coupled oscillators' phases (..., N) one explicit Euler step of dt
+  seconds later, with contact (..., N, 2) the feet on the floor:
+
+    dphi_i/dt = 2 pi f + K [sin(phi_{i-1} - phi_i - 2 pi lag)
+                            + sin(phi_{i+1} - phi_i + 2 pi lag)]
+                - R (c_L,i - c_R,i) sin(phi_i)
+
+  (a missing neighbour adds nothing): Kuramoto coupling toward lag cycles
+  behind the segment in front, and the continuous form of the phase reset
+  of Aoi's and Ambe's models. Phases are kept in (-pi, pi]."""
+  xp = array_namespace(phases, contact)
+  frequency, lag = clock_parameters(genes, spec)
+  strength, reset = coupling_parameters(genes, spec)
+  frequency, lag, strength, reset = map(_per_segment,
+                                        (frequency, lag, strength, reset))
+  offset = 2 * np.pi * lag
+  front = xp.sin(phases[..., :-1] - phases[..., 1:] - offset)  # seg 1..N-1
+  behind = xp.sin(phases[..., 1:] - phases[..., :-1] + offset)  # 0..N-2
+  pad = ((0, 0),) * (phases.ndim - 1)
+  pull = xp.pad(front, (*pad, (1, 0))) + xp.pad(behind, (*pad, (0, 1)))
+  contact = xp.asarray(contact, phases.dtype)
+  push = (contact[..., 0] - contact[..., 1]) * xp.sin(phases)
+  rate = 2 * np.pi * frequency + strength * pull - reset * push
+  advanced = phases + dt * rate
+  return xp.arctan2(xp.sin(advanced), xp.cos(advanced))
 
 
 def buehler_angle(phase, stance_share, half_arc):
@@ -212,154 +472,98 @@ def buehler_angle(phase, stance_share, half_arc):
   return xp.where(cycle < stance_share, stance, swing)
 
 
-def initial_phases(genome: jax.Array, spec: ControllerSpec,
-                   n_segments: int):
-  """(N,) the coupled oscillators' phases at the start, rad: the clock's,
-  -2 pi lag i."""
-  frequency, lag = clock(genome, spec)
-  return clock_phases(frequency, lag, 0 * frequency, n_segments)
+def leg_references(genome, phase, spec: ControllerSpec):
+  """(..., N, 2) the angle each leg's phase stands for, rad, from the
+  segments' phases (..., N): the left leg's phase is the segment's, the
+  right leg's half a cycle on; with phase_input 'buehler', their
+  ``buehler_angle``."""
+  genes = split_genes(genome, spec)
+  references = PHASE_INPUTS[spec.phase_input].references(genes, spec, phase)
+  return _leg_phases(phase) if references is None else references
 
 
-def advance_phases(phases, genome: jax.Array, contact, spec: ControllerSpec,
-                   dt: float):
-  """The coupled oscillators' phases (N,) one explicit Euler step of dt
-  seconds later, with contact (N, 2) the feet on the floor:
-
-    dphi_i/dt = 2 pi f + K [sin(phi_{i-1} - phi_i - 2 pi lag)
-                            + sin(phi_{i+1} - phi_i + 2 pi lag)]
-                - R (c_L,i - c_R,i) sin(phi_i)
-
-  (a missing neighbour adds nothing). Phases are kept in (-pi, pi]."""
-  xp = array_namespace(phases, genome)
-  frequency, lag = clock(genome, spec)
-  strength, reset = coupling(genome, spec)
-  offset = 2 * np.pi * lag
-  front = xp.sin(phases[:-1] - phases[1:] - offset)  # on segments 1..N-1
-  behind = xp.sin(phases[1:] - phases[:-1] + offset)  # on segments 0..N-2
-  pull = xp.pad(front, (1, 0)) + xp.pad(behind, (0, 1))
-  contact = xp.asarray(contact, phases.dtype)
-  push = (contact[:, 0] - contact[:, 1]) * xp.sin(phases)
-  rate = 2 * np.pi * frequency + strength * pull - reset * push
-  advanced = phases + dt * rate
-  return xp.arctan2(xp.sin(advanced), xp.cos(advanced))
-
-
-def clock_phases(frequency, lag, time, n_segments: int):
-  """(N,) phase of each segment's clock at ``time`` s, rad:
-  2 pi (frequency * time - lag * i)."""
-  xp = array_namespace(frequency, lag, time)
-  segment = xp.arange(n_segments)
-  return 2 * np.pi * (frequency * time - lag * segment)
-
-
-def observations(angles: jax.Array, velocities: jax.Array,
-                 spec: ControllerSpec = ControllerSpec()) -> jax.Array:
-  """Builds every segment's network input.
+def observations(angles, velocities,
+                 spec: ControllerSpec = ControllerSpec()):
+  """The paper's network inputs.
 
   Args:
-    angles: (N, 2) hip angles of the left and right leg of each segment, rad.
-    velocities: (N, 2) their angular velocities, rad/s.
+    angles: (..., N, 2) hip angles of the left and right leg, rad.
+    velocities: (..., N, 2) their angular velocities, rad/s.
     spec: the controller setting (for velocity_scale).
 
   Returns:
-    (N, 18) inputs: row i holds segments i-1, i, i+1 (zeros where missing),
-    each as [sin L, cos L, w L, sin R, cos R, w R].
+    (..., N, 18) inputs: row i holds segments i-1, i, i+1 (zeros where
+    missing), each as [sin L, cos L, w L, sin R, cos R, w R].
   """
   xp = array_namespace(angles, velocities)
+  *lead, n, _ = angles.shape
   features = xp.stack(
       [xp.sin(angles), xp.cos(angles), spec.velocity_scale * velocities],
       axis=-1,
-  ).reshape(angles.shape[0], N_SIDES * N_LEG_FEATURES)
-  padded = xp.pad(features, ((1, 1), (0, 0)))
-  n = angles.shape[0]
-  return xp.concatenate([padded[:n], padded[1:n + 1], padded[2:]], axis=-1)
+  ).reshape(*lead, n, N_SIDES * N_LEG_FEATURES)
+  padded = xp.pad(features, ((0, 0),) * len(lead) + ((1, 1), (0, 0)))
+  return xp.concatenate([padded[..., :n, :], padded[..., 1:n + 1, :],
+                         padded[..., 2:, :]], axis=-1)
 
 
-def mlp(params: MLPParams, inputs: jax.Array) -> jax.Array:
-  """tanh(tanh(inputs @ w1 + b1) @ w2 + b2): (..., I) -> (..., O)."""
+def mlp(params: MLPParams, inputs):
+  """tanh(tanh(inputs @ w1 + b1) @ w2 + b2): (..., N, I) -> (..., N, O)
+  for weights with the same leading axes (...)."""
   xp = array_namespace(inputs, *params)
-  hidden = xp.tanh(inputs @ params.w1 + params.b1)
-  return xp.tanh(hidden @ params.w2 + params.b2)
+  hidden = xp.tanh(inputs @ params.w1 + params.b1[..., None, :])
+  return xp.tanh(hidden @ params.w2 + params.b2[..., None, :])
 
 
-def leg_commands(genome: jax.Array, angles: jax.Array, velocities: jax.Array,
-                 spec: ControllerSpec = ControllerSpec(), time=0.0,
-                 contact=None, phases=None) -> jax.Array:
-  """The whole body's commands, (N, 2) in [-1, 1], from one genome.
+def _input_builder(genes: Genes, spec: ControllerSpec):
+  """inputs(angles, velocities, phase, contact) -> (..., N, n_inputs(spec)):
+  the paper's observations, then the phase input's (none if phase is None),
+  then the contact's."""
+  phase_input = PHASE_INPUTS[spec.phase_input]
+
+  def inputs(angles, velocities, phase, contact):
+    paper = observations(angles, velocities, spec)
+    xp = array_namespace(paper)
+    extra = []
+    if phase is not None:
+      references = phase_input.references(genes, spec, phase)
+      if references is None:
+        extra += [xp.sin(phase)[..., None], xp.cos(phase)[..., None]]
+      else:
+        offset = angles - references
+        extra.append(xp.stack([xp.sin(offset), xp.cos(offset)], axis=-1)
+                     .reshape(*offset.shape[:-1], 2 * N_SIDES))
+    if FOOT_CONTACT[spec.foot_contact]:
+      extra.append(contact)
+    if not extra:
+      return paper
+    return xp.concatenate([paper, *[xp.asarray(e).astype(paper.dtype)
+                                    for e in extra]], axis=-1)
+
+  return inputs
+
+
+def init(genome, spec: ControllerSpec, n_segments: int) -> State:
+  """The controller's State at the start of a trial, for a genome
+  (..., genome_size(spec)) driving n_segments segments."""
+  genes = split_genes(genome, spec)
+  return State(OSCILLATORS[spec.oscillator].initial(genes, spec, n_segments))
+
+
+def step(genome, spec: ControllerSpec, state: State,
+         observation: Observation):
+  """One control step: (commands (..., N, 2) in [-1, 1], the next State).
 
   Args:
-    genome: f32[genome_size(spec)].
-    angles: (N, 2) hip angles, rad.
-    velocities: (N, 2) hip angular velocities, rad/s.
+    genome: (..., genome_size(spec)).
     spec: the controller setting.
-    time: seconds since the trial's start (read by the clock only).
-    contact: (N, 2) bool, whether each foot touches the floor; needed
-      with spec.foot_contact, ignored otherwise.
-    phases: (N,) the coupled oscillators' phases (``initial_phases``, then
-      ``advance_phases``); needed with oscillator 'coupled', ignored
-      otherwise.
+    state: from ``init`` or the previous step.
+    observation: the body now.
   """
-  xp = array_namespace(genome, angles, velocities)
-  phase = _segment_phases(genome, spec, time, angles.shape[0], phases)
-  if spec.foot_contact:
-    if contact is None:
-      raise ValueError('foot_contact is on: leg_commands needs contact')
-    contact = xp.asarray(contact)
-  params = unpack(genome, spec)
-  if spec.sides != 'antiphase':
-    return mlp(params,
-               _inputs(genome, angles, velocities, spec, phase, contact))
-  right = _inputs(genome, angles[:, ::-1], velocities[:, ::-1], spec,
-                  None if phase is None else phase + np.pi,
-                  None if contact is None else contact[:, ::-1])
-  left = _inputs(genome, angles, velocities, spec, phase, contact)
-  return xp.concatenate([mlp(params, left), mlp(params, right)], axis=-1)
-
-
-def _segment_phases(genome, spec: ControllerSpec, time, n_segments: int,
-                    phases):
-  """(N,) each segment's oscillator phase, rad, or None without one."""
-  if spec.oscillator == 'clock':
-    frequency, lag = clock(genome, spec)
-    return clock_phases(frequency, lag, time, n_segments)
-  if spec.oscillator == 'coupled':
-    if phases is None:
-      raise ValueError('the oscillators are coupled: leg_commands needs '
-                       'phases')
-    return phases
-  return None
-
-
-def leg_references(genome: jax.Array, phase, spec: ControllerSpec):
-  """(N, 2) the angle that each leg's phase stands for, rad, from the
-  segments' oscillator phases (N,): the left leg's phase is the segment's,
-  the right leg's half a cycle on; the phases themselves, or with
-  spec.phase_input='buehler' their ``buehler_angle``."""
-  xp = array_namespace(genome, phase)
-  both = xp.stack([phase, phase + np.pi], axis=-1)
-  if spec.phase_input == 'buehler':
-    return buehler_angle(both, *buehler(genome, spec))
-  return both
-
-
-def _inputs(genome, angles, velocities, spec: ControllerSpec, phase,
-            contact):
-  """(N, n_inputs(spec)) the network's inputs: the observations, then sin
-  and cos of the phase (N,) if not None (with spec.phase_input 'relative'
-  or 'buehler', sin and cos of each leg's angle minus its
-  ``leg_references``), then the contact (N, 2) if spec.foot_contact."""
-  inputs = observations(angles, velocities, spec)
-  xp = array_namespace(inputs)
-  extra = []
-  if phase is not None and spec.phase_input != 'absolute':
-    offset = angles - leg_references(genome, phase, spec)
-    extra.append(xp.stack([xp.sin(offset), xp.cos(offset)], axis=-1)
-                 .reshape(angles.shape[0], N_SIDES * N_CLOCK_INPUTS))
-  elif phase is not None:
-    extra += [xp.sin(phase)[:, None], xp.cos(phase)[:, None]]
-  if spec.foot_contact:
-    extra.append(contact)
-  if not extra:
-    return inputs
-  return xp.concatenate([inputs, *[xp.asarray(e).astype(inputs.dtype)
-                                   for e in extra]], axis=-1)
+  genes = split_genes(genome, spec)
+  phase, phases = OSCILLATORS[spec.oscillator].phases(genes, spec, state,
+                                                      observation)
+  params = _network(genes, spec)
+  commands = SIDES[spec.sides].commands(
+      lambda inputs: mlp(params, inputs), _input_builder(genes, spec),
+      observation, phase)
+  return commands, State(phases)

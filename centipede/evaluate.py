@@ -168,9 +168,9 @@ def _default_out(args: argparse.Namespace, replay: Replay) -> pathlib.Path:
 
 def _check_extras(video: str) -> None:
   """UsageError before any compute if a picture's library is missing."""
-  needs = {'matplotlib': 'the pictures'}
+  needs = {'matplotlib': 'drawing the pictures'}
   if video != 'none':
-    needs['imageio'] = 'the video (or pass --video none)'
+    needs['imageio'] = 'writing the video (or --video none)'
   for module, what in needs.items():
     try:
       extras.require(module, what)

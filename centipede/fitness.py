@@ -22,15 +22,16 @@ import numpy as np
 
 from centipede import controller
 from centipede import rollout
+from centipede import trial as trial_lib
 from centipede.config import BodySpec, ControllerSpec, TaskSpec
 
 # fitness(genomes f32[P, G]) -> f32[P], lower is better: what make_fitness
 # builds and what the GA (and any other optimiser) calls.
 FitnessFn = Callable[[jax.Array], jax.Array]
-TrialFn = Callable[[jax.Array], tuple[jax.Array, rollout.Trajectory]]
+TrialFn = Callable[[jax.Array], tuple[jax.Array, trial_lib.Trajectory]]
 
 
-def score(trajectory: rollout.Trajectory,
+def score(trajectory: trial_lib.Trajectory,
           task: TaskSpec = TaskSpec()) -> jax.Array:
   """Fitness from a trajectory (time on axis -1 of light_distance, the axis
   after any batch axes elsewhere): the summed light distance, plus
@@ -77,15 +78,30 @@ def make_trial(body: BodySpec = BodySpec(), task: TaskSpec = TaskSpec(),
   """Builds ``trial(genomes f32[P, G]) -> (fitness f32[P], Trajectory)``.
 
   The Trajectory's fields have leading axes (P, task.n_steps); see
-  ``rollout.Trajectory``. Building compiles the MuJoCo model (milliseconds);
-  JAX compiles on the first call.
+  ``trial.Trajectory``. The physics is ``body.engine``'s, 'mjx' or 'warp'
+  (the engine 'reference' runs outside JAX: ``reference.CReference``).
+  Building compiles the MuJoCo model (milliseconds); JAX compiles on the
+  first call.
   """
-  sim = rollout.build_simulation(body, task)
+  if body.engine not in rollout.MJX_ENGINES:
+    raise ValueError(f'BodySpec.engine {body.engine!r} runs outside JAX: '
+                     f'make_trial and make_fitness need one of '
+                     f'{tuple(rollout.MJX_ENGINES)} (for C MuJoCo, '
+                     'centipede.reference.CReference)')
+  setup = trial_lib.build_setup(body, task)
   n_genes = controller.genome_size(ctrl_spec)
+  engines = {}  # the Warp implementation's capacity depends on P
 
-  def trial(genomes: jax.Array) -> tuple[jax.Array, rollout.Trajectory]:
-    trajectory = rollout.run_population(sim, ctrl_spec, task,
-                                        _checked_genomes(genomes, n_genes))
+  def engine_for(n_trials: int) -> rollout.MjxEngine:
+    key = n_trials if body.engine == 'warp' else None
+    if key not in engines:
+      engines[key] = rollout.MjxEngine(setup, n_worlds=n_trials)
+    return engines[key]
+
+  def trial(genomes: jax.Array) -> tuple[jax.Array, trial_lib.Trajectory]:
+    genomes = _checked_genomes(genomes, n_genes)
+    trajectory = rollout.run_population(
+        setup, engine_for(genomes.shape[0]), ctrl_spec, genomes)
     return score(trajectory, task), trajectory
 
   return trial
@@ -112,9 +128,14 @@ def make_fitness(body: BodySpec = BodySpec(), task: TaskSpec = TaskSpec(),
 def replay(genome: jax.Array, body: BodySpec = BodySpec(),
            task: TaskSpec = TaskSpec(),
            ctrl_spec: ControllerSpec = ControllerSpec(),
-           ) -> tuple[float, rollout.Trajectory]:
-  """One genome's trial, f32[G] -> (fitness, Trajectory of NumPy arrays with
-  leading axis T). Compiles a batch-of-one trial on each call."""
+           ) -> tuple[float, trial_lib.Trajectory]:
+  """One genome's trial in body.engine, f32[G] -> (fitness, Trajectory of
+  NumPy arrays with leading axis T). With an MJX engine, compiles a
+  batch-of-one trial on each call."""
+  if body.engine == 'reference':
+    from centipede import reference  # it imports this module
+    run = reference.CReference(body, task, ctrl_spec).run(np.asarray(genome))
+    return run.fitness, run.trajectory
   trial = jax.jit(make_trial(body, task, ctrl_spec),
                   compiler_options=rollout.compiler_options(body))
   fitness, trajectory = trial(jnp.asarray(genome)[None])

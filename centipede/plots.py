@@ -15,7 +15,7 @@ from centipede import gait
 def pyplot():
   """matplotlib.pyplot on the file-only Agg backend (no screen needed);
   ImportError with the install hint without matplotlib."""
-  matplotlib = extras.require('matplotlib', 'the pictures')
+  matplotlib = extras.require('matplotlib', 'drawing the pictures')
   matplotlib.use('Agg')
   import matplotlib.pyplot as plt
   return plt

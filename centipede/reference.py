@@ -1,36 +1,37 @@
-"""The same trial in C MuJoCo (``mujoco.mj_step``, float64), for checking MJX.
+"""The trial in C MuJoCo (``mujoco.mj_step``, float64): the engine
+'reference', for checking MJX, and a population stepped in lockstep, the
+fastest closed-loop native trial, for the benchmark.
 
-This is not the training path: it runs one individual at a time on the CPU,
-with the same controller (``controller.leg_commands`` in NumPy, float32
-like MJX's), the same settled start, the same divergence rule and the same
-fitness (``fitness.score``) as the MJX trial. Tests use it to compare MJX
-with C MuJoCo step by step, ``experiments/physics_fidelity.py`` uses it,
-with a fine physics setting, as the reference the default setting must rank
-individuals like, and ``experiments/benchmark.py`` times it as the native
-baseline.
+Both run ``centipede.trial`` (the same control step, divergence rule and
+contact rule as MJX) with the controller in NumPy (float32, like MJX's) and
+score with ``fitness.score``. ``CReference`` runs one individual at a time:
+tests compare MJX with it step by step, ``experiments/physics_fidelity.py``
+uses it with a fine physics setting as the reference that the default
+setting must rank individuals like, and ``evaluate`` replays with it when
+``BodySpec.engine`` is 'reference'. ``NativePopulation`` steps a whole
+population's MjData together and computes the controller for all of it in
+one vectorised NumPy call per control step: the baseline that
+``experiments/benchmark.py`` holds MJX against.
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import mujoco
 import numpy as np
 
-from centipede import body as body_lib
-from centipede import controller
 from centipede import fitness as fitness_lib
-from centipede import rollout
+from centipede import trial
 from centipede.config import BodySpec, ControllerSpec, TaskSpec
 
 
 class CTrial(NamedTuple):
   """A C MuJoCo trial: its fitness (+inf if it diverged) and its record, a
-  ``rollout.Trajectory`` of NumPy arrays with leading axis T; rows from a
-  divergence on are NaN (False for the contacts)."""
+  ``trial.Trajectory`` of NumPy arrays with leading axis T."""
 
   fitness: float
-  trajectory: rollout.Trajectory
+  trajectory: trial.Trajectory
 
   @property
   def head_position(self) -> np.ndarray:
@@ -41,75 +42,105 @@ class CTrial(NamedTuple):
     return self.trajectory.leg_angles
 
 
+class CEngine:
+  """C MuJoCo's physics for a trial (``trial.Engine``): P MjData stepped
+  one after another, P = n_worlds (1 for one trial, whose arrays then have
+  no batch axis). A state is the list of MjData, changed in place."""
+
+  xp = np
+  dtype = np.float64
+
+  def __init__(self, setup: trial.Setup, n_worlds: int | None = None):
+    self.setup = setup
+    self.batched = n_worlds is not None
+    self._data = [mujoco.MjData(setup.compiled.model)
+                  for _ in range(n_worlds or 1)]
+    self._reading = None  # the state's Reading until the state changes
+
+  def start(self, world: Any = 0) -> list[mujoco.MjData]:
+    model = self.setup.compiled.model
+    for data in self._data:
+      mujoco.mj_copyData(data, model, self.setup.start)
+    self._reading = None
+    return self._data
+
+  def _each(self, values: np.ndarray) -> np.ndarray:
+    return values if self.batched else values[None]
+
+  def advance(self, state, ctrl, n_steps, accumulate, total):
+    model = self.setup.compiled.model
+    ctrl, total = self._each(ctrl), self._each(total)
+    for data, row in zip(state, ctrl, strict=True):
+      data.ctrl[:] = row
+    qvel = np.empty((len(state), model.nv))
+    self._reading = None
+    for _ in range(n_steps):
+      for i, data in enumerate(state):
+        mujoco.mj_step(model, data)
+        qvel[i] = data.qvel
+      total = accumulate(total, qvel)
+    return state, total if self.batched else total[0]
+
+  def read(self, state) -> trial.Reading:
+    if self._reading is None:
+      model = self.setup.compiled.model
+      rows = [(data.qpos.copy(), data.qvel.copy(), data.xipos.copy(),
+               trial.c_touching(model, data)) for data in state]
+      fields = [np.stack(field) for field in zip(*rows, strict=True)]
+      self._reading = trial.Reading(*(f if self.batched else f[0]
+                                      for f in fields))
+    return self._reading
+
+  def hold(self, diverged, state):
+    model = self.setup.compiled.model
+    diverged = self._each(np.asarray(diverged))
+    for data, gone in zip(state, diverged, strict=True):
+      if gone:
+        mujoco.mj_copyData(data, model, self.setup.start)
+        self._reading = None
+    return state
+
+
 class CReference:
   """A body and task compiled once in C MuJoCo; ``run(genome)`` is a trial.
 
   Attributes:
+    setup: the trial's set-up (its ``start`` is never modified).
     compiled: the C model and its index maps.
-    start: the settled start (``rollout.settled_start``), never modified.
     light: (3,) where the light stands, m.
   """
 
   def __init__(self, body: BodySpec = BodySpec(), task: TaskSpec = TaskSpec(),
                ctrl_spec: ControllerSpec = ControllerSpec()):
     self.body, self.task, self.ctrl_spec = body, task, ctrl_spec
-    self.compiled = body_lib.compile_body(body, task)
-    self.start = rollout.settled_start(self.compiled, task)
-    self.light = rollout.light_position(self.compiled, self.start, task)
-    self._data = mujoco.MjData(self.compiled.model)
+    self.setup = trial.build_setup(body, task)
+    self.compiled = self.setup.compiled
+    self.light = self.setup.light_position
+    self._engine = CEngine(self.setup)
 
   def run(self, genome: np.ndarray) -> CTrial:
     """One trial of ``genome`` f32[G] from the settled start."""
-    compiled, body, task = self.compiled, self.body, self.task
-    model, data = compiled.model, self._data
-    mujoco.mj_copyData(data, model, self.start)
-    genome = np.asarray(genome, np.float32)
-    record = _empty_record(task.n_steps, body.n_segments, model.nq)
-    leg_contact = compiled.floor_contacts(data)[0]
-    phases = None
-    if self.ctrl_spec.oscillator == 'coupled':
-      phases = controller.initial_phases(genome, self.ctrl_spec,
-                                         body.n_segments)
-    for t in range(task.n_steps):
-      commands = controller.leg_commands(
-          genome, data.qpos[compiled.hip_qpos].astype(np.float32),
-          data.qvel[compiled.hip_dof].astype(np.float32), self.ctrl_spec,
-          time=t * body.control_dt, contact=leg_contact, phases=phases)
-      torques = body.torque_limit * commands.astype(np.float64)
-      data.ctrl[compiled.motor] = torques
-      work = 0.0
-      for _ in range(body.substeps):
-        mujoco.mj_step(model, data)
-        power = torques * data.qvel[compiled.hip_dof]
-        work += np.maximum(power, 0.0).sum() * body.timestep
-      if rollout.has_diverged(data.qpos, data.qvel, task.max_speed):
-        record.unstable[t:] = True
-        break
-      leg_contact, torso_contact = compiled.floor_contacts(data)
-      head = compiled.head_position(data.xipos)
-      record.head_position[t] = head
-      record.light_distance[t] = np.linalg.norm(head - self.light)
-      record.leg_angles[t] = data.qpos[compiled.hip_qpos]
-      record.leg_contact[t] = leg_contact
-      record.torso_contact[t] = torso_contact
-      record.hip_work[t] = work
-      record.qpos[t] = data.qpos
-      if phases is not None:
-        phases = controller.advance_phases(phases, genome, leg_contact,
-                                           self.ctrl_spec, body.control_dt)
-    return CTrial(float(fitness_lib.score(record, task)), record)
+    record = trial.run(self.setup, self._engine, self.ctrl_spec,
+                       np.asarray(genome, np.float32))
+    return CTrial(float(fitness_lib.score(record, self.task)), record)
 
 
-def _empty_record(n_steps: int, n_segments: int,
-                  nq: int) -> rollout.Trajectory:
-  nan = lambda *shape: np.full(shape, np.nan)  # noqa: E731
-  return rollout.Trajectory(
-      head_position=nan(n_steps, 3), light_distance=nan(n_steps),
-      leg_angles=nan(n_steps, n_segments, 2),
-      leg_contact=np.zeros((n_steps, n_segments, 2), bool),
-      torso_contact=np.zeros((n_steps, n_segments), bool),
-      hip_work=nan(n_steps), unstable=np.zeros(n_steps, bool),
-      qpos=nan(n_steps, nq))
+class NativePopulation:
+  """A population's trials in C MuJoCo, stepped in lockstep: each control
+  step computes every individual's controller in one NumPy call, then steps
+  each MjData. ``run(genomes f32[P, G])`` -> (fitness (P,), Trajectory with
+  leading axes (P, T))."""
+
+  def __init__(self, body: BodySpec = BodySpec(), task: TaskSpec = TaskSpec(),
+               ctrl_spec: ControllerSpec = ControllerSpec()):
+    self.task, self.ctrl_spec = task, ctrl_spec
+    self.setup = trial.build_setup(body, task)
+
+  def run(self, genomes: np.ndarray) -> tuple[np.ndarray, trial.Trajectory]:
+    genomes = np.asarray(genomes, np.float32)
+    engine = CEngine(self.setup, n_worlds=genomes.shape[0])
+    record = trial.run(self.setup, engine, self.ctrl_spec, genomes)
+    return fitness_lib.score(record, self.task), record
 
 
 def run_trial_c(genome: np.ndarray, body: BodySpec = BodySpec(),

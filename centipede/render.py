@@ -17,7 +17,7 @@ import numpy as np
 
 from centipede import body as body_lib
 from centipede import extras
-from centipede import rollout
+from centipede import trial
 from centipede.config import RunConfig
 
 LIGHT_RADIUS = 0.06
@@ -28,7 +28,7 @@ VIDEO_FPS = 30.0
 
 
 def _imageio():
-  return extras.require('imageio.v2', 'the video')
+  return extras.require('imageio.v2', 'writing the video')
 
 
 def add_light_marker(scene: mujoco.MjvScene, position: np.ndarray) -> None:
@@ -108,10 +108,8 @@ def write_video(frames: np.ndarray, path: pathlib.Path, fps: float) -> None:
 def scene(config: RunConfig) -> tuple[body_lib.CompiledBody, np.ndarray]:
   """What a replay of ``config``'s trial is drawn in: its compiled body (on
   its task's terrain) and the light's position (3,) for its settled start."""
-  compiled = body_lib.compile_body(config.body, config.task)
-  light = rollout.light_position(
-      compiled, rollout.settled_start(compiled, config.task), config.task)
-  return compiled, light
+  setup = trial.build_setup(config.body, config.task)
+  return setup.compiled, setup.light_position
 
 
 def write_trial_video(config: RunConfig, qpos: np.ndarray,

@@ -1,132 +1,117 @@
-"""One closed-loop trial in MJX, and the same for a whole population.
+"""The MJX engines of the trial, and a whole population's trials in one call.
 
-``Simulation`` is built once in plain Python (MJCF -> MjModel -> mjx.Model);
-``run_trial`` is pure: it scans ``control_step`` over the trial, each control
-step computing the controller's torques from the hip states and advancing the
-physics by ``BodySpec.substeps`` MJX steps. ``run_population`` vmaps it
-(on a CPU in chunks: ``parallel.batch_size``).
+``MjxEngine`` gives ``centipede.trial`` MJX's physics, in its JAX
+implementation (engine 'mjx', the default: runs wherever JAX runs) or its
+Warp implementation (engine 'warp', ``mjx.put_model(..., impl='warp')``,
+from the optional mujoco-warp package: built for GPUs; on a CPU it runs, but
+slowly). ``run_population`` vmaps the trial over a population (with the JAX
+implementation on a CPU in chunks: ``parallel.batch_size``); it is pure and
+jittable.
 """
 
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import io
-from typing import NamedTuple
+from typing import Any
 
 import jax
 import jax.numpy as jnp
-import mujoco
 import numpy as np
 
-from centipede import body as body_lib
-from centipede import controller
+from centipede import extras
 from centipede import parallel
-from centipede.config import BodySpec, ControllerSpec, TaskSpec
+from centipede import trial
+from centipede.config import BodySpec, ControllerSpec
 
-# mujoco.mjx prints "Failed to import warp" when the optional GPU backend is
-# absent, which it always is here; keep that out of every user's output.
+# mujoco.mjx prints "Failed to import warp" when the optional Warp backend is
+# absent, which it usually is; keep that out of every user's output.
 with contextlib.redirect_stdout(io.StringIO()):
   from mujoco import mjx
 
-
-class Trajectory(NamedTuple):
-  """What one trial records after every control step (T = n_steps).
-
-  Attributes:
-    head_position: (T, 3) centre of mass of the head segment (torso and its
-      two legs), m.
-    light_distance: (T,) distance from head_position to the light, m.
-    leg_angles: (T, N, 2) hip angles of each segment's left and right leg,
-      rad, unwrapped (full turns accumulate).
-    leg_contact: (T, N, 2) whether each leg touches the floor.
-    torso_contact: (T, N) whether each torso touches the floor.
-    hip_work: (T,) the hips' positive mechanical work during the step, J:
-      the sum over hips and physics steps of max(torque * angular velocity,
-      0) * timestep.
-    unstable: (T,) whether the simulation had diverged by this step; from then
-      on the state is held at the start and the trial's fitness is +inf.
-    qpos: (T, nq) the whole generalised position (root position and
-      quaternion, then the hips), for replaying the motion in C MuJoCo.
-  """
-
-  head_position: jax.Array
-  light_distance: jax.Array
-  leg_angles: jax.Array
-  leg_contact: jax.Array
-  torso_contact: jax.Array
-  hip_work: jax.Array
-  unstable: jax.Array
-  qpos: jax.Array
+MJX_ENGINES = {'mjx': 'jax', 'warp': 'warp'}  # engine -> MJX's impl
+# The Warp implementation keeps room for a fixed number of contacts and
+# constraint rows, or contacts overflow and bodies fall through the floor.
+WARP_CONTACTS_PER_GEOM = 4  # a box on a plane makes 4
+WARP_ROWS_PER_CONTACT = 6  # a pyramidal friction cone of condim 3 needs 4
 
 
-@dataclasses.dataclass(frozen=True)
-class Simulation:
-  """A compiled centipede on the MJX side, with everything a trial needs.
+class MjxEngine:
+  """MJX's physics for a trial (``trial.Engine``), in the implementation
+  that ``BodySpec.engine`` names.
 
   Attributes:
-    compiled: the C model and its index maps.
     model: the mjx.Model.
-    start: mjx.Data of the deterministic start (see settled_start).
-    start_leg_contact: (N, 2) bool, which feet touch the floor at the start.
-    light_position: (3,) where the light stands, m.
+    start_data: mjx.Data of the settled start.
+    impl: 'jax' or 'warp'.
   """
 
-  compiled: body_lib.CompiledBody
-  model: mjx.Model
-  start: mjx.Data
-  start_leg_contact: np.ndarray
-  light_position: np.ndarray
+  xp = jnp
+  dtype = np.float32
 
-  @property
-  def spec(self) -> BodySpec:
-    return self.compiled.spec
+  def __init__(self, setup: trial.Setup, n_worlds: int = 1):
+    """Puts the set-up's model and start on this process's first device;
+    n_worlds is how many trials the Warp implementation runs at once."""
+    impl = MJX_ENGINES[setup.body.engine]
+    if impl == 'warp':
+      extras.require('mujoco_warp', 'the warp engine', extra='warp')
+    model = setup.compiled.model
+    # MJX's default is jax.devices()[0], which in a multi-process run belongs
+    # to process 0; every process's constants must be its own.
+    device = jax.local_devices()[0]
+    capacity = {}
+    if impl == 'warp':
+      contacts = WARP_CONTACTS_PER_GEOM * model.ngeom
+      capacity = {'naconmax': n_worlds * contacts,
+                  'njmax': WARP_ROWS_PER_CONTACT * contacts}
+    self.impl = impl
+    self.model = mjx.put_model(model, device=device, impl=impl)
+    self.start_data = mjx.put_data(model, setup.start, device=device,
+                                   impl=impl, **capacity)
+    self._ngeom = model.ngeom
 
+  def start(self, world: Any = 0):
+    return self.start_data, world
 
-def settled_start(compiled: body_lib.CompiledBody,
-                  task: TaskSpec) -> mujoco.MjData:
-  """The trial's deterministic start, computed with C MuJoCo.
+  def advance(self, state, ctrl, n_steps, accumulate, total):
+    data, world = state
 
-  The model's initial pose (every leg at angle 0, the feet just touching the
-  floor) is simulated without torque for task.settle_time, so that the
-  contacts carry the weight, and its velocities are then zeroed. Starting
-  from the touching pose itself would leave each engine to resolve contacts
-  at exactly zero distance, where float32 and float64 disagree.
-  """
-  model = compiled.model
-  data = mujoco.MjData(model)
-  for _ in range(round(task.settle_time / model.opt.timestep)):
-    mujoco.mj_step(model, data)
-  data.qvel[:] = 0.0
-  data.qacc_warmstart[:] = 0.0
-  data.time = 0.0
-  mujoco.mj_forward(model, data)
-  return data
+    def substep(_, carry):
+      data, total = carry
+      data = mjx.step(self.model, data)
+      return data, accumulate(total, data.qvel)
 
+    data, total = jax.lax.fori_loop(0, n_steps, substep,
+                                    (data.replace(ctrl=ctrl), total))
+    return (data, world), total
 
-def light_position(compiled: body_lib.CompiledBody, start: mujoco.MjData,
-                   task: TaskSpec) -> np.ndarray:
-  """Where the light stands (3,), m: task.light_distance ahead (+x) of the
-  head's centre of mass at the start, at floor height."""
-  head = compiled.head_position(start.xipos)
-  return np.array([head[0] + task.light_distance, head[1], 0.0])
+  def read(self, state) -> trial.Reading:
+    data, world = state
+    impl = data._impl  # MJX's implementation-specific fields
+    if self.impl == 'jax':
+      contact = impl.contact
+      by_geom = trial.touching(self._ngeom, contact.dist, contact.geom1,
+                               contact.geom2)
+    else:
+      # Warp keeps every world's contacts in one buffer, the first nacon
+      # of them in use, each marked with its world.
+      index = jnp.arange(impl.contact__dist.shape[-1])
+      valid = (index < impl.nacon[0]) & (impl.contact__worldid == world)
+      by_geom = trial.touching(self._ngeom, impl.contact__dist,
+                               impl.contact__geom[:, 0],
+                               impl.contact__geom[:, 1], valid)
+    return trial.Reading(data.qpos, data.qvel, data.xipos, by_geom)
 
-
-def build_simulation(body: BodySpec = BodySpec(),
-                     task: TaskSpec = TaskSpec()) -> Simulation:
-  """Compiles the body for MJX, settles it and places the light."""
-  compiled = body_lib.compile_body(body, task)
-  start = settled_start(compiled, task)
-  # MJX's default is jax.devices()[0], which in a multi-process run belongs
-  # to process 0; every process's constants must be its own.
-  device = jax.local_devices()[0]
-  return Simulation(
-      compiled=compiled,
-      model=mjx.put_model(compiled.model, device=device),
-      start=mjx.put_data(compiled.model, start, device=device),
-      start_leg_contact=compiled.floor_contacts(start)[0],
-      light_position=light_position(compiled, start, task).astype(np.float32),
-  )
+  def hold(self, diverged, state):
+    data, world = state
+    if self.impl == 'jax':
+      return data.where(diverged, self.start_data), world
+    # Warp's buffers are shared by the worlds: only a world's own state
+    # returns to the start.
+    fields = ('qpos', 'qvel', 'act', 'time')
+    return data.replace(**{
+        name: jnp.where(diverged, getattr(self.start_data, name),
+                        getattr(data, name)) for name in fields}), world
 
 
 def compiler_options(body: BodySpec) -> dict[str, str] | None:
@@ -145,141 +130,28 @@ def compiler_options(body: BodySpec) -> dict[str, str] | None:
   return None
 
 
-def hip_state(sim: Simulation, data: mjx.Data) -> tuple[jax.Array, jax.Array]:
-  """(angles, velocities), each (N, 2), of the hips in ``data``."""
-  return data.qpos[sim.compiled.hip_qpos], data.qvel[sim.compiled.hip_dof]
+def run_trial(setup: trial.Setup, engine: MjxEngine, ctrl_spec: ControllerSpec,
+              genome: jax.Array, world: Any = 0) -> trial.Trajectory:
+  """One individual's whole trial, f32[G] -> Trajectory with leading axis
+  task.n_steps (``trial.run``)."""
+  return trial.run(setup, engine, ctrl_spec, genome, world)
 
 
-def floor_contacts(sim: Simulation,
-                   data: mjx.Data) -> tuple[jax.Array, jax.Array]:
-  """(leg_contact (N, 2), torso_contact (N,)): which parts penetrate the
-  floor, i.e. have a contact with negative distance, after the last step."""
-  contact = data._impl.contact  # MJX's JAX-implementation fields
-  touching = contact.dist < 0
-  ngeom = sim.compiled.model.ngeom
-  by_geom = (jnp.zeros(ngeom, bool).at[contact.geom1].max(touching)
-             .at[contact.geom2].max(touching))
-  return by_geom[sim.compiled.leg_geoms], by_geom[sim.compiled.torso_geoms]
-
-
-def has_diverged(qpos, qvel, max_speed: float):
-  """Whether a state has left the physics: a non-finite position, or a
-  generalised speed of max_speed or more. NumPy or JAX arrays (bool)."""
-  xp = controller.array_namespace(qpos, qvel)
-  return ~(xp.all(xp.isfinite(qpos)) & xp.all(xp.abs(qvel) < max_speed))
-
-
-def _physics_step(sim: Simulation, data: mjx.Data,
-                  torques: jax.Array) -> tuple[mjx.Data, jax.Array]:
-  """BodySpec.substeps MJX steps with the hip ``torques`` (N, 2) applied;
-  returns the state and the hips' positive work over them, J."""
-  timestep = sim.spec.timestep
-
-  def substep(_, carry):
-    data, work = carry
-    data = mjx.step(sim.model, data)
-    power = torques * data.qvel[sim.compiled.hip_dof]
-    return data, work + jnp.maximum(power, 0.0).sum() * timestep
-
-  return jax.lax.fori_loop(0, sim.spec.substeps, substep,
-                           (data, jnp.zeros((), jnp.float32)))
-
-
-def control_step(sim: Simulation, ctrl_spec: ControllerSpec, task: TaskSpec,
-                 genome: jax.Array, data: mjx.Data, unstable: jax.Array,
-                 step: jax.Array, leg_contact: jax.Array, phases=None,
-                 ) -> tuple[mjx.Data, jax.Array, Trajectory, jax.Array | None]:
-  """Advances one control step of 1/60 s.
-
-  Args:
-    sim: the simulation.
-    ctrl_spec: the controller setting.
-    task: the task (for the divergence bound).
-    genome: f32[G] one individual.
-    data: the state before the step.
-    unstable: bool scalar, whether the trial has already diverged.
-    step: i32 scalar, the control step's index (the clock's time).
-    leg_contact: (N, 2) bool, the feet on the floor before the step (the
-      foot-contact input).
-    phases: (N,) the coupled oscillators' phases before the step (None for
-      the other controllers).
-
-  Returns:
-    (data, unstable, record, phases): the state after the step, the updated
-    flag, this step's row of the Trajectory and the oscillators' phases
-    after it (None unless coupled).
-  """
-  angles, velocities = hip_state(sim, data)
-  commands = controller.leg_commands(genome, angles, velocities, ctrl_spec,
-                                     time=step * sim.spec.control_dt,
-                                     contact=leg_contact, phases=phases)
-  torques = sim.spec.torque_limit * commands
-  ctrl = jnp.zeros(sim.compiled.model.nu).at[sim.compiled.motor].set(torques)
-  data, hip_work = _physics_step(sim, data.replace(ctrl=ctrl), torques)
-  unstable = unstable | has_diverged(data.qpos, data.qvel, task.max_speed)
-  # A diverged state is replaced by the start so that later steps stay cheap
-  # and finite; the flag makes the trial's fitness +inf regardless.
-  data = data.where(unstable, sim.start)
-  head = sim.compiled.head_position(data.xipos)
-  leg_contact, torso_contact = floor_contacts(sim, data)
-  record = Trajectory(
-      head_position=head,
-      light_distance=jnp.linalg.norm(head - sim.light_position),
-      leg_angles=hip_state(sim, data)[0],
-      leg_contact=leg_contact,
-      torso_contact=torso_contact,
-      hip_work=hip_work,
-      unstable=unstable,
-      qpos=data.qpos,
-  )
-  if phases is not None:
-    phases = controller.advance_phases(phases, genome, leg_contact, ctrl_spec,
-                                       sim.spec.control_dt)
-  return data, unstable, record, phases
-
-
-def run_trial(sim: Simulation, ctrl_spec: ControllerSpec, task: TaskSpec,
-              genome: jax.Array) -> Trajectory:
-  """One individual's whole trial from the deterministic start.
-
-  Args:
-    sim: the simulation.
-    ctrl_spec: the controller setting.
-    task: the trial length and light.
-    genome: f32[G].
-
-  Returns:
-    The Trajectory, every field with a leading axis of task.n_steps.
-  """
-
-  def scan_body(carry, step):
-    data, unstable, leg_contact, phases = carry
-    data, unstable, record, phases = control_step(
-        sim, ctrl_spec, task, genome, data, unstable, step, leg_contact,
-        phases)
-    return (data, unstable, record.leg_contact, phases), record
-
-  phases = None  # an empty carry for the controllers without state
-  if ctrl_spec.oscillator == 'coupled':
-    phases = controller.initial_phases(genome, ctrl_spec, sim.spec.n_segments)
-  start = (sim.start, jnp.array(False), jnp.asarray(sim.start_leg_contact),
-           phases)
-  _, trajectory = jax.lax.scan(scan_body, start,
-                               jnp.arange(task.n_steps, dtype=jnp.int32))
-  return trajectory
-
-
-def run_population(sim: Simulation, ctrl_spec: ControllerSpec, task: TaskSpec,
-                   genomes: jax.Array) -> Trajectory:
+def run_population(setup: trial.Setup, engine: MjxEngine,
+                   ctrl_spec: ControllerSpec,
+                   genomes: jax.Array) -> trial.Trajectory:
   """``run_trial`` for each row of genomes f32[P, G]; fields gain axis P.
-  Vmapped in chunks of ``parallel.batch_size`` trials, sized by the MJX
-  constraint Jacobian of this model (terrain contacts included)."""
-
-  def trial(genome):
-    return run_trial(sim, ctrl_spec, task, genome)
-
-  jacobian = sim.start._impl.efc_J  # MJX's JAX-implementation fields
-  size = parallel.batch_size(jacobian.nbytes, genomes.shape[0])
+  The JAX implementation vmaps in chunks of ``parallel.batch_size`` trials,
+  sized by its constraint Jacobian (terrain contacts included); the Warp
+  implementation runs the whole population as its worlds."""
+  size = None
+  if engine.impl == 'jax':
+    jacobian = engine.start_data._impl.efc_J
+    size = parallel.batch_size(jacobian.nbytes, genomes.shape[0])
   if size is None or genomes.shape[0] <= size:
-    return jax.vmap(trial)(genomes)
-  return jax.lax.map(trial, genomes, batch_size=size)
+    worlds = jnp.arange(genomes.shape[0])
+    return jax.vmap(lambda genome, world: run_trial(
+        setup, engine, ctrl_spec, genome, world))(genomes, worlds)
+  return jax.lax.map(lambda genome: run_trial(setup, engine, ctrl_spec,
+                                              genome),
+                     genomes, batch_size=size)

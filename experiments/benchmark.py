@@ -4,13 +4,20 @@ On the same body, the same genomes and the same physics settings, measures:
 
   (a) the MJX GA generation (``centipede.evolution.compile_generation``:
       breed and evaluate the population, one compiled call) with the
-      population sharded over the devices; the compile reported apart
-      (tracing, XLA, and loading it from JAX's persistent cache, as a rerun
-      does);
-  (b) native MuJoCo: ``centipede.reference``, ``mujoco.mj_step`` with the
-      same controller in NumPy, one individual after another in a Python
-      loop, one process;
-  (c) (b) spread over processes, one per core.
+      population sharded over the devices, in the engine of --engine (MJX's
+      JAX implementation, or its Warp implementation); the compile reported
+      apart (tracing, XLA, and loading it from JAX's persistent cache, as a
+      rerun does);
+  (b) native MuJoCo as a user would write it for this job:
+      ``centipede.reference.NativePopulation``, the population's MjData
+      stepped in lockstep with ``mujoco.mj_step`` and the same controller
+      computed for all of it in one NumPy call per control step, one
+      process;
+  (c) (b) spread over processes, one per core, each a share of the
+      population;
+  (r) the float64 reference that exists for checking
+      (``centipede.reference.CReference``): one individual after another,
+      one process.
 
 It prints physics steps per second for each (population x control steps x
 substeps / seconds), the ratios a/b and a/c, the projected wall time of the
@@ -21,6 +28,7 @@ grow with population (20, 64, 256) and segments (8, 16, 50).
     python experiments/benchmark.py --tables     # + scaling (~8 min)
     python experiments/benchmark.py --torso ellipsoid --iterations 3
     python experiments/benchmark.py --substeps 2
+    python experiments/benchmark.py --engine warp    # the warp extra; GPUs
     python experiments/benchmark.py --sweep --quick   # populations of hundreds
     python experiments/benchmark.py --sweep           # up to 16,384 (a GPU)
 
@@ -41,8 +49,10 @@ import tempfile
 import time
 from typing import NamedTuple
 
+import numpy as np
+
 from centipede.config import TORSO_PROXIES, BodySpec
-from centipede.reference import CReference
+from centipede.reference import CReference, NativePopulation
 
 PAPER_GENERATIONS = 300
 SWEEP_POPULATIONS = (256, 1024, 4096, 16384)
@@ -71,6 +81,9 @@ def parse_args() -> argparse.Namespace:
       help='most Newton iterations (default %(default)s)')
   add('--substeps', type=int, default=BodySpec().substeps,
       help='physics steps per control step (default %(default)s)')
+  add('--engine', choices=('mjx', 'warp'), default='mjx',
+      help="MJX's implementation for (a) and --sweep: 'mjx' (JAX, default) "
+           "or 'warp' (Warp, from the warp extra)")
   add('--tables', action='store_true', help='also the scaling tables')
   add('--sweep', action='store_true',
       help='instead: MJX alone over large populations (SWEEP_POPULATIONS at '
@@ -89,35 +102,45 @@ def parse_args() -> argparse.Namespace:
 # ------------------------------------------------------- native C MuJoCo
 
 
-_WORKER: list[CReference] = []  # each pool process's own, built once
+_WORKER: list[NativePopulation] = []  # each pool process's own, built once
 
 
 def _init_worker(body, task, ctrl_spec):
-  _WORKER.append(CReference(body, task, ctrl_spec))
+  _WORKER.append(NativePopulation(body, task, ctrl_spec))
 
 
-def _worker_fitness(genome):
-  return _WORKER[0].run(genome).fitness
+def _worker_fitness(genomes):
+  return _WORKER[0].run(genomes)[0]
 
 
-def time_native(trial: CReference, genomes) -> tuple[list[float], float]:
+def time_native(trial: NativePopulation, genomes
+                ) -> tuple[np.ndarray, float]:
   """(fitness per genome, seconds) for (b), one process."""
   start = time.perf_counter()
-  values = [trial.run(genome).fitness for genome in genomes]
+  values = trial.run(genomes)[0]
+  return values, time.perf_counter() - start
+
+
+def time_reference(trial: CReference, genomes) -> tuple[np.ndarray, float]:
+  """(fitness per genome, seconds) for (r), one process."""
+  start = time.perf_counter()
+  values = np.array([trial.run(genome).fitness for genome in genomes])
   return values, time.perf_counter() - start
 
 
 def time_native_processes(body, task, ctrl_spec, genomes,
-                          processes: int) -> tuple[list[float], float]:
-  """(fitness per genome, seconds) for (c); the pool starts outside the
-  timing, each worker builds its model once."""
+                          processes: int) -> tuple[np.ndarray, float]:
+  """(fitness per genome, seconds) for (c): each process steps its share of
+  the population in lockstep; the pool starts outside the timing, each
+  worker builds its model once."""
   context = multiprocessing.get_context('spawn')  # no fork of JAX threads
+  shares = np.array_split(np.asarray(genomes), processes)
   with context.Pool(processes, _init_worker,
                     (body, task, ctrl_spec)) as pool:
-    pool.map(_worker_fitness, list(genomes[:processes]))  # warm up
+    pool.map(_worker_fitness, [share[:1] for share in shares])  # warm up
     start = time.perf_counter()
-    values = pool.map(_worker_fitness, list(genomes), chunksize=1)
-    return values, time.perf_counter() - start
+    values = pool.map(_worker_fitness, shares, chunksize=1)
+    return np.concatenate(values), time.perf_counter() - start
 
 
 # ------------------------------------------------------------------- MJX
@@ -212,7 +235,7 @@ def _config(segments: int, population: int, steps: int,
         n_random=min(base.n_random, population - base.n_elites))
   body = BodySpec(n_segments=segments, torso_proxy=physics.torso,
                   solver_iterations=physics.iterations,
-                  substeps=physics.substeps)
+                  substeps=physics.substeps, engine=physics.engine)
   return RunConfig(body=body,
                    task=TaskSpec(n_steps=steps), ga=ga)
 
@@ -223,7 +246,6 @@ def _rate(config, seconds: float) -> float:
 
 
 def side_by_side(args, mesh) -> None:
-  import numpy as np
   from scipy import stats
   config = _config(args.segments, args.population, args.steps, args)
   body, task, ctrl = config.body, config.task, config.controller
@@ -231,29 +253,36 @@ def side_by_side(args, mesh) -> None:
   compile_s, first_s, generation_s = (timing.compile, timing.first_s,
                                       timing.generation_s)
   genomes, mjx_fitness = timing.population, timing.fitness
-  native_values, native_s = time_native(CReference(body, task, ctrl),
-                                        genomes)
-  pool_values, pool_s = time_native_processes(body, task, ctrl, genomes,
-                                              args.processes)
-  same = native_values == pool_values  # same C code, same genomes
+  native_body = dataclasses.replace(body, engine='reference')
+  native_values, native_s = time_native(
+      NativePopulation(native_body, task, ctrl), genomes)
+  pool_values, pool_s = time_native_processes(native_body, task, ctrl,
+                                              genomes, args.processes)
+  reference_values, reference_s = time_reference(
+      CReference(native_body, task, ctrl), genomes)
   rates = {'a': _rate(config, generation_s), 'b': _rate(config, native_s),
-           'c': _rate(config, pool_s)}
+           'c': _rate(config, pool_s), 'r': _rate(config, reference_s)}
   physics = config.ga.population_size * task.n_steps * body.substeps
   print(f'{body.n_segments} segments, population {config.ga.population_size}, '
         f'{task.n_steps} control steps x {body.substeps} substeps = '
         f'{physics} physics steps per generation; {body.solver} solver, '
         f'{body.solver_iterations} iterations, torso contact '
         f'{body.torso_proxy if body.collision_proxies else "box"}')
-  print(f'(a) MJX generation, {mesh.size} device(s): compile '
+  print(f'(a) MJX generation ({body.engine}), {mesh.size} device(s): compile '
         f'{compile_s.total:.1f} s (trace {compile_s.trace:.1f} s + XLA '
         f'{compile_s.xla:.1f} s, or {compile_s.from_cache:.1f} s from the '
         f'persistent cache), first call {first_s:.2f} s, then '
         f'{generation_s:.3f} s/generation = {rates["a"]:,.0f} steps/s')
-  print(f'(b) native, 1 process:        {native_s:.3f} s/generation = '
+  print(f'(b) native lockstep, 1 process:    {native_s:.3f} s/generation = '
         f'{rates["b"]:,.0f} steps/s')
-  print(f'(c) native, {args.processes} processes:      {pool_s:.3f} '
+  print(f'(c) native lockstep, {args.processes} processes:  {pool_s:.3f} '
         f's/generation = {rates["c"]:,.0f} steps/s')
-  print(f'(b) and (c) fitness bit-identical: {same}')
+  print(f'(r) float64 reference, 1 process: {reference_s:.3f} s/generation = '
+        f'{rates["r"]:,.0f} steps/s')
+  agree = np.max(np.abs(native_values / reference_values - 1))
+  print(f'(b) and (c) fitness bit-identical: '
+        f'{np.array_equal(native_values, pool_values)}; (b) vs (r): largest '
+        f'relative difference {agree:.1e}')
   print(f'a/b = {rates["a"] / rates["b"]:.2f}   a/c = '
         f'{rates["a"] / rates["c"]:.2f}')
   rho = stats.spearmanr(mjx_fitness, native_values).statistic
@@ -265,7 +294,8 @@ def side_by_side(args, mesh) -> None:
   print(f'projected {PAPER_GENERATIONS}-generation run: (a) '
         f'{compile_s.total + run_s:.0f} s incl. compile ({cached_s:.0f} s '
         f'with the compile cached), (b) {PAPER_GENERATIONS * native_s:.0f} s, '
-        f'(c) {PAPER_GENERATIONS * pool_s:.0f} s')
+        f'(c) {PAPER_GENERATIONS * pool_s:.0f} s, (r) '
+        f'{PAPER_GENERATIONS * reference_s:.0f} s')
 
 
 def tables(args, mesh) -> None:
@@ -282,8 +312,9 @@ def tables(args, mesh) -> None:
       timing = time_mjx_generation(config, row_mesh, 2, reload=False)
       compile_s, generation_s, genomes = (timing.compile, timing.generation_s,
                                           timing.population)
-      body, task, ctrl = config.body, config.task, config.controller
-      _, native_s = time_native(CReference(body, task, ctrl), genomes)
+      body = dataclasses.replace(config.body, engine='reference')
+      task, ctrl = config.task, config.controller
+      _, native_s = time_native(NativePopulation(body, task, ctrl), genomes)
       _, pool_s = time_native_processes(body, task, ctrl, genomes,
                                         args.processes)
       a, b, c = (_rate(config, s) for s in (generation_s, native_s, pool_s))
@@ -329,7 +360,8 @@ def sweep(args, mesh) -> None:
   import jax
   backend = jax.default_backend()
   devices = mesh.devices.flat[0]
-  print(f'sweep on {mesh.size} {backend} device(s) ({devices.device_kind}); '
+  print(f'sweep of engine {args.engine} on {mesh.size} {backend} device(s) '
+        f'({devices.device_kind}); '
         f'jax {jax.__version__}; the GA breeds from the best quarter '
         '(ga.parent_fraction 0.25, ga.random_fraction 0.2)')
   print(f'{"segments":>8} {"population":>10} {"steps":>5} {"compile s":>9} '

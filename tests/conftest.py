@@ -10,7 +10,8 @@ import pytest
 
 import centipede
 from centipede import cli
-from centipede.config import BodySpec, TaskSpec
+from centipede import controller
+from centipede.config import BodySpec, ControllerSpec, TaskSpec
 
 
 # Module fixtures that train or replay for real: every test built on one is
@@ -74,3 +75,37 @@ def small_result(small_trial, genomes):
   """(fitness f32[6], Trajectory) of the shared population, as NumPy."""
   fit, trajectory = small_trial(genomes)
   return np.asarray(fit), jax.tree.map(np.asarray, trajectory)
+
+
+def commands(genome, angles, velocities, spec=ControllerSpec(), time=0.0,
+             contact=None, phases=None):
+  """The (N, 2) commands of one ``controller.step`` in a hand-made state:
+  contact defaults to no foot down, phases (the coupled oscillators') to
+  their initial ones; at time 0 the given phases are used as they are."""
+  if contact is None:
+    contact = np.zeros(angles.shape, bool)
+  state = (controller.init(genome, spec, angles.shape[0]) if phases is None
+           else controller.State(phases))
+  observation = controller.Observation(angles, velocities, contact, time,
+                                       1 / 60)
+  return controller.step(genome, spec, state, observation)[0]
+
+
+def hand_genome(spec: ControllerSpec, w1: np.ndarray,
+                w2: np.ndarray) -> np.ndarray:
+  """f32[genome_size(spec)]: the network's weights w1 (I, H) and w2 (H, O),
+  every bias and every oscillator gene 0."""
+  genome = np.zeros(controller.genome_size(spec), np.float32)
+  network = np.concatenate([np.ravel(w1), np.zeros(spec.n_hidden),
+                            np.ravel(w2), np.zeros(controller.n_outputs(spec))])
+  genome[:network.size] = network
+  return genome
+
+
+def set_genes(genome, spec: ControllerSpec, **genes) -> np.ndarray:
+  """A copy of genome with the named single genes of ``controller.layout``
+  set, e.g. set_genes(g, spec, frequency=0.3, lag=0.4)."""
+  genome = np.array(genome, np.float32)
+  for name, value in genes.items():
+    genome[controller.gene_index(spec, name)] = value
+  return genome

@@ -10,7 +10,8 @@ import pytest
 
 from centipede import body as body_lib
 from centipede import make_models
-from centipede.config import BodySpec
+from centipede import trial
+from centipede.config import BodySpec, TaskSpec
 
 SEGMENT_COUNTS = (1, 3, 8, 50)
 REPO_MODELS = pathlib.Path(__file__).resolve().parent.parent / 'models'
@@ -258,3 +259,71 @@ def test_only_this_project_is_taken_for_the_repository(tmp_path, pyproject):
 def test_spec_replace_keeps_validation():
   with pytest.raises(ValueError, match='n_segments'):
     dataclasses.replace(BodySpec(), n_segments=-3)
+
+
+# ----------------------------------------------------------- compliant legs
+
+COMPLIANT = BodySpec(n_segments=3, leg_spring_stiffness=400.0)
+
+
+def test_compliant_legs_put_each_foot_on_a_spring_slide():
+  compiled = body_lib.compile_body(COMPLIANT)
+  model = compiled.model
+  for i in range(3):
+    for side in 'LR':
+      joint = model.joint(f'spring_{side}{i}')
+      assert joint.type == mujoco.mjtJoint.mjJNT_SLIDE
+      assert joint.stiffness == 400.0
+      np.testing.assert_allclose(joint.range, [0, COMPLIANT.leg_spring_travel])
+      assert model.body(f'foot_{side}{i}').mass == COMPLIANT.foot_mass
+  assert model.nv == 6 + 2 * 3 + 2 * 3
+  rigid = body_lib.compile_body(dataclasses.replace(COMPLIANT,
+                                                    leg_spring_stiffness=0.0))
+  assert compiled.mass == pytest.approx(rigid.mass + 6 * COMPLIANT.foot_mass)
+
+
+def test_the_compliant_creature_stands_on_compressed_springs():
+  compiled = body_lib.compile_body(COMPLIANT)
+  start = trial.settled_start(compiled, TaskSpec(settle_time=1.0))
+  springs = np.array([start.qpos[compiled.model.joint(f'spring_{s}{i}').qposadr]
+                      for i in range(3) for s in 'LR']).ravel()
+  legs, torsos = trial.c_floor_contacts(compiled, start)
+  assert legs.all() and not torsos.any()
+  weight_per_foot = compiled.weight / 6
+  np.testing.assert_allclose(springs, weight_per_foot / 400.0, rtol=0.3)
+
+
+def test_a_spring_too_stiff_for_the_step_is_refused():
+  with pytest.raises(ValueError, match='leg_spring_stiffness must be small '
+                                       'enough for the explicit spring'):
+    BodySpec(leg_spring_stiffness=2000.0)
+  with pytest.raises(ValueError, match='collision proxies'):
+    BodySpec(leg_spring_stiffness=100.0, collision_proxies=False)
+  # The stability check needs a valid step: a bad one is named first.
+  with pytest.raises(ValueError, match=r'^BodySpec\.control_dt must be'):
+    BodySpec(control_dt=float('nan'))
+
+
+# ----------------------------------------------------------- passive trunk
+
+
+def test_a_passive_trunk_chains_the_segments_on_pitch_and_yaw_hinges():
+  spec = BodySpec(n_segments=3, trunk='passive', trunk_stiffness=0.7)
+  compiled = body_lib.compile_body(spec)
+  model = compiled.model
+  for i in (1, 2):
+    assert model.body(f'seg{i}').parentid == model.body(f'seg{i - 1}').id
+    for name, axis in ((f'pitch{i}', [0, 1, 0]), (f'yaw{i}', [0, 0, 1])):
+      joint = model.joint(name)
+      assert joint.bodyid == model.body(f'seg{i}').id
+      np.testing.assert_array_equal(joint.axis, axis)
+      assert joint.stiffness == 0.7
+  assert model.nv == 6 + 2 * 3 + 2 * 2
+  rigid = body_lib.compile_body(BodySpec(n_segments=3))
+  assert compiled.mass == pytest.approx(rigid.mass)
+  start = trial.settled_start(compiled, TaskSpec(settle_time=1.0))
+  legs, torsos = trial.c_floor_contacts(compiled, start)
+  assert legs.all() and not torsos.any()
+  # The hips are still found by name: their qpos follow the trunk hinges.
+  assert compiled.hip_qpos.shape == (3, 2)
+  assert len(set(compiled.hip_qpos.ravel().tolist())) == 6

@@ -8,7 +8,8 @@ import pathlib
 import numpy as np
 import pytest
 
-from centipede.config import ADDED_LATER, SECTIONS, BodySpec, GASpec, RunConfig
+from centipede.config import SECTIONS, BodySpec, GASpec, RunConfig
+from centipede.config_text import ADDED_LATER
 
 DOCS = pathlib.Path(__file__).parents[1] / 'docs'
 

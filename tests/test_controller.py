@@ -1,4 +1,9 @@
-"""The shared segment MLP: genome layout, inputs, padding, any body size."""
+"""The segment controller: the shared MLP (genome layout, inputs, padding,
+any body size), its option tables and their dynamics (the clock, the
+coupled oscillators, the foot-contact input, antiphase sides, the relative
+and Buehler phase inputs), in JAX and NumPy, one body or a batch."""
+
+import dataclasses
 
 import jax
 import jax.numpy as jnp
@@ -7,6 +12,7 @@ import pytest
 
 from centipede import controller
 from centipede.config import ControllerSpec
+from conftest import commands, hand_genome, set_genes
 
 
 def _random(key, shape, scale=1.0):
@@ -60,9 +66,9 @@ def test_single_segment_sees_only_itself():
 def test_one_genome_drives_any_body(n_segments):
   genome = _random(0, (422,))
   angles, velocities = _random(1, (n_segments, 2)), _random(2, (n_segments, 2))
-  commands = controller.leg_commands(genome, angles, velocities)
-  assert commands.shape == (n_segments, 2)
-  assert np.all(np.abs(commands) <= 1)
+  driven = commands(genome, angles, velocities)
+  assert driven.shape == (n_segments, 2)
+  assert np.all(np.abs(driven) <= 1)
 
 
 def test_every_segment_shares_one_network():
@@ -71,11 +77,10 @@ def test_every_segment_shares_one_network():
   genome = _random(3, (422,))
   angles = jnp.tile(jnp.array([[0.4, -1.1]]), (50, 1))
   velocities = jnp.tile(jnp.array([[3.0, 2.0]]), (50, 1))
-  commands = np.asarray(controller.leg_commands(genome, angles, velocities))
-  np.testing.assert_allclose(commands[1:-1], np.broadcast_to(commands[1],
-                                                             (48, 2)),
+  driven = np.asarray(commands(genome, angles, velocities))
+  np.testing.assert_allclose(driven[1:-1], np.broadcast_to(driven[1], (48, 2)),
                              rtol=1e-6)
-  assert not np.allclose(commands[0], commands[1])
+  assert not np.allclose(driven[0], driven[1])
 
 
 def test_mlp_matches_numpy():
@@ -90,16 +95,15 @@ def test_mlp_matches_numpy():
 
 
 def test_zero_genome_commands_nothing():
-  commands = controller.leg_commands(jnp.zeros(422), _random(6, (8, 2)),
-                                     _random(7, (8, 2)))
-  np.testing.assert_array_equal(commands, 0)
+  driven = commands(jnp.zeros(422), _random(6, (8, 2)), _random(7, (8, 2)))
+  np.testing.assert_array_equal(driven, 0)
 
 
 def test_jit_equals_eager():
   genome = _random(8, (422,))
   angles, velocities = _random(9, (8, 2)), _random(10, (8, 2))
-  eager = controller.leg_commands(genome, angles, velocities)
-  jitted = jax.jit(controller.leg_commands)(genome, angles, velocities)
+  eager = commands(genome, angles, velocities)
+  jitted = jax.jit(commands)(genome, angles, velocities)
   np.testing.assert_allclose(eager, jitted, rtol=1e-6, atol=1e-7)
 
 
@@ -109,9 +113,9 @@ def test_numpy_inputs_run_the_same_controller_in_numpy():
   genome = np.asarray(_random(11, (422,)))
   angles = np.asarray(_random(12, (5, 2)))
   velocities = np.asarray(_random(13, (5, 2)))
-  in_numpy = controller.leg_commands(genome, angles, velocities)
+  in_numpy = commands(genome, angles, velocities)
   assert isinstance(in_numpy, np.ndarray) and in_numpy.dtype == np.float32
-  in_jax = controller.leg_commands(jnp.asarray(genome), angles, velocities)
+  in_jax = commands(jnp.asarray(genome), angles, velocities)
   assert isinstance(in_jax, jax.Array)
   np.testing.assert_allclose(in_numpy, in_jax, rtol=1e-5, atol=1e-6)
 
@@ -121,3 +125,419 @@ def test_bad_controller_spec():
     ControllerSpec(n_hidden=0)
   with pytest.raises(ValueError, match=r'ControllerSpec\.velocity_scale'):
     ControllerSpec(velocity_scale=-1.0)
+
+
+def clock_only_genome(spec: ControllerSpec, frequency_gene: float,
+                      lag_gene: float) -> np.ndarray:
+  """A genome whose network reads only the clock (sin phase -> hidden 0 ->
+  left output; cos phase -> hidden 1 -> right output)."""
+  h = spec.n_hidden
+  w1 = np.zeros((controller.n_inputs(spec), h), np.float32)
+  w1[controller.N_INPUTS, 0] = 1.0
+  w1[controller.N_INPUTS + 1, 1] = 1.0
+  w2 = np.zeros((h, 2), np.float32)
+  w2[0, 0] = w2[1, 1] = 1.0
+  return set_genes(hand_genome(spec, w1, w2), spec,
+                   frequency=frequency_gene, lag=lag_gene)
+
+
+@pytest.mark.parametrize('n_segments', [1, 2, 5, 50])
+def test_a_positive_clock_lag_is_a_wave_from_head_to_tail(n_segments):
+  spec = ControllerSpec(oscillator='clock')
+  genome = clock_only_genome(spec, frequency_gene=0.3, lag_gene=0.4)
+  frequency, lag = controller.clock(genome, spec)
+  assert 0 < frequency < spec.clock_max_hz and 0 < lag < 0.5
+  still = np.zeros((n_segments, 2), np.float32)
+
+  def at(time):
+    return commands(genome, still, still, spec, time=time)
+
+  now, later = at(0.7), at(0.7 + lag / frequency)
+  # Segment i+1 does, lag cycles later, what segment i does now.
+  np.testing.assert_allclose(later[1:], now[:-1], atol=2e-5)
+  if n_segments > 1:
+    assert not np.allclose(now[1:], now[:-1], atol=1e-3)
+
+
+def test_clock_genes_follow_the_layout():
+  spec = ControllerSpec(oscillator='clock', clock_max_hz=3.0)
+  assert controller.genome_size(spec) == 20 * 20 + 20 + 40 + 2 + 2
+  genome = set_genes(np.zeros(controller.genome_size(spec)), spec,
+                     frequency=10.0, lag=-10.0)
+  assert [name for name, _ in controller.layout(spec)][-2:] == ['frequency',
+                                                               'lag']
+  frequency, lag = controller.clock(genome, spec)
+  assert frequency == pytest.approx(3.0) and lag == pytest.approx(-0.5)
+  with pytest.raises(ValueError, match='no clock genes'):
+    controller.clock(np.zeros(422, np.float32), ControllerSpec())
+
+
+def test_the_contact_input_reaches_the_network():
+  spec = ControllerSpec(foot_contact=True)
+  assert controller.n_inputs(spec) == 20
+  h = spec.n_hidden
+  w1 = np.zeros((20, h), np.float32)
+  w1[18, 0] = w1[19, 1] = 2.0  # left foot -> hidden 0, right foot -> 1
+  w2 = np.zeros((h, 2), np.float32)
+  w2[0, 0] = w2[1, 1] = 1.0
+  genome = hand_genome(spec, w1, w2)
+  still = np.zeros((3, 2), np.float32)
+  contact = np.array([[True, False], [False, True], [False, False]])
+  driven = commands(genome, still, still, spec, contact=contact)
+  np.testing.assert_array_equal(driven > 0.5, contact)
+  np.testing.assert_array_equal(driven[~contact], 0.0)
+
+
+COUPLED = ControllerSpec(oscillator='coupled')
+
+
+def coupled_genes(genome, frequency=0.3, lag=0.4, coupling=-50.0,
+                  reset=-50.0):
+  """genome with its four oscillator genes set (-50: a strength of 0)."""
+  return set_genes(genome, COUPLED, frequency=frequency, lag=lag,
+                   coupling=coupling, reset=reset)
+
+
+def test_coupled_genes_follow_the_layout():
+  assert controller.genome_size(COUPLED) == 20 * 20 + 20 + 40 + 2 + 4
+  genome = coupled_genes(np.zeros(controller.genome_size(COUPLED)),
+                         10.0, -10.0, 10.0, -10.0)
+  frequency, lag = controller.clock(genome, COUPLED)
+  strength, reset = controller.coupling(genome, COUPLED)
+  assert (frequency, lag) == (pytest.approx(2.0), pytest.approx(-0.5))
+  assert (strength, reset) == (pytest.approx(COUPLED.coupling_max),
+                               pytest.approx(0.0, abs=1e-6))
+  with pytest.raises(ValueError, match='no coupling genes'):
+    controller.coupling(np.zeros(464, np.float32),
+                        ControllerSpec(oscillator='clock'))
+
+
+@pytest.mark.parametrize('oscillator', ['clock', 'coupled'])
+def test_a_retrograde_wave_setting_keeps_every_lag_head_to_tail(oscillator):
+  free = ControllerSpec(oscillator=oscillator, foot_contact=True)
+  retrograde = dataclasses.replace(free, wave='retrograde')
+  genome = np.zeros(controller.genome_size(free), np.float32)
+  lags = []
+  for gene in (-20.0, -1.0, 0.0, 1.0, 20.0):
+    genome = set_genes(genome, free, lag=gene)
+    free_lag = controller.clock(genome, free)[1]
+    assert free_lag == np.float32(0.5) * np.tanh(np.float32(gene))
+    lags.append(float(controller.clock(genome, retrograde)[1]))
+  assert lags == sorted(lags) and lags[0] >= 0 and lags[-1] <= 0.5
+  assert lags[2] == 0.25  # the free setting's lag 0 is the middle one here
+
+
+ANTIPHASE = ControllerSpec(oscillator='coupled', foot_contact=True,
+                           sides='antiphase')
+
+
+def random_state(n_segments: int, seed: int):
+  """(angles, velocities, contact, phases) of a body of n_segments."""
+  rng = np.random.default_rng(seed)
+  return (rng.uniform(-np.pi, np.pi, (n_segments, 2)).astype(np.float32),
+          rng.normal(0, 5, (n_segments, 2)).astype(np.float32),
+          rng.random((n_segments, 2)) < 0.5,
+          rng.uniform(-np.pi, np.pi, n_segments).astype(np.float32))
+
+
+def test_antiphase_sides_have_one_output_less():
+  independent = dataclasses.replace(ANTIPHASE, sides='independent')
+  h = ANTIPHASE.n_hidden
+  assert controller.n_outputs(ANTIPHASE) == 1
+  assert controller.genome_size(ANTIPHASE) == (
+      controller.genome_size(independent) - h - 1) == 22 * h + h + h + 1 + 4
+  params = controller.unpack(
+      np.arange(controller.genome_size(ANTIPHASE), dtype=np.float32),
+      ANTIPHASE)
+  assert params.w2.shape == (h, 1) and params.b2.shape == (1,)
+
+
+@pytest.mark.parametrize('n_segments', [1, 3, 50])
+def test_antiphase_sides_drive_the_right_leg_as_the_mirrored_left(n_segments):
+  genome = np.random.default_rng(1).normal(
+      0, 1, controller.genome_size(ANTIPHASE)).astype(np.float32)
+  angles, velocities, contact, phases = random_state(n_segments, 2)
+  driven = commands(genome, angles, velocities, ANTIPHASE, contact=contact,
+                    phases=phases)
+  assert driven.shape == (n_segments, 2)
+  # The right leg does what the left would do on the mirrored body with its
+  # phase half a cycle on, and the other way round.
+  mirrored = commands(
+      genome, angles[:, ::-1], velocities[:, ::-1], ANTIPHASE,
+      contact=contact[:, ::-1], phases=phases + np.float32(np.pi))
+  np.testing.assert_allclose(mirrored[:, 0], driven[:, 1], atol=1e-5)
+  np.testing.assert_allclose(mirrored[:, 1], driven[:, 0], atol=1e-5)
+  assert not np.allclose(driven[:, 0], driven[:, 1], atol=1e-3)
+
+
+def test_antiphase_sides_put_the_legs_of_a_pair_half_a_cycle_apart():
+  spec = ControllerSpec(oscillator='clock', sides='antiphase')
+  h = spec.n_hidden
+  w1 = np.zeros((controller.n_inputs(spec), h), np.float32)
+  w1[controller.N_INPUTS, 0] = w1[controller.N_INPUTS + 1, 1] = 1.0
+  w2 = np.array([[1.0], [0.5]] + [[0.0]] * (h - 2), np.float32)
+  genome = set_genes(hand_genome(spec, w1, w2), spec, frequency=0.3, lag=0.4)
+  frequency, _ = controller.clock(genome, spec)
+  still = np.zeros((4, 2), np.float32)
+  now = commands(genome, still, still, spec, time=0.7)
+  later = commands(genome, still, still, spec,
+                                  time=0.7 + 0.5 / frequency)
+  np.testing.assert_allclose(later[:, 0], now[:, 1], atol=2e-5)
+  np.testing.assert_allclose(later[:, 1], now[:, 0], atol=2e-5)
+  assert np.abs(now[:, 0] - now[:, 1]).min() > 0.1
+
+
+def test_antiphase_sides_run_the_same_in_numpy_and_jitted_jax():
+  genome = np.random.default_rng(3).normal(
+      0, 1, controller.genome_size(ANTIPHASE)).astype(np.float32)
+  state = random_state(5, 4)
+
+  def drive(genome, angles, velocities, contact, phases):
+    return commands(genome, angles, velocities, ANTIPHASE, contact=contact,
+                    phases=phases)
+
+  in_numpy = drive(genome, *state)
+  assert isinstance(in_numpy, np.ndarray)
+  np.testing.assert_allclose(jax.jit(drive)(genome, *state), in_numpy,
+                             atol=1e-5)
+
+
+TRACKING = dataclasses.replace(ANTIPHASE, phase_input='relative')
+
+
+def phase_reader(spec: ControllerSpec) -> np.ndarray:
+  """A genome whose network reads only the first relative-phase input
+  (sin of the leg's lead on its phase -> hidden 0 -> -3 x the command)."""
+  h = spec.n_hidden
+  w1 = np.zeros((controller.n_inputs(spec), h), np.float32)
+  w1[controller.N_INPUTS, 0] = 3.0
+  w2 = np.zeros((h, controller.n_outputs(spec)), np.float32)
+  w2[0, :] = -3.0
+  return hand_genome(spec, w1, w2)
+
+
+def test_relative_phase_inputs_are_each_leg_s_lead_on_its_phase():
+  assert controller.n_inputs(TRACKING) == 18 + 4 + 2
+  assert controller.genome_size(TRACKING) == 24 * 20 + 20 + 20 + 1 + 4
+  independent = dataclasses.replace(TRACKING, sides='independent')
+  h = independent.n_hidden
+  w1 = np.zeros((24, h), np.float32)
+  for k in range(4):  # sin L, cos L, sin R, cos R of the leads -> hidden k
+    w1[18 + k, k] = 1.0
+  w2 = np.zeros((h, 2), np.float32)
+  w2[0, 0] = w2[2, 1] = 1.0  # the two sines -> left and right commands
+  genome = hand_genome(independent, w1, w2)
+  angles, velocities, contact, phases = random_state(3, 5)
+  driven = commands(genome, angles, velocities, independent,
+                    contact=contact, phases=phases)
+  lead = angles - np.stack([phases, phases + np.pi], axis=-1)
+  np.testing.assert_allclose(driven, np.tanh(np.tanh(np.sin(lead))),
+                             atol=1e-6)
+
+
+def test_relative_phases_let_a_network_make_each_leg_follow_its_phase():
+  genome = phase_reader(TRACKING)
+  phases = np.array([0.3, -1.2, 2.8], np.float32)
+  still = np.zeros((3, 2), np.float32)
+  contact = np.zeros((3, 2), bool)
+
+  def leading(lead):
+    """The commands with the left leg lead rad ahead of its phase and the
+    right leg lead ahead of its own, half a cycle on."""
+    angles = np.stack([phases + lead, phases + np.pi + lead], axis=-1)
+    return commands(genome, angles.astype(np.float32), still, TRACKING,
+                    contact=contact, phases=phases)
+
+  np.testing.assert_allclose(leading(0.0), 0.0, atol=1e-5)
+  assert (leading(0.4) < -0.5).all() and (leading(-0.4) > 0.5).all()
+
+
+BUEHLER = dataclasses.replace(ANTIPHASE, phase_input='buehler')
+
+
+def test_buehler_genes_follow_the_layout():
+  assert controller.genome_size(BUEHLER) == (
+      controller.genome_size(TRACKING) + 2) == 527
+  genome = np.zeros(controller.genome_size(BUEHLER), np.float32)
+  share, arc = controller.buehler(genome, BUEHLER)
+  assert (share, arc) == (pytest.approx(0.5), pytest.approx(np.pi / 2))
+  genome = set_genes(genome, BUEHLER, stance_share=20.0, half_arc=-20.0)
+  share, arc = controller.buehler(genome, BUEHLER)
+  assert (share, arc) == (pytest.approx(0.95), pytest.approx(0.0))
+  # The oscillator's own genes come first, as without the Buehler clock.
+  genome = set_genes(genome, BUEHLER, frequency=0.3, lag=0.4, coupling=0.5,
+                     reset=0.6)
+  tracking = np.delete(genome, [controller.gene_index(BUEHLER, 'stance_share'),
+                                controller.gene_index(BUEHLER, 'half_arc')])
+  assert controller.clock(genome, BUEHLER) == controller.clock(tracking,
+                                                               TRACKING)
+  assert controller.coupling(genome, BUEHLER) == controller.coupling(
+      tracking, TRACKING)
+  with pytest.raises(ValueError, match='no Buehler clock genes'):
+    controller.buehler(tracking, TRACKING)
+
+
+def test_the_buehler_clock_sweeps_its_stance_arc_in_its_share_of_the_cycle():
+  phase = np.linspace(-np.pi, np.pi, 7201)[:-1]
+  share, arc = 0.7, 0.6
+  angle = controller.buehler_angle(phase, share, arc)
+  assert controller.buehler_angle(0.0, share, arc) == pytest.approx(0.0)
+  turned = np.diff(np.unwrap(angle))
+  assert (turned > 0).all() and turned.max() < 0.01  # increasing, continuous
+  assert np.unwrap(angle)[-1] - np.unwrap(angle)[0] == pytest.approx(
+      2 * np.pi, abs=0.01)
+  wrapped = np.angle(np.exp(1j * angle))
+  assert np.mean(np.abs(wrapped) <= arc) == pytest.approx(share, abs=1e-3)
+  # Half the cycle over half the circle is the phase itself.
+  np.testing.assert_allclose(
+      np.exp(1j * controller.buehler_angle(phase, 0.5, np.pi / 2)),
+      np.exp(1j * phase), atol=1e-9)
+
+
+def test_the_buehler_clock_sets_the_angle_each_leg_is_led_to():
+  genome = set_genes(phase_reader(BUEHLER), BUEHLER, stance_share=1.0,
+                     half_arc=-0.5)
+  phases = np.array([0.3, -1.2, 2.8], np.float32)
+  references = controller.leg_references(genome, phases, BUEHLER)
+  share, arc = controller.buehler(genome, BUEHLER)
+  np.testing.assert_allclose(
+      references, controller.buehler_angle(
+          np.stack([phases, phases + np.pi], axis=-1), share, arc))
+  still = np.zeros((3, 2), np.float32)
+  driven = commands(genome, references.astype(np.float32), still, BUEHLER,
+                    phases=phases)
+  np.testing.assert_allclose(driven, 0.0, atol=1e-5)
+
+
+@pytest.mark.parametrize('field, default, value', [
+    ('wave', 'free', 'retrograde'), ('sides', 'independent', 'antiphase'),
+    ('phase_input', 'absolute', 'relative'),
+    ('phase_input', 'absolute', 'buehler')])
+def test_the_oscillator_settings_need_an_oscillator(field, default, value):
+  with pytest.raises(ValueError, match=rf"ControllerSpec\.{field} must be "
+                                       rf"'{default}' without an oscillator"):
+    ControllerSpec(**{field: value})
+  with pytest.raises(ValueError, match=rf'ControllerSpec\.{field} must be one '):
+    ControllerSpec(oscillator='clock', **{field: 'sideways'})
+
+
+@pytest.mark.parametrize('n_segments', [1, 2, 5, 50])
+def test_uncoupled_oscillators_are_the_clock(n_segments):
+  genome = coupled_genes(np.zeros(controller.genome_size(COUPLED)))
+  frequency, lag = controller.clock(genome, COUPLED)
+  genes = controller.split_genes(genome, COUPLED)
+  phases = controller.init(genome, COUPLED, n_segments).phases
+  contact = np.ones((n_segments, 2), bool)
+  dt = 1 / 60
+  for _ in range(30):
+    phases = controller.advance_phases(genes, COUPLED, phases, contact, dt)
+  clock = controller.clock_phases(frequency, lag, 30 * dt, n_segments)
+  np.testing.assert_allclose(np.cos(phases), np.cos(clock), atol=1e-4)
+  np.testing.assert_allclose(np.sin(phases), np.sin(clock), atol=1e-4)
+
+
+@pytest.mark.parametrize('n_segments', [2, 5, 50])
+def test_coupling_pulls_random_phases_into_the_retrograde_wave(n_segments):
+  genome = coupled_genes(np.zeros(controller.genome_size(COUPLED)),
+                         coupling=1.0)
+  _, lag = controller.clock(genome, COUPLED)
+  assert 0 < lag < 0.5  # a retrograde lag
+  phases = np.random.default_rng(0).uniform(-np.pi, np.pi, n_segments)
+  no_contact = np.zeros((n_segments, 2), bool)
+  genes = controller.split_genes(genome, COUPLED)
+  for _ in range(20000):  # a chain of 50 settles slowly (time ~ N^2 / K)
+    phases = controller.advance_phases(genes, COUPLED, phases, no_contact,
+                                       1 / 60)
+  # Each segment ends lag cycles behind the one in front: the clock's wave.
+  behind = np.angle(np.exp(1j * (phases[:-1] - phases[1:])))
+  np.testing.assert_allclose(behind, 2 * np.pi * lag, atol=1e-3)
+
+
+def test_a_foot_on_the_floor_resets_its_segment_s_phase():
+  genome = coupled_genes(np.zeros(controller.genome_size(COUPLED)),
+                         frequency=-50.0, reset=1.0)  # no turning, no coupling
+  phases = np.array([1.0, -2.0, 2.5])
+  contact = np.array([[True, False], [False, True], [False, False]])
+  genes = controller.split_genes(genome, COUPLED)
+  for _ in range(600):
+    phases = controller.advance_phases(genes, COUPLED, phases, contact, 1 / 60)
+  # Left stance pulls toward 0, right stance toward pi; no contact, nothing.
+  np.testing.assert_allclose(np.cos(phases[:2]), [1.0, -1.0], atol=1e-4)
+  assert phases[2] == pytest.approx(2.5)
+
+
+def test_the_phases_reach_the_network():
+  genome = clock_only_genome(COUPLED, 0.0, 0.0)
+  still = np.zeros((3, 2), np.float32)
+  phases = np.array([0.5, -1.0, 2.0], np.float32)
+  driven = commands(genome, still, still, COUPLED, phases=phases)
+  # The test network's outputs are tanh(tanh(sin)) and tanh(tanh(cos)).
+  np.testing.assert_allclose(driven[:, 0], np.tanh(np.tanh(np.sin(phases))),
+                             atol=1e-6)
+  np.testing.assert_allclose(driven[:, 1], np.tanh(np.tanh(np.cos(phases))),
+                             atol=1e-6)
+
+
+def test_the_coupled_phases_move_on_between_steps_and_start_as_the_clock():
+  """init gives the clock's phases at time 0; each later step first moves
+  them on by one Euler step with the contact it observes."""
+  genome = coupled_genes(np.zeros(controller.genome_size(COUPLED)),
+                         coupling=0.0, reset=0.0)
+  genes = controller.split_genes(genome, COUPLED)
+  state = controller.init(genome, COUPLED, 4)
+  frequency, lag = controller.clock(genome, COUPLED)
+  np.testing.assert_array_equal(
+      state.phases, controller.clock_phases(frequency, lag, 0.0, 4))
+  still = np.zeros((4, 2), np.float32)
+  contact = np.array([[True, False]] * 4)
+  first = controller.Observation(still, still, contact, 0.0, 1 / 60)
+  _, after_first = controller.step(genome, COUPLED, state, first)
+  np.testing.assert_array_equal(after_first.phases, state.phases)
+  second = first._replace(time=1 / 60)
+  _, after_second = controller.step(genome, COUPLED, after_first, second)
+  np.testing.assert_array_equal(
+      after_second.phases, controller.advance_phases(
+          genes, COUPLED, state.phases, contact, 1 / 60))
+  for spec in (ControllerSpec(), ControllerSpec(oscillator='clock')):
+    empty = controller.init(np.zeros(controller.genome_size(spec)), spec, 4)
+    assert empty.phases.shape == (0,)
+
+
+@pytest.mark.parametrize('spec', [
+    ControllerSpec(), ControllerSpec(oscillator='clock', foot_contact=True),
+    ANTIPHASE, BUEHLER], ids=['paper', 'clock', 'antiphase', 'buehler'])
+def test_a_batch_is_each_individual_in_one_call(spec):
+  """The native engine's one NumPy call per control step for a whole
+  population gives each individual's own commands and state."""
+  rng = np.random.default_rng(7)
+  genomes = rng.normal(0, 1, (4, controller.genome_size(spec))).astype(
+      np.float32)
+  angles = rng.uniform(-3, 3, (4, 5, 2)).astype(np.float32)
+  velocities = rng.normal(0, 5, (4, 5, 2)).astype(np.float32)
+  contact = rng.random((4, 5, 2)) < 0.5
+  state = controller.init(genomes, spec, 5)
+  observation = controller.Observation(angles, velocities, contact, 0.5,
+                                       1 / 60)
+  batch, batch_state = controller.step(genomes, spec, state, observation)
+  for i in range(4):
+    one = controller.Observation(angles[i], velocities[i], contact[i], 0.5,
+                                 1 / 60)
+    single, single_state = controller.step(
+        genomes[i], spec, controller.init(genomes[i], spec, 5), one)
+    np.testing.assert_allclose(batch[i], single, rtol=1e-6, atol=1e-7)
+    np.testing.assert_allclose(batch_state.phases[i], single_state.phases,
+                               rtol=1e-6, atol=1e-6)
+
+
+def test_the_tables_name_what_the_config_accepts_and_derive_the_layout():
+  from centipede import config
+  assert tuple(controller.OSCILLATORS) == config.OSCILLATORS
+  assert tuple(controller.PHASE_INPUTS) == config.PHASE_INPUTS
+  spec = dataclasses.replace(BUEHLER, n_hidden=3)
+  names = [name for name, _ in controller.layout(spec)]
+  assert names == ['w1', 'b1', 'w2', 'b2', 'frequency', 'lag', 'coupling',
+                   'reset', 'stance_share', 'half_arc']
+  assert controller.gene_index(spec, 'half_arc') == (
+      controller.genome_size(spec) - 1)
+  with pytest.raises(ValueError, match="no gene 'coupling'"):
+    controller.gene_index(ControllerSpec(oscillator='clock'), 'coupling')

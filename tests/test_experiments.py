@@ -42,21 +42,27 @@ def test_the_evolution_strategy_runs_the_fitness_inside_one_jit():
   assert len(set(history[:, 0].tolist())) == 3
 
 
-def test_the_native_baseline_times_the_c_reference():
-  """The benchmark's (b) runs centipede.reference's trial, one genome after
-  another, and returns each genome's fitness with the time."""
-  from centipede.reference import CReference, run_trial_c
+def test_the_native_baseline_and_the_reference_score_the_same_trials():
+  """The benchmark's (b) steps the population in lockstep, its (r) runs the
+  float64 reference one genome after another: each returns every genome's
+  fitness with the time, and the two agree to float32 controller
+  rounding."""
+  from centipede.reference import CReference, NativePopulation, run_trial_c
   benchmark = load('benchmark')
   body = centipede.BodySpec(n_segments=2)
   task = centipede.TaskSpec(n_steps=40)
+  ctrl = centipede.ControllerSpec()
   genomes = np.asarray(jax.random.uniform(
-      jax.random.key(1), (2, centipede.genome_size()), minval=-1, maxval=1))
-  values, seconds = benchmark.time_native(
-      CReference(body, task, centipede.ControllerSpec()), genomes)
-  assert seconds > 0
-  assert values == [run_trial_c(genome, body, task).fitness
-                    for genome in genomes]
-  assert values[0] != values[1] and np.isfinite(values).all()
+      jax.random.key(1), (3, centipede.genome_size()), minval=-1, maxval=1))
+  values, seconds = benchmark.time_native(NativePopulation(body, task, ctrl),
+                                          genomes)
+  reference, reference_s = benchmark.time_reference(
+      CReference(body, task, ctrl), genomes)
+  assert seconds > 0 and reference_s > 0
+  assert reference.tolist() == [run_trial_c(genome, body, task).fitness
+                                for genome in genomes]
+  np.testing.assert_allclose(values, reference, rtol=1e-6)
+  assert len(set(values.tolist())) == 3 and np.isfinite(values).all()
 
 
 @pytest.mark.slow

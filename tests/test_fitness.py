@@ -8,7 +8,7 @@ import pytest
 
 import centipede
 from centipede import fitness as fitness_lib
-from centipede import rollout
+from centipede import trial
 from centipede.config import BodySpec, TaskSpec
 from conftest import (FULL_TASK, HUGE, NAN, RANDOM_A, RANDOM_B, SMALL_BODY,
                       SPIN, ZERO)
@@ -18,13 +18,13 @@ from conftest import (FULL_TASK, HUGE, NAN, RANDOM_A, RANDOM_B, SMALL_BODY,
 def start_head():
   """The head's centre of mass (3,) in the settled start."""
   compiled = centipede.compile_body(SMALL_BODY)
-  start = rollout.settled_start(compiled, FULL_TASK)
+  start = trial.settled_start(compiled, FULL_TASK)
   return compiled.head_position(start.xipos)
 
 
 @pytest.fixture(scope='module')
 def light():
-  return rollout.build_simulation(SMALL_BODY, FULL_TASK).light_position
+  return trial.build_setup(SMALL_BODY, FULL_TASK).light_position
 
 
 def test_shapes(small_result):
@@ -48,7 +48,7 @@ def test_light_stands_two_metres_ahead_on_the_floor(light, start_head):
 
 def test_settled_start_is_at_rest_on_its_feet(start_head):
   compiled = centipede.compile_body(SMALL_BODY)
-  start = rollout.settled_start(compiled, FULL_TASK)
+  start = trial.settled_start(compiled, FULL_TASK)
   assert np.all(start.qvel == 0)
   np.testing.assert_allclose(start.qpos[compiled.hip_qpos], 0, atol=1e-12)
   feet = {g for c in start.contact[:start.ncon] for g in c.geom if c.dist < 0}
@@ -187,9 +187,121 @@ def test_bad_genomes_rejected(tiny, bad, message):
 
 
 def test_score_gives_inf_only_for_unstable():
-  traj = rollout.Trajectory(
+  traj = trial.Trajectory(
       head_position=None, leg_angles=None, leg_contact=None,
       torso_contact=None, hip_work=None, qpos=None,
       light_distance=jnp.ones((2, 4)),
       unstable=jnp.array([[False] * 4, [False, False, True, True]]))
   np.testing.assert_array_equal(fitness_lib.score(traj), [4.0, np.inf])
+
+
+# ------------------------------------------------ the walking terms
+
+COMPLIANT = BodySpec(n_segments=3, leg_spring_stiffness=400.0)
+
+
+def constructed(light, torso, work, height, unstable=False, feet=None):
+  """A one-trial Trajectory of T steps from per-step values (feet: bool[T,
+  3, 2], every foot down by default)."""
+  steps = len(light)
+  if feet is None:
+    feet = np.ones((steps, 3, 2), bool)
+  return trial.Trajectory(
+      head_position=np.stack([np.zeros(steps), np.zeros(steps),
+                              np.asarray(height, float)], axis=-1),
+      light_distance=np.asarray(light, float), leg_angles=None,
+      leg_contact=np.asarray(feet, bool),
+      torso_contact=np.asarray(torso, bool)[:, None].repeat(3, axis=1),
+      hip_work=np.asarray(work, float),
+      unstable=np.full(steps, unstable), qpos=None)
+
+
+def test_each_fitness_term_adds_its_weighted_measure():
+  trajectory = constructed(light=[2.0, 1.5, 1.0, 1.0],
+                           torso=[True, False, True, True],
+                           work=[0.5, 0.25, 0.0, 0.25],
+                           height=[0.03, 0.04, 0.03, 0.03])
+  paper = fitness_lib.score(trajectory, TaskSpec())
+  assert paper == 5.5
+  assert fitness_lib.score(
+      trajectory, TaskSpec(torso_contact_cost=2.0)) == 5.5 + 2.0 * 3
+  assert fitness_lib.score(
+      trajectory, TaskSpec(energy_cost=4.0)) == 5.5 + 4.0 * 1.0
+  assert fitness_lib.score(
+      trajectory, TaskSpec(bobbing_cost=10.0)) == pytest.approx(
+          5.5 + 10.0 * 0.02)
+  unstable = trajectory._replace(unstable=np.array([False, False, True,
+                                                    True]))
+  assert fitness_lib.score(unstable, TaskSpec(energy_cost=1.0)) == np.inf
+
+
+def test_the_support_terms_charge_segments_by_their_feet_down():
+  # 3 segments x 4 steps; True = foot on the floor.
+  feet = np.ones((4, 3, 2), bool)
+  feet[0] = False                 # step 0: every segment in the air
+  feet[1, 0] = False              # step 1: segment 0 in the air
+  feet[2, :, 0] = False           # step 2: every left foot up, rights down
+  trajectory = constructed(light=[1.0] * 4, torso=[False] * 4,
+                           work=[0.0] * 4, height=[0.03] * 4, feet=feet)
+  task = TaskSpec(support_cost=3.0)
+  assert fitness_lib.score(trajectory, task) == pytest.approx(
+      4.0 + 3.0 * (1.0 + 1 / 3))
+  # Both feet down: segments 1 and 2 at step 1, every segment at step 3.
+  doubled = TaskSpec(double_support_cost=3.0)
+  assert fitness_lib.score(trajectory, doubled) == pytest.approx(
+      4.0 + 3.0 * (2 / 3 + 1.0))
+
+
+def test_the_support_terms_prefer_alternating_legs():
+  # The same duty factor 0.5 on every foot; only the pairing differs.
+  stance = np.arange(8) % 4 < 2                     # down, down, up, up
+  in_phase = np.stack([stance, stance], axis=-1)
+  antiphase = np.stack([stance, ~stance], axis=-1)
+  dragging = np.ones((8, 2), bool)                  # feet never lift
+
+  def cost(pairs, task):
+    feet = np.repeat(pairs[:, None, :], 3, axis=1)
+    return fitness_lib.score(constructed(
+        light=[0.0] * 8, torso=[False] * 8, work=[0.0] * 8,
+        height=[0.03] * 8, feet=feet), task)
+
+  support = TaskSpec(support_cost=1.0)
+  assert cost(antiphase, support) == 0.0
+  assert cost(in_phase, support) == 4.0
+  assert cost(dragging, support) == 0.0
+  # Dragged feet pay the double-support cost every step; alternating legs
+  # pay neither.
+  both = TaskSpec(support_cost=1.0, double_support_cost=0.5)
+  assert cost(antiphase, both) == 0.0
+  assert cost(in_phase, both) == 4.0 + 0.5 * 4
+  assert cost(dragging, both) == 0.5 * 8
+
+
+def test_a_body_lying_on_the_floor_pays_the_torso_cost_every_step():
+  lying = constructed(light=[2.0] * 5, torso=[True] * 5, work=[0.0] * 5,
+                      height=[0.02] * 5)
+  task = TaskSpec(torso_contact_cost=1.5)
+  assert fitness_lib.score(lying, task) == 10.0 + 1.5 * 5
+
+
+@pytest.fixture(scope='module')
+def small_trial_with_terms():
+  task = TaskSpec(n_steps=60, torso_contact_cost=2.0, energy_cost=0.5,
+                  support_cost=1.0, double_support_cost=0.5)
+  return task, jax.jit(centipede.make_trial(SMALL_BODY, task))
+
+
+@pytest.mark.slow
+def test_no_torque_does_no_work_and_work_is_reported(small_trial_with_terms,
+                                                     genomes):
+  task, trial = small_trial_with_terms
+  fitness, trajectory = trial(genomes[:3])
+  work = np.asarray(trajectory.hip_work)
+  assert work.shape == (3, 60)
+  assert np.all(work[ZERO] == 0.0)  # zero genome: zero torque
+  assert np.all(work >= 0) and work[1:].sum(axis=1).min() > 0.1
+  expected = fitness_lib.score(jax.tree.map(np.asarray, trajectory), task)
+  np.testing.assert_allclose(fitness, expected, rtol=1e-6)
+
+
+# ------------------------------------------------------------ controllers
