@@ -267,40 +267,22 @@ class ControllerSpec:
     velocity_scale: factor on a leg's angular velocity before it enters the
       network, s/rad; the default maps the free spinning speed of a leg
       (BodySpec.torque_limit / hip_damping = 10 rad/s) to about 1.
-    oscillator: 'none' (the paper) or 'clock': each segment's network also
-      sees sin and cos of a clock phase; the clock's frequency and the phase
-      lag from one segment to the next are two more genes, so a positive lag
-      is a wave travelling from head to tail on a body of any length.
-      'coupled': each segment has a phase oscillator of its own, pulled
-      toward that lag from its neighbours (Kuramoto coupling) and reset by
-      its feet's floor contact; two more genes, the coupling and reset
-      strengths (docs/spec.md §2).
-    clock_max_hz: the clock's frequency is clock_max_hz * (1 + tanh(g)) / 2
-      for its gene g, Hz.
-    coupling_max: the coupled oscillators' coupling strength is
-      coupling_max * (1 + tanh(g)) / 2 for its gene g, rad/s.
-    reset_max: their contact reset strength is reset_max * (1 + tanh(g)) / 2
-      for its gene g, rad/s.
-    foot_contact: whether each segment's network also sees whether its own
-      left and right feet touched the floor after the previous step.
-    wave: which way the oscillators' wave may travel. 'free' (the default):
-      the lag gene g gives a lag of 0.5 * tanh(g) cycles per segment, either
-      way; 'retrograde': 0.25 * (1 + tanh(g)), in (0, 0.5), so the phase
-      wave always travels from head to tail, as in centipedes (its size
-      still evolves). Needs an oscillator.
-    sides: how the network drives a segment's two legs. 'independent' (the
-      paper): two outputs, one per leg; 'antiphase': one output, computed
-      for each leg from its own side (left and right inputs swapped for the
-      right leg) with the right leg's oscillator phase half a cycle on, so
-      the pair is one controller in antiphase (H + 1 genes fewer). Needs
-      an oscillator.
-    phase_input: what the network sees of the oscillator. 'absolute': sin
-      and cos of the segment's phase; 'relative': sin and cos of each leg's
-      angle minus its phase (the right leg's phase half a cycle after the
-      left's), 4 inputs, so that a leg can be made to follow its phase;
-      'buehler': the same, with each leg's phase mapped to the angle of a
-      Buehler clock whose stance share of the cycle and stance arc are two
-      more genes (docs/spec.md §6). Needs an oscillator.
+    The options below are described, with their genes and equations, in
+    docs/spec.md §6 (one place); each is a table entry in controller.py.
+    oscillator: 'none' (the paper), 'clock' (a phase per segment from two
+      genes, frequency and lag) or 'coupled' (phase oscillators with
+      Kuramoto coupling and contact reset, two genes more).
+    clock_max_hz: the oscillators' largest frequency, Hz.
+    coupling_max: the coupled oscillators' largest coupling strength, rad/s.
+    reset_max: their largest contact reset strength, rad/s.
+    foot_contact: whether the network also sees its own feet's contact.
+    wave: 'free' or 'retrograde' (the lag kept head to tail). Needs an
+      oscillator.
+    sides: 'independent' (the paper: one output per leg) or 'antiphase'
+      (one output, each leg driven from its own side, half a cycle apart).
+      Needs an oscillator.
+    phase_input: 'absolute', 'relative' or 'buehler': what the network sees
+      of the phase. Needs an oscillator.
   """
 
   n_hidden: int = 20

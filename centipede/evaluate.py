@@ -41,9 +41,11 @@ from centipede import cli
 from centipede import extras
 from centipede import fitness as fitness_lib
 from centipede import gait
+from centipede import reference
 from centipede import rundir
 from centipede.config import RunConfig
 from centipede.controller import genome_size
+from centipede.trial import Trajectory
 
 
 # What evaluate's config flags may change: the trial, not what made the genome.
@@ -178,14 +180,26 @@ def _check_extras(video: str) -> None:
       raise cli.UsageError(str(error)) from None
 
 
+def replay_trial(genome: np.ndarray, config: RunConfig
+                 ) -> tuple[float, Trajectory]:
+  """(fitness, Trajectory with leading axis T) of the genome's trial in
+  config.body.engine: an MJX engine's (``fitness.replay``) or C MuJoCo's
+  (``reference.CReference``)."""
+  if config.body.engine == 'reference':
+    trial = reference.CReference(config.body, config.task, config.controller)
+    run = trial.run(genome)
+    return run.fitness, run.trajectory
+  return fitness_lib.replay(genome, config.body, config.task,
+                            config.controller)
+
+
 def evaluate(args: argparse.Namespace, replay: Replay,
              out: pathlib.Path) -> dict[str, Any]:
   """Replays, measures and writes every file into ``out``; returns the
   figures written to evaluation.json."""
   from centipede import plots
   config = replay.config
-  fitness, trajectory = fitness_lib.replay(replay.genome, config.body,
-                                           config.task, config.controller)
+  fitness, trajectory = replay_trial(replay.genome, config)
   figures = analysis.measure(config, fitness, trajectory)
   figures['genome'] = str(replay.genome_path)
   figures['trial'] = {section: config.to_dict()[section]

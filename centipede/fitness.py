@@ -129,13 +129,9 @@ def replay(genome: jax.Array, body: BodySpec = BodySpec(),
            task: TaskSpec = TaskSpec(),
            ctrl_spec: ControllerSpec = ControllerSpec(),
            ) -> tuple[float, trial_lib.Trajectory]:
-  """One genome's trial in body.engine, f32[G] -> (fitness, Trajectory of
-  NumPy arrays with leading axis T). With an MJX engine, compiles a
-  batch-of-one trial on each call."""
-  if body.engine == 'reference':
-    from centipede import reference  # it imports this module
-    run = reference.CReference(body, task, ctrl_spec).run(np.asarray(genome))
-    return run.fitness, run.trajectory
+  """One genome's trial in an MJX engine, f32[G] -> (fitness, Trajectory
+  of NumPy arrays with leading axis T). Compiles a batch-of-one trial on
+  each call (for any engine: ``evaluate.replay_trial``)."""
   trial = jax.jit(make_trial(body, task, ctrl_spec),
                   compiler_options=rollout.compiler_options(body))
   fitness, trajectory = trial(jnp.asarray(genome)[None])

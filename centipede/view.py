@@ -40,11 +40,9 @@ def play(replay: evaluate.Replay, loops: int | None = None) -> None:
   zooms it), until the window is closed or after ``loops`` plays."""
   import mujoco
   import mujoco.viewer
-  from centipede import fitness as fitness_lib
   from centipede import render
   config = replay.config
-  fitness, trajectory = fitness_lib.replay(replay.genome, config.body,
-                                           config.task, config.controller)
+  fitness, trajectory = evaluate.replay_trial(replay.genome, config)
   print(f'fitness {fitness:.2f}; close the window to quit', file=sys.stderr)
   compiled, light = render.scene(config)
   model = compiled.model

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from centipede import controller
-from centipede import fitness as fitness_lib
+from centipede import evaluate
 from centipede import trial
-from centipede.config import BodySpec, ControllerSpec, TaskSpec
+from centipede.config import BodySpec, ControllerSpec, RunConfig, TaskSpec
 
 # Warp's float32 kernels differ from MJX-JAX's in their summation order, and
 # C MuJoCo computes in float64; over 20 control steps of the converged
@@ -30,9 +30,9 @@ def test_one_trial_through_every_engine():
   genome = np.asarray(jax.random.uniform(
       jax.random.key(3), (controller.genome_size(spec),), minval=-1,
       maxval=1))
-  trials = {engine: fitness_lib.replay(
-      genome, dataclasses.replace(TINY, engine=engine), SHORT, spec)
-            for engine in ('mjx', 'warp', 'reference')}
+  trials = {engine: evaluate.replay_trial(genome, RunConfig(
+      body=dataclasses.replace(TINY, engine=engine), task=SHORT,
+      controller=spec)) for engine in ('mjx', 'warp', 'reference')}
   _, mjx = trials['mjx']
   moved = np.abs(mjx.head_position - mjx.head_position[0]).max()
   assert moved > 2e-3  # the creature moved: not a trivial agreement
