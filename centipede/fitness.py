@@ -90,12 +90,15 @@ def make_trial(body: BodySpec = BodySpec(), task: TaskSpec = TaskSpec(),
                      'centipede.reference.CReference)')
   setup = trial_lib.build_setup(body, task)
   n_genes = controller.genome_size(ctrl_spec)
-  engines = {}  # the Warp implementation's capacity depends on P
+  # The Warp implementation's capacity depends on P, so its engine is built
+  # at the first call of each P, as constants even inside a caller's jit.
+  engines = {} if body.engine == 'warp' else {None: rollout.MjxEngine(setup)}
 
   def engine_for(n_trials: int) -> rollout.MjxEngine:
     key = n_trials if body.engine == 'warp' else None
     if key not in engines:
-      engines[key] = rollout.MjxEngine(setup, n_worlds=n_trials)
+      with jax.ensure_compile_time_eval():
+        engines[key] = rollout.MjxEngine(setup, n_worlds=n_trials)
     return engines[key]
 
   def trial(genomes: jax.Array) -> tuple[jax.Array, trial_lib.Trajectory]:
