@@ -265,7 +265,6 @@ class CompiledBody:
     return self.mass * float(np.linalg.norm(self.model.opt.gravity))
 
 
-
 def _floor_xml(field: terrain.Heightfield | None) -> str:
   if field is None:
     return (f'<geom name="floor" type="plane" size="0 0 0.05" '

@@ -9,7 +9,7 @@ to each segment's left and right hip. Segment i's network sees, for the
 segment in front (i-1), itself (i) and the one behind (i+1), for its left
 then right leg: sin(angle), cos(angle), velocity_scale * angular velocity
 (the paper's 18 inputs; a missing neighbour contributes zeros), then the
-inputs that the options add, in the order of ``OPTION_FAMILIES``.
+inputs that the options add: the phase input's, then the foot contact's.
 
 Each option family of ``ControllerSpec`` is a table here, one entry per
 option, each entry a few pure functions chosen once from the spec:
@@ -252,8 +252,6 @@ SIDES: dict[str, Sides] = {
     'antiphase': Sides(1, _antiphase_commands),
 }
 
-OPTION_FAMILIES = ('oscillator', 'phase_input', 'foot_contact', 'sides')
-
 
 def _check_tables() -> None:
   """Each table names exactly the options that config.py accepts."""
@@ -271,6 +269,7 @@ _check_tables()
 # --- the gene layout, derived from the tables ------------------------------
 
 _NETWORK = ('w1', 'b1', 'w2', 'b2')
+
 
 def n_outputs(spec: ControllerSpec = ControllerSpec()) -> int:
   """Outputs of the segment network: 2, one per leg (the paper), or 1 with
@@ -293,7 +292,7 @@ def layout(spec: ControllerSpec = ControllerSpec()
   one gene per name of the oscillator's and the phase input's ``genes``."""
   h, outputs = spec.n_hidden, n_outputs(spec)
   network = tuple(zip(_NETWORK, (n_inputs(spec) * h, h, h * outputs,
-                                 outputs), strict=False))
+                                 outputs), strict=True))
   names = (OSCILLATORS[spec.oscillator].genes
            + PHASE_INPUTS[spec.phase_input].genes)
   return network + tuple((name, 1) for name in names)
@@ -334,7 +333,6 @@ def split_genes(genome, spec: ControllerSpec) -> Genes:
                    else genome[..., start])
     start += n
   return genes
-
 
 
 def _xp(genes: Genes) -> ModuleType:

@@ -14,6 +14,7 @@ another ``jit``, ``vmap`` or ``lax.scan``.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 
 import jax
@@ -90,16 +91,18 @@ def make_trial(body: BodySpec = BodySpec(), task: TaskSpec = TaskSpec(),
                      'centipede.reference.CReference)')
   setup = trial_lib.build_setup(body, task)
   n_genes = controller.genome_size(ctrl_spec)
-  # The Warp implementation's capacity depends on P, so its engine is built
-  # at the first call of each P, as constants even inside a caller's jit.
-  engines = {} if body.engine == 'warp' else {None: rollout.MjxEngine(setup)}
-
-  def engine_for(n_trials: int) -> rollout.MjxEngine:
-    key = n_trials if body.engine == 'warp' else None
-    if key not in engines:
+  if body.engine == 'warp':
+    # Its capacity depends on P: one engine per P, built at the first call
+    # as constants, even inside a caller's jit.
+    @functools.cache
+    def engine_for(n_trials: int) -> rollout.MjxEngine:
       with jax.ensure_compile_time_eval():
-        engines[key] = rollout.MjxEngine(setup, n_worlds=n_trials)
-    return engines[key]
+        return rollout.WarpEngine(setup, n_trials)
+  else:
+    engine = rollout.MjxEngine(setup)
+
+    def engine_for(n_trials: int) -> rollout.MjxEngine:
+      return engine
 
   def trial(genomes: jax.Array) -> tuple[jax.Array, trial_lib.Trajectory]:
     genomes = _checked_genomes(genomes, n_genes)

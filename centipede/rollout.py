@@ -29,7 +29,6 @@ from centipede.config import BodySpec, ControllerSpec
 with contextlib.redirect_stdout(io.StringIO()):
   from mujoco import mjx
 
-MJX_ENGINES = {'mjx': 'jax', 'warp': 'warp'}  # engine -> MJX's impl
 # The Warp implementation keeps room for a fixed number of contacts and
 # constraint rows, or contacts overflow and bodies fall through the floor.
 WARP_CONTACTS_PER_GEOM = 4  # a box on a plane makes 4
@@ -37,37 +36,28 @@ WARP_ROWS_PER_CONTACT = 6  # a pyramidal friction cone of condim 3 needs 4
 
 
 class MjxEngine:
-  """MJX's physics for a trial (``trial.Engine``), in the implementation
-  that ``BodySpec.engine`` names.
+  """MJX's physics for a trial (``trial.Engine``) in its JAX implementation,
+  the engine 'mjx'.
 
   Attributes:
     model: the mjx.Model.
     start_data: mjx.Data of the settled start.
-    impl: 'jax' or 'warp'.
   """
 
   xp = jnp
   dtype = np.float32
+  impl = 'jax'
 
-  def __init__(self, setup: trial.Setup, n_worlds: int = 1):
-    """Puts the set-up's model and start on this process's first device;
-    n_worlds is how many trials the Warp implementation runs at once."""
-    impl = MJX_ENGINES[setup.body.engine]
-    if impl == 'warp':
-      extras.require('mujoco_warp', 'the warp engine', extra='warp')
+  def __init__(self, setup: trial.Setup, **capacity: int):
+    """Puts the set-up's model and start on this process's first device
+    (capacity: put_data's sizes, for the Warp implementation)."""
     model = setup.compiled.model
     # MJX's default is jax.devices()[0], which in a multi-process run belongs
     # to process 0; every process's constants must be its own.
     device = jax.local_devices()[0]
-    capacity = {}
-    if impl == 'warp':
-      contacts = WARP_CONTACTS_PER_GEOM * model.ngeom
-      capacity = {'naconmax': n_worlds * contacts,
-                  'njmax': WARP_ROWS_PER_CONTACT * contacts}
-    self.impl = impl
-    self.model = mjx.put_model(model, device=device, impl=impl)
+    self.model = mjx.put_model(model, device=device, impl=self.impl)
     self.start_data = mjx.put_data(model, setup.start, device=device,
-                                   impl=impl, **capacity)
+                                   impl=self.impl, **capacity)
     self._ngeom = model.ngeom
 
   def start(self, world: Any = 0):
@@ -86,32 +76,51 @@ class MjxEngine:
     return (data, world), total
 
   def read(self, state) -> trial.Reading:
-    data, world = state
-    impl = data._impl  # MJX's implementation-specific fields
-    if self.impl == 'jax':
-      contact = impl.contact
-      by_geom = trial.touching(self._ngeom, contact.dist, contact.geom1,
-                               contact.geom2)
-    else:
-      # Warp keeps every world's contacts in one buffer, the first nacon
-      # of them in use, each marked with its world.
-      index = jnp.arange(impl.contact__dist.shape[-1])
-      valid = (index < impl.nacon[0]) & (impl.contact__worldid == world)
-      by_geom = trial.touching(self._ngeom, impl.contact__dist,
-                               impl.contact__geom[:, 0],
-                               impl.contact__geom[:, 1], valid)
-    return trial.Reading(data.qpos, data.qvel, data.xipos, by_geom)
+    data, _ = state
+    contact = data._impl.contact  # the JAX implementation's own fields
+    return trial.Reading(data.qpos, data.qvel, data.xipos, trial.touching(
+        self._ngeom, contact.dist, contact.geom1, contact.geom2))
 
   def hold(self, diverged, state):
     data, world = state
-    if self.impl == 'jax':
-      return data.where(diverged, self.start_data), world
-    # Warp's buffers are shared by the worlds: only a world's own state
+    return data.where(diverged, self.start_data), world
+
+
+class WarpEngine(MjxEngine):
+  """MJX's physics in its Warp implementation (from the mujoco-warp
+  package), the engine 'warp', for n_worlds trials at once: Warp runs a
+  vmapped population as its worlds, with one contact buffer for them all."""
+
+  impl = 'warp'
+
+  def __init__(self, setup: trial.Setup, n_worlds: int):
+    extras.require('mujoco_warp', 'the warp engine', extra='warp')
+    contacts = WARP_CONTACTS_PER_GEOM * setup.compiled.model.ngeom
+    super().__init__(setup, naconmax=n_worlds * contacts,
+                     njmax=WARP_ROWS_PER_CONTACT * contacts)
+
+  def read(self, state) -> trial.Reading:
+    data, world = state
+    impl = data._impl  # the Warp implementation's own fields
+    # The first nacon contacts of the buffer are in use, each marked with
+    # its world.
+    index = jnp.arange(impl.contact__dist.shape[-1])
+    valid = (index < impl.nacon[0]) & (impl.contact__worldid == world)
+    return trial.Reading(data.qpos, data.qvel, data.xipos, trial.touching(
+        self._ngeom, impl.contact__dist, impl.contact__geom[:, 0],
+        impl.contact__geom[:, 1], valid))
+
+  def hold(self, diverged, state):
+    # The buffers are shared by the worlds: only a world's own state
     # returns to the start.
+    data, world = state
     fields = ('qpos', 'qvel', 'act', 'time')
     return data.replace(**{
         name: jnp.where(diverged, getattr(self.start_data, name),
                         getattr(data, name)) for name in fields}), world
+
+
+MJX_ENGINES = {'mjx': MjxEngine, 'warp': WarpEngine}  # BodySpec.engine
 
 
 def compiler_options(body: BodySpec) -> dict[str, str] | None:
@@ -145,7 +154,7 @@ def run_population(setup: trial.Setup, engine: MjxEngine,
   sized by its constraint Jacobian (terrain contacts included); the Warp
   implementation runs the whole population as its worlds."""
   size = None
-  if engine.impl == 'jax':
+  if not isinstance(engine, WarpEngine):
     jacobian = engine.start_data._impl.efc_J
     size = parallel.batch_size(jacobian.nbytes, genomes.shape[0])
   if size is None or genomes.shape[0] <= size:

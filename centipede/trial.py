@@ -171,9 +171,10 @@ def build_setup(body: BodySpec = BodySpec(),
 
 
 def touching(ngeom: int, dist, geom1, geom2, valid=True):
-  """The contact rule: (..., ngeom) bool, the geoms in a contact at negative
-  distance (penetrating the floor), of contacts dist (..., C) between geom1
-  and geom2 (..., C); valid (..., C) masks the contacts that exist."""
+  """The contact rule: (ngeom,) bool, the geoms in a contact at negative
+  distance (penetrating the floor), of one state's contacts dist (C,)
+  between geom1 and geom2 (C,); valid (C,) masks the contacts that exist.
+  NumPy or JAX (vmap it for a batch)."""
   xp = controller.array_namespace(dist, geom1, geom2)
   penetrating = (dist < 0) & valid
   if xp is np:

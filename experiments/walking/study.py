@@ -135,8 +135,8 @@ def evaluate(run_dir: pathlib.Path) -> dict[str, Any]:
 
   import numpy as np
 
-  from centipede import analysis, fitness, rundir
-  from centipede.reference import CReference
+  from centipede import analysis, rundir
+  from centipede.evaluate import replay_trial
   cached = run_dir / 'evaluation.json'
   if cached.exists():
     return json.loads(cached.read_text())
@@ -148,11 +148,8 @@ def evaluate(run_dir: pathlib.Path) -> dict[str, Any]:
     trial = config.replace('body.n_segments', n_segments)
     in_c = trial.body.passive_trunk and n_segments > config.body.n_segments
     if in_c:
-      score, trajectory = CReference(trial.body, trial.task,
-                                     trial.controller).run(genome)
-    else:
-      score, trajectory = fitness.replay(genome, trial.body, trial.task,
-                                         trial.controller)
+      trial = trial.replace('body.engine', 'reference')
+    score, trajectory = replay_trial(genome, trial)
     figures[label] = analysis.measure(trial, score, trajectory)
     figures[label]['engine'] = 'C MuJoCo' if in_c else 'MJX'
   if config.task.terrain_amplitude > 0:
