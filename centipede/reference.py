@@ -84,8 +84,9 @@ class CEngine:
   def read(self, state) -> trial.Reading:
     if self._reading is None:
       model = self.setup.compiled.model
-      rows = [(data.qpos.copy(), data.qvel.copy(), data.xipos.copy(),
+      rows = [(data.qpos, data.qvel, data.xipos,
                trial.c_touching(model, data)) for data in state]
+      # np.stack copies: the reading outlives the MjData's next step.
       fields = [np.stack(field) for field in zip(*rows, strict=True)]
       self._reading = trial.Reading(*(f if self.batched else f[0]
                                       for f in fields))
