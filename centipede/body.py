@@ -151,8 +151,37 @@ def _segment_open_xml(spec: BodySpec, i: int, indent: str,
   return f'{indent}{head}\n{body}\n{legs}'
 
 
+def _floor_contact_patterns(spec: BodySpec) -> tuple[str, str]:
+  """The names of the geoms by which a leg and a torso meet the floor, as
+  patterns of side and i."""
+  if spec.collision_proxies:
+    return 'foot_{side}{i}', 'belly{i}'
+  return 'leg_{side}{i}', 'torso{i}'
+
+
+def _floor_contact_names(spec: BodySpec) -> list[str]:
+  """Every floor-contact geom's name: the legs' (L0, R0, L1, ...), then the
+  torsos'."""
+  legs, torsos = _floor_contact_patterns(spec)
+  return ([legs.format(side=side, i=i) for i in range(spec.n_segments)
+           for side in SIDES]
+          + [torsos.format(i=i) for i in range(spec.n_segments)])
+
+
+def _contact_sensors_xml(spec: BodySpec) -> str:
+  """A contact sensor on each floor-contact geom: whether it has contacts
+  and the least distance among them (negative: penetrating), which is the
+  contact rule (``trial.touching``) without reading MjData's contacts."""
+  sensors = '\n'.join(
+      f'    <contact name="touch_{name}" geom1="{name}" num="1" '
+      'data="found dist" reduce="mindist"/>'
+      for name in _floor_contact_names(spec))
+  return f'  <sensor>\n{sensors}\n  </sensor>\n'
+
+
 def centipede_mjcf(spec: BodySpec = BodySpec(),
-                   field: terrain.Heightfield | None = None) -> str:
+                   field: terrain.Heightfield | None = None,
+                   contact_sensors: bool = False) -> str:
   """Returns the MJCF text of the centipede described by ``spec``.
 
   Args:
@@ -161,6 +190,10 @@ def centipede_mjcf(spec: BodySpec = BodySpec(),
       floor; the creature then starts just above its highest point under
       the body (the settled start lets it down). The heights themselves are
       model data, set by ``compile_body``.
+    contact_sensors: if True, a contact sensor touch_<geom> on each
+      floor-contact geom (legs first, then torsos), for engines that read
+      contacts through sensors (centipede.native); sensors change nothing
+      in the physics.
 
   Returns:
     An MJCF document as a string; ``mujoco.MjModel.from_xml_string`` compiles
@@ -214,7 +247,7 @@ def centipede_mjcf(spec: BodySpec = BodySpec(),
   <actuator>
 {motors}
   </actuator>
-</mujoco>
+{_contact_sensors_xml(spec) if contact_sensors else ''}</mujoco>
 """
 
 
@@ -235,6 +268,8 @@ class CompiledBody:
     leg_geoms: (N, 2) id of the geom by which each leg meets the floor.
     torso_geoms: (N,) ids of each torso's floor-contact geom.
     floor_geom: id of the floor.
+    sensed_geoms: (K,) the geoms whose contact sensor is the k-th (legs
+      then torsos), or (0,) without contact sensors.
   """
 
   spec: BodySpec
@@ -248,6 +283,7 @@ class CompiledBody:
   leg_geoms: np.ndarray
   torso_geoms: np.ndarray
   floor_geom: int
+  sensed_geoms: np.ndarray
 
   def head_position(self, xipos):
     """Head segment's centre of mass (..., 3) from the bodies' centres of
@@ -285,14 +321,16 @@ def _terrain_lift(spec: BodySpec, field: terrain.Heightfield) -> float:
   return float(field.height_at(xs, ys).max()) + 1e-3
 
 
-def compile_body(spec: BodySpec = BodySpec(),
-                 task: TaskSpec | None = None) -> CompiledBody:
-  """Compiles ``centipede_mjcf(spec)`` and looks up its parts by name; with
-  a ``task`` whose terrain is rough, on that terrain's heightfield (the
-  trial's own model: pass the task wherever a trial is simulated or drawn).
+def compile_body(spec: BodySpec = BodySpec(), task: TaskSpec | None = None,
+                 contact_sensors: bool = False) -> CompiledBody:
+  """Compiles ``centipede_mjcf(spec, contact_sensors=...)`` and looks up its
+  parts by name; with a ``task`` whose terrain is rough, on that terrain's
+  heightfield (the trial's own model: pass the task wherever a trial is
+  simulated or drawn).
   """
   field = None if task is None else terrain.heightfield(spec, task)
-  model = mujoco.MjModel.from_xml_string(centipede_mjcf(spec, field))
+  model = mujoco.MjModel.from_xml_string(
+      centipede_mjcf(spec, field, contact_sensors))
   if field is not None:
     model.hfield_data[:] = field.heights.ravel()
 
@@ -306,8 +344,9 @@ def compile_body(spec: BodySpec = BodySpec(),
     return found if '{side}' in pattern else found[:, 0]
 
   hips = ids(mujoco.mjtObj.mjOBJ_JOINT, 'hip_{side}{i}')
-  leg_geom = 'foot_{side}{i}' if spec.collision_proxies else 'leg_{side}{i}'
-  torso_geom = 'belly{i}' if spec.collision_proxies else 'torso{i}'
+  leg_geom, torso_geom = _floor_contact_patterns(spec)
+  sensed = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
+            for name in _floor_contact_names(spec)] if contact_sensors else []
   head_names = ['seg0', 'leg_L0', 'leg_R0']
   if spec.compliant_legs:
     head_names += ['foot_L0', 'foot_R0']
@@ -327,4 +366,5 @@ def compile_body(spec: BodySpec = BodySpec(),
       leg_geoms=ids(mujoco.mjtObj.mjOBJ_GEOM, leg_geom),
       torso_geoms=ids(mujoco.mjtObj.mjOBJ_GEOM, torso_geom),
       floor_geom=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, 'floor'),
+      sensed_geoms=np.array(sensed, np.int64),
   )

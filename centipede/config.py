@@ -77,7 +77,7 @@ TRUNKS = ('rigid', 'passive')
 # sqrt(k / m) * dt of a foot spring must stay below this (explicit Euler).
 SPRING_STABILITY = 1.5
 SOLVERS = ('Newton', 'CG')
-ENGINES = ('mjx', 'warp', 'reference')
+ENGINES = ('mjx', 'warp', 'c', 'reference')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -150,10 +150,12 @@ class BodySpec:
       stay below 1.5: a 2 g foot on 400 N/m bounces the body off the floor
       at 1/180 s; the default 10 g settles.
     engine: the physics engine of the trial (docs/spec.md §3): 'mjx' (MJX's
-      JAX implementation, float32, the default; training runs in it),
-      'warp' (MJX's Warp implementation, for GPUs; the ``warp`` extra) or
-      'reference' (C MuJoCo in float64, one trial at a time, outside JAX:
-      for replays and checks, not for training).
+      JAX implementation, float32, the default; on a GPU the accelerator
+      path), 'warp' (MJX's Warp implementation, for GPUs; the ``warp``
+      extra), 'c' (C MuJoCo in float64, the population stepped on a thread
+      pool of the CPU, outside JAX: the fastest on a CPU, and trainable
+      through ``jax.pure_callback``) or 'reference' (the same C MuJoCo one
+      trial at a time: for replays and checks, not for training).
   """
 
   n_segments: int = 8

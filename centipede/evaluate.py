@@ -18,10 +18,12 @@ change):
     fitness.png       best and mean fitness per generation, from log.csv
     trial.mp4         the trial rendered offscreen, the camera following
 
-The replay is one trial compiled for a batch of one. It is bit-reproducible,
-but it is a different compiled program from the training batch, and an 8 s
-contact-rich trial amplifies float32 differences: expect its fitness to
-differ from the training log's in the third or fourth digit.
+The replay runs in the run's engine (``body.engine``; ``--set`` may choose
+another). In MJX it is one trial compiled for a batch of one: it is
+bit-reproducible, but a different compiled program from the training batch,
+and an 8 s contact-rich trial amplifies float32 differences, so expect its
+fitness to differ from the training log's in the third or fourth digit. In
+the engine c it is the training's trial bit for bit.
 """
 
 from __future__ import annotations
@@ -39,13 +41,11 @@ import numpy as np
 from centipede import analysis
 from centipede import cli
 from centipede import extras
-from centipede import fitness as fitness_lib
 from centipede import gait
-from centipede import reference
 from centipede import rundir
 from centipede.config import RunConfig
 from centipede.controller import genome_size
-from centipede.trial import Trajectory
+from centipede.replay import replay_trial
 
 
 # What evaluate's config flags may change: the trial, not what made the genome.
@@ -178,19 +178,6 @@ def _check_extras(video: str) -> None:
       extras.require(module, what)
     except ImportError as error:
       raise cli.UsageError(str(error)) from None
-
-
-def replay_trial(genome: np.ndarray, config: RunConfig
-                 ) -> tuple[float, Trajectory]:
-  """(fitness, Trajectory with leading axis T) of the genome's trial in
-  config.body.engine: an MJX engine's (``fitness.replay``) or C MuJoCo's
-  (``reference.CReference``)."""
-  if config.body.engine == 'reference':
-    trial = reference.CReference(config.body, config.task, config.controller)
-    run = trial.run(genome)
-    return run.fitness, run.trajectory
-  return fitness_lib.replay(genome, config.body, config.task,
-                            config.controller)
 
 
 def evaluate(args: argparse.Namespace, replay: Replay,

@@ -30,18 +30,26 @@ from centipede import parallel
 from centipede import rollout
 from centipede import rundir
 from centipede.config import RunConfig
+from centipede.replay import replay_trial
 
 # on_generation(state, metrics, seconds): after each generation, with its
 # metrics on the host and its wall time in seconds.
 GenerationCallback = Callable[[ga.GAState, ga.Metrics, float], None]
 
 
-def compile_generation(config: RunConfig, mesh):
+def compile_generation(config: RunConfig, mesh, threads: int | None = None):
   """``run_generation(state) -> (state, Metrics)``: one jitted GA generation
-  on config's fitness, the population's trials split over the mesh."""
-  fitness = parallel.shard_population(
-      fitness_lib.make_fitness(config.body, config.task, config.controller),
-      mesh)
+  on config's fitness, the population's trials split over the mesh (in the
+  engine 'c', over threads of the host: threads, None for one per core,
+  and the mesh must be one device)."""
+  fitness = fitness_lib.make_fitness(config.body, config.task,
+                                     config.controller, threads)
+  if not fitness_lib.on_host(config.body):
+    fitness = parallel.shard_population(fitness, mesh)
+  elif mesh.size != 1:
+    raise ValueError(
+        f"BodySpec.engine 'c' runs the whole population on the host's "
+        f'threads: its mesh must be one device, not {mesh.size}')
   step = ga.make_step(fitness, config.ga)
   state_sharding = parallel.replicated(mesh)
 
@@ -80,7 +88,8 @@ def initial_state(config: RunConfig, start: rundir.Start) -> ga.GAState:
 
 def run(config: RunConfig, start: rundir.Start, mesh,
         on_generation: GenerationCallback | None = None,
-        stop: Callable[[], bool] | None = None) -> dict[str, Any] | None:
+        stop: Callable[[], bool] | None = None,
+        threads: int | None = None) -> dict[str, Any] | None:
   """Runs (or continues) the evolution in start.run_dir.
 
   Args:
@@ -90,6 +99,7 @@ def run(config: RunConfig, start: rundir.Start, mesh,
       (``parallel.population_mesh``).
     on_generation: called after each generation, once its files are written.
     stop: asked after each generation; True ends the run there.
+    threads: the engine 'c''s threads (None: one per core).
 
   Returns:
     The summary (also written to summary.json), or None if stopped early.
@@ -98,7 +108,7 @@ def run(config: RunConfig, start: rundir.Start, mesh,
   """
   session_start = time.perf_counter()
   run_dir, rows = start.run_dir, list(start.log_rows)
-  run_generation = compile_generation(config, mesh)
+  run_generation = compile_generation(config, mesh, threads)
   state = parallel.put_replicated(initial_state(config, start), mesh)
   wall_offset = float(rows[-1]['wall_s']) if rows else 0.0
 
@@ -128,10 +138,8 @@ def run(config: RunConfig, start: rundir.Start, mesh,
 def summarise(config: RunConfig, state: ga.GAState,
               rows: list[dict[str, str]]) -> dict[str, Any]:
   """The best genome's figures: fitness, and how far its head moved toward
-  the light (one more MJX trial of it)."""
-  replayed, trajectory = fitness_lib.replay(
-      np.asarray(state.best_genome), config.body, config.task,
-      config.controller)
+  the light (one more trial of it, in the run's engine)."""
+  replayed, trajectory = replay_trial(np.asarray(state.best_genome), config)
   final_distance = float(trajectory.light_distance[-1])
   best = np.float32(state.best_fitness)
   found = next((int(row['generation']) for row in rows

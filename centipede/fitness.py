@@ -10,6 +10,11 @@ work, vertical head travel, feet down per pair; all off by default);
 lower is better. A trial whose physics diverges scores +inf, never NaN.
 ``fitness`` closes over constant model arrays only, so it may be called inside
 another ``jit``, ``vmap`` or ``lax.scan``.
+
+With BodySpec.engine 'c' the trials run in C MuJoCo on the CPU's threads
+(centipede.native) behind ``jax.pure_callback``: the same contract (inside
+``jit``; under ``vmap`` the batch of populations runs as one population of
+their rows), no derivatives, and the CPU backend only.
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from centipede import controller
+from centipede import native
 from centipede import rollout
 from centipede import trial as trial_lib
 from centipede.config import BodySpec, ControllerSpec, TaskSpec
@@ -74,21 +80,30 @@ def _checked_genomes(genomes: jax.Array, n_genes: int) -> jax.Array:
   return genomes.astype(jnp.float32)
 
 
+def on_host(body: BodySpec) -> bool:
+  """Whether body.engine's trials run on the host's threads, outside the
+  JAX devices (one device must then carry the whole population)."""
+  return body.engine == 'c'
+
+
 def make_trial(body: BodySpec = BodySpec(), task: TaskSpec = TaskSpec(),
-               ctrl_spec: ControllerSpec = ControllerSpec()) -> TrialFn:
+               ctrl_spec: ControllerSpec = ControllerSpec(),
+               threads: int | None = None) -> TrialFn:
   """Builds ``trial(genomes f32[P, G]) -> (fitness f32[P], Trajectory)``.
 
   The Trajectory's fields have leading axes (P, task.n_steps); see
-  ``trial.Trajectory``. The physics is ``body.engine``'s, 'mjx' or 'warp'
-  (the engine 'reference' runs outside JAX: ``reference.CReference``).
-  Building compiles the MuJoCo model (milliseconds); JAX compiles on the
-  first call.
+  ``trial.Trajectory``. The physics is ``body.engine``'s, 'mjx', 'warp' or
+  'c' (threads: the engine 'c''s thread pool, None for one per core; the
+  engine 'reference' runs outside JAX: ``reference.CReference``). Building
+  compiles the MuJoCo model (milliseconds); JAX compiles on the first call.
   """
+  if body.engine == 'c':
+    return _host_trial(body, task, ctrl_spec, threads)
   if body.engine not in rollout.MJX_ENGINES:
     raise ValueError(f'BodySpec.engine {body.engine!r} runs outside JAX: '
                      f'make_trial and make_fitness need one of '
-                     f'{tuple(rollout.MJX_ENGINES)} (for C MuJoCo, '
-                     'centipede.reference.CReference)')
+                     f"{(*rollout.MJX_ENGINES, 'c')} (for one trial in C "
+                     'MuJoCo, centipede.reference.CReference)')
   setup = trial_lib.build_setup(body, task)
   n_genes = controller.genome_size(ctrl_spec)
   if body.engine == 'warp':
@@ -113,21 +128,64 @@ def make_trial(body: BodySpec = BodySpec(), task: TaskSpec = TaskSpec(),
   return trial
 
 
+def _host_trial(body: BodySpec, task: TaskSpec, ctrl_spec: ControllerSpec,
+                threads: int | None) -> TrialFn:
+  """``make_trial`` in the engine 'c': native.Trials behind
+  ``jax.pure_callback``, the record cast to JAX's dtypes (float32, bool)
+  after scoring it in float64."""
+  if jax.default_backend() != 'cpu':
+    raise ValueError(
+        f"BodySpec.engine 'c' runs C MuJoCo on the CPU, but JAX's backend "
+        f"is {jax.default_backend()!r}: use 'mjx' (or 'warp') there")
+  trials = native.Trials(body, task, ctrl_spec, threads)
+  n_genes = controller.genome_size(ctrl_spec)
+
+  def run_on_host(genomes: np.ndarray):
+    lead = genomes.shape[:-1]  # (P,), or (B, P) under vmap
+    record = trials.run(genomes.reshape(-1, n_genes))
+    result = (score(record, task), record)
+    return jax.tree.map(
+        lambda x: x.astype(np.float32 if x.dtype == np.float64 else x.dtype
+                           ).reshape(lead + x.shape[1:]), result)
+
+  @jax.custom_jvp
+  def trial(genomes: jax.Array) -> tuple[jax.Array, trial_lib.Trajectory]:
+    genomes = _checked_genomes(genomes, n_genes)
+    lead = genomes.shape[:-1]
+    shapes = (jax.ShapeDtypeStruct(lead, jnp.float32),
+              trial_lib.trajectory_struct(trials.setup, lead))
+    # expand_dims: a vmapped call passes its batch axis to the host, which
+    # runs the batch's populations as one.
+    return jax.pure_callback(run_on_host, shapes, genomes,
+                             vmap_method='expand_dims')
+
+  @trial.defjvp
+  def _no_derivatives(primals, tangents):
+    raise ValueError("BodySpec.engine 'c' runs outside JAX and has no "
+                     "derivatives: differentiate with 'mjx'")
+
+  return trial
+
+
 def make_fitness(body: BodySpec = BodySpec(), task: TaskSpec = TaskSpec(),
-                 ctrl_spec: ControllerSpec = ControllerSpec()) -> FitnessFn:
+                 ctrl_spec: ControllerSpec = ControllerSpec(),
+                 threads: int | None = None) -> FitnessFn:
   """Builds ``fitness(genomes f32[P, G]) -> f32[P]`` (lower is better).
 
   Args:
-    body: the creature and physics setting.
+    body: the creature and physics setting (its engine: 'mjx', 'warp' or
+      'c').
     task: trial length and light position.
     ctrl_spec: the shared segment controller (G = genome_size(ctrl_spec)).
+    threads: the engine 'c''s threads (None: one per core); the others
+      ignore it.
 
   Returns:
     A pure function; unstable trials score +inf. Jit it with
     ``compiler_options=rollout.compiler_options(body)``: for a passive
     trunk XLA's defaults make a program exponentially slow in N.
   """
-  trial = make_trial(body, task, ctrl_spec)
+  trial = make_trial(body, task, ctrl_spec, threads)
   return lambda genomes: trial(genomes)[0]
 
 
@@ -137,7 +195,7 @@ def replay(genome: jax.Array, body: BodySpec = BodySpec(),
            ) -> tuple[float, trial_lib.Trajectory]:
   """One genome's trial in an MJX engine, f32[G] -> (fitness, Trajectory
   of NumPy arrays with leading axis T). Compiles a batch-of-one trial on
-  each call (for any engine: ``evaluate.replay_trial``)."""
+  each call (for any engine: ``replay.replay_trial``)."""
   trial = jax.jit(make_trial(body, task, ctrl_spec),
                   compiler_options=rollout.compiler_options(body))
   fitness, trajectory = trial(jnp.asarray(genome)[None])

@@ -36,6 +36,8 @@ import jax
 from centipede import cli
 from centipede import distributed
 from centipede import evolution
+from centipede import fitness
+from centipede import native
 from centipede import parallel
 from centipede import rundir
 from centipede.config import RunConfig
@@ -80,7 +82,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
   add('--devices', type=cli.at_least(1), metavar='D',
       help='devices to split the population over, over all processes '
            '(default all, at most one per individual; on a CPU, one per '
-           'core; a resume, as many as the run had)')
+           'core; a resume, as many as the run had; the engine c runs on '
+           'one)')
+  add('--threads', type=cli.at_least(1), metavar='T',
+      help="threads of the engine c (--set body.engine=c; default one per "
+           'core); its trials are the same at any count')
   multi = parser.add_argument_group(
       'multi-process runs (docs/usage.md): every process runs the same '
       'command; process 0 writes the run directory')
@@ -169,18 +175,20 @@ def open_run_dir(args: argparse.Namespace, config: RunConfig,
     raise cli.UsageError(f'--out {run_dir}: {error}') from None
 
 
-def _announce(config: RunConfig, start: rundir.Start, mesh) -> None:
+def _announce(config: RunConfig, start: rundir.Start, mesh,
+              threads: int) -> None:
   resuming = ''
   if start.checkpoint is not None:
     resuming = (f' (resuming at generation '
                 f'{int(start.checkpoint["generation"])})')
-  processes = ''
+  where = f'{mesh.size} {jax.default_backend()} device(s)'
   if jax.process_count() > 1:
-    processes = f' in {jax.process_count()} processes'
+    where += f' in {jax.process_count()} processes'
+  if fitness.on_host(config.body):
+    where = f'engine c on {threads} thread(s)'
   print(f'{PROG}: {config.body.n_segments} segments, population '
         f'{config.ga.population_size}, {config.ga.n_generations} generations '
-        f'of {config.task.n_steps} steps, seed {config.seed}, {mesh.size} '
-        f'{jax.default_backend()} device(s){processes} -> '
+        f'of {config.task.n_steps} steps, seed {config.seed}, {where} -> '
         f'{start.run_dir}{resuming}', file=sys.stderr)
 
 
@@ -201,6 +209,12 @@ def open_single(args: argparse.Namespace):
   if args.resume is not None:  # what is wrong with the run, before devices
     open_run_dir(args, config, write=False)
   n_devices = _device_count(args)
+  if fitness.on_host(config.body):
+    if n_devices not in (None, 1):
+      raise cli.UsageError(
+          f'--devices {n_devices}: the engine c runs the whole population '
+          'on one device, over threads (--threads)')
+    n_devices = 1
   # Before JAX touches a device; on a GPU machine this has no effect.
   parallel.request_cpu_devices(
       n_devices or min(os.cpu_count() or 1, config.ga.population_size))
@@ -242,6 +256,10 @@ def open_multi(args: argparse.Namespace):
             f'--devices {args.devices}: the processes have {mesh.size} '
             'devices, and a multi-process run uses all of them')
       config = resolve_config(args)
+      if fitness.on_host(config.body):
+        raise cli.UsageError(
+            'the engine c runs in one process, over threads: a '
+            "multi-process run needs 'mjx' or 'warp'")
       start = open_run_dir(args, config, mesh.size)
     except cli.UsageError as error:
       refusal = str(error)
@@ -268,14 +286,16 @@ def main(argv: list[str] | None = None) -> int:
   except cli.UsageError as error:
     return cli.usage_error(PROG, error)
   cli.use_compile_cache()
+  threads = native.check_threads(args.threads)
   if start.writes:
-    _announce(config, start, mesh)
+    _announce(config, start, mesh, threads)
   progress = evolution.Progress(config.ga.n_generations) if start.writes \
       else None
   try:
     with evolution.StopRequest(PROG) as stop:
       summary = evolution.run(config, start, mesh, progress,
-                              lambda: distributed.any_process(stop()))
+                              lambda: distributed.any_process(stop()),
+                              threads=threads)
   except KeyboardInterrupt:
     summary = None
   except Exception as error:  # any failure, in a multi-process run

@@ -170,6 +170,24 @@ def build_setup(body: BodySpec = BodySpec(),
                light_position=light_position(compiled, start, task))
 
 
+def trajectory_struct(setup: Setup, lead: tuple[int, ...] = ()
+                      ) -> Trajectory:
+  """The Trajectory's shapes and dtypes as JAX records them (float32 and
+  bool), one ``jax.ShapeDtypeStruct`` per field, with leading axes lead and
+  then the time axis."""
+  compiled, n_steps = setup.compiled, setup.task.n_steps
+  legs = compiled.hip_qpos.shape
+
+  def struct(*shape, dtype=jnp.float32):
+    return jax.ShapeDtypeStruct((*lead, n_steps, *shape), dtype)
+
+  return Trajectory(
+      head_position=struct(3), light_distance=struct(),
+      leg_angles=struct(*legs), leg_contact=struct(*legs, dtype=jnp.bool_),
+      torso_contact=struct(legs[0], dtype=jnp.bool_), hip_work=struct(),
+      unstable=struct(dtype=jnp.bool_), qpos=struct(compiled.model.nq))
+
+
 def touching(ngeom: int, dist, geom1, geom2, valid=True):
   """The contact rule: (ngeom,) bool, the geoms in a contact at negative
   distance (penetrating the floor), of one state's contacts dist (C,)

@@ -5,11 +5,11 @@ interactive viewer (needs a screen).
     python -m centipede.view runs/paper --segments 50
     python -m centipede.view runs/paper --loops 1    # play once, then close
 
-The trial is replayed once in MJX, exactly as ``centipede.evaluate`` does,
-and its recorded motion is then played in a loop at real time until the
-window is closed, the camera following the creature as in the video. On a
-machine without a screen, use ``python -m centipede.evaluate RUN_DIR`` for a
-video instead.
+The trial is replayed once in the run's engine, exactly as
+``centipede.evaluate`` does, and its recorded motion is then played in a
+loop at real time until the window is closed, the camera following the
+creature as in the video. On a machine without a screen, use
+``python -m centipede.evaluate RUN_DIR`` for a video instead.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ import time
 
 from centipede import cli
 from centipede import evaluate
+from centipede.replay import replay_trial
 from centipede.screen import has_screen
 
 
@@ -42,7 +43,7 @@ def play(replay: evaluate.Replay, loops: int | None = None) -> None:
   import mujoco.viewer
   from centipede import render
   config = replay.config
-  fitness, trajectory = evaluate.replay_trial(replay.genome, config)
+  fitness, trajectory = replay_trial(replay.genome, config)
   print(f'fitness {fitness:.2f}; close the window to quit', file=sys.stderr)
   compiled, light = render.scene(config)
   model = compiled.model

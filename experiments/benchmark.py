@@ -17,11 +17,18 @@ On the same body, the same genomes and the same physics settings, measures:
       population;
   (r) the float64 reference that exists for checking
       (``centipede.reference.CReference``): one individual after another,
-      one process.
+      one process;
+  (e) the GA generation in the engine 'c' (``BodySpec.engine='c'``,
+      centipede.native: the population's physics in MuJoCo's threaded
+      batch, the controller in one NumPy call per control step, behind
+      ``jax.pure_callback``), on one device and --threads threads, with
+      where its time goes: MuJoCo's physics steps, the rest of the trial
+      in Python and NumPy (controller, readings, record), and the JAX side
+      (the GA and the callback).
 
 It prints physics steps per second for each (population x control steps x
-substeps / seconds), the ratios a/b and a/c, the projected wall time of the
-paper's run (300 generations), and with --tables how MJX and native cost
+substeps / seconds), the ratios a/b, a/c and e/a, the projected wall time of
+the paper's run (300 generations), and with --tables how MJX and native cost
 grow with population (20, 64, 256) and segments (8, 16, 50).
 
     python experiments/benchmark.py              # the paper's setting
@@ -31,8 +38,9 @@ grow with population (20, 64, 256) and segments (8, 16, 50).
     python experiments/benchmark.py --engine warp    # the warp extra; GPUs
     python experiments/benchmark.py --sweep --quick   # populations of hundreds
     python experiments/benchmark.py --sweep           # up to 16,384 (a GPU)
+    python experiments/benchmark.py --sweep --engine c    # the engine c
 
---sweep measures MJX alone over large populations instead: compile time,
+--sweep measures one engine alone over large populations instead: compile time,
 seconds per generation, physics steps/s, XLA's memory figure for the
 compiled generation, the device's peak allocation (where the backend
 reports it) and the process's peak RSS.
@@ -81,9 +89,11 @@ def parse_args() -> argparse.Namespace:
       help='most Newton iterations (default %(default)s)')
   add('--substeps', type=int, default=BodySpec().substeps,
       help='physics steps per control step (default %(default)s)')
-  add('--engine', choices=('mjx', 'warp'), default='mjx',
+  add('--engine', choices=('mjx', 'warp', 'c'), default='mjx',
       help="MJX's implementation for (a) and --sweep: 'mjx' (JAX, default) "
-           "or 'warp' (Warp, from the warp extra)")
+           "or 'warp' (Warp, from the warp extra); with --sweep also 'c'")
+  add('--threads', type=int, default=os.cpu_count(),
+      help="threads of the engine c, (e) (default: one per core)")
   add('--tables', action='store_true', help='also the scaling tables')
   add('--sweep', action='store_true',
       help='instead: MJX alone over large populations (SWEEP_POPULATIONS at '
@@ -96,7 +106,11 @@ def parse_args() -> argparse.Namespace:
            f'accelerator, {CPU_SWEEP_MAX} on a CPU)')
   add('--table-steps', type=int, default=50,
       help='control steps per trial in the tables (default %(default)s)')
-  return parser.parse_args()
+  args = parser.parse_args()
+  if args.engine == 'c' and not args.sweep:
+    parser.error("--engine c: (e) measures the engine c beside (a) anyway; "
+                 'give --engine c with --sweep')
+  return args
 
 
 # ------------------------------------------------------- native C MuJoCo
@@ -172,19 +186,20 @@ class MJXTiming(NamedTuple):
   program_bytes: int
 
 
-def time_mjx_generation(config, mesh, n_timed: int,
-                        reload: bool = True) -> MJXTiming:
+def time_mjx_generation(config, mesh, n_timed: int, reload: bool = True,
+                        threads: int | None = None) -> MJXTiming:
   """Times ``centipede.evolution.compile_generation`` of config over the
-  mesh: the compile, then one call and n_timed more. With ``reload`` it also
-  times loading the program from the persistent compilation cache, which
-  must be on (main puts it in a temporary directory)."""
+  mesh (threads: the engine c's): the compile, then one call and n_timed
+  more. With ``reload`` it also times loading the program from the
+  persistent compilation cache, which must be on (main puts it in a
+  temporary directory)."""
   import jax
   import numpy as np
   from centipede import controller, evolution, ga, parallel
   state = ga.init(jax.random.key(config.seed),
                   controller.genome_size(config.controller), config.ga)
   state = parallel.put_replicated(state, mesh)
-  run_generation = evolution.compile_generation(config, mesh)
+  run_generation = evolution.compile_generation(config, mesh, threads)
   start = time.perf_counter()
   lowered = run_generation.lower(state)
   lowered_at = time.perf_counter()
@@ -217,6 +232,60 @@ def time_mjx_generation(config, mesh, n_timed: int,
   return MJXTiming(compile_s, first_s,
                    statistics.median(times) if times else first_s,
                    population, first_fitness, program_bytes)
+
+
+class CTiming(NamedTuple):
+  """The engine c measured, in seconds: the GA generation's median
+  (``time_mjx_generation``), and on one population, medians of n calls:
+  the jitted fitness (``make_fitness``, through ``jax.pure_callback``), the
+  same trials called directly and scored (no JAX), and of those MuJoCo's
+  batch steps alone; the population f32[P, G] and the fitness f32[P] of
+  the generation's first call."""
+  generation_s: float
+  fitness_s: float
+  trials_s: float
+  physics_s: float
+  population: np.ndarray
+  fitness: np.ndarray
+
+
+def time_c_engine(config, threads: int, n_timed: int) -> CTiming:
+  """Times config's generation in the engine c, then its fitness of the
+  generation's initial population, called through JAX and directly, with
+  MuJoCo's steps timed inside."""
+  import jax
+  from centipede import fitness as fitness_lib
+  from centipede import native, parallel
+  config = config.replace('body.engine', 'c')
+  body, task, ctrl = config.body, config.task, config.controller
+  timing = time_mjx_generation(config, parallel.population_mesh(1), n_timed,
+                               reload=False, threads=threads)
+  genomes = timing.population
+  fitness = jax.jit(fitness_lib.make_fitness(body, task, ctrl, threads))
+  trials = native.Trials(body, task, ctrl, threads)
+  batch = trials.engine(len(genomes)).batch
+  physics_s, step = [0.0], batch.step
+
+  def timed_step(*args, **kwargs):
+    start = time.perf_counter()
+    step(*args, **kwargs)
+    physics_s[0] += time.perf_counter() - start
+
+  batch.step = timed_step
+
+  def median_s(call) -> float:
+    times = []
+    for _ in range(max(1, n_timed)):
+      start = time.perf_counter()
+      call()
+      times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+  fitness(genomes).block_until_ready()  # compiles the callback's program
+  fitness_s = median_s(lambda: fitness(genomes).block_until_ready())
+  trials_s = median_s(lambda: fitness_lib.score(trials.run(genomes), task))
+  return CTiming(timing.generation_s, fitness_s, trials_s,
+                 physics_s[0] / max(1, n_timed), genomes, timing.fitness)
 
 
 def _config(segments: int, population: int, steps: int,
@@ -260,8 +329,10 @@ def side_by_side(args, mesh) -> None:
                                               genomes, args.processes)
   reference_values, reference_s = time_reference(
       CReference(native_body, task, ctrl), genomes)
+  c_engine = time_c_engine(config, args.threads, args.generations)
   rates = {'a': _rate(config, generation_s), 'b': _rate(config, native_s),
-           'c': _rate(config, pool_s), 'r': _rate(config, reference_s)}
+           'c': _rate(config, pool_s), 'r': _rate(config, reference_s),
+           'e': _rate(config, c_engine.generation_s)}
   physics = config.ga.population_size * task.n_steps * body.substeps
   print(f'{body.n_segments} segments, population {config.ga.population_size}, '
         f'{task.n_steps} control steps x {body.substeps} substeps = '
@@ -279,12 +350,25 @@ def side_by_side(args, mesh) -> None:
         f's/generation = {rates["c"]:,.0f} steps/s')
   print(f'(r) float64 reference, 1 process: {reference_s:.3f} s/generation = '
         f'{rates["r"]:,.0f} steps/s')
+  fitness_s, trials_s = c_engine.fitness_s, c_engine.trials_s
+  shares = {'MuJoCo physics': c_engine.physics_s,
+            "the trial's Python and NumPy (controller, readings, record)":
+                trials_s - c_engine.physics_s,
+            'JAX callback': fitness_s - trials_s}
+  print(f'(e) engine c generation, 1 device, {args.threads} thread(s): '
+        f'{c_engine.generation_s:.3f} s/generation = {rates["e"]:,.0f} '
+        f'steps/s; one fitness call on the same genomes {fitness_s:.3f} s: '
+        + ', '.join(f'{name} {seconds:.3f} s ({seconds / fitness_s:.0%})'
+                    for name, seconds in shares.items()))
   agree = np.max(np.abs(native_values / reference_values - 1))
   print(f'(b) and (c) fitness bit-identical: '
         f'{np.array_equal(native_values, pool_values)}; (b) vs (r): largest '
         f'relative difference {agree:.1e}')
+  print(f'(e) fitness = (b) fitness in float32: '
+        f'{np.array_equal(c_engine.fitness, native_values.astype(np.float32))}')
   print(f'a/b = {rates["a"] / rates["b"]:.2f}   a/c = '
-        f'{rates["a"] / rates["c"]:.2f}')
+        f'{rates["a"] / rates["c"]:.2f}   e/a = '
+        f'{rates["e"] / rates["a"]:.2f}')
   rho = stats.spearmanr(mjx_fitness, native_values).statistic
   print(f'MJX (float32) and native (float64) fitness of the same '
         f'{len(genomes)} genomes: Spearman rho {rho:.3f}, median relative '
@@ -295,7 +379,8 @@ def side_by_side(args, mesh) -> None:
         f'{compile_s.total + run_s:.0f} s incl. compile ({cached_s:.0f} s '
         f'with the compile cached), (b) {PAPER_GENERATIONS * native_s:.0f} s, '
         f'(c) {PAPER_GENERATIONS * pool_s:.0f} s, (r) '
-        f'{PAPER_GENERATIONS * reference_s:.0f} s')
+        f'{PAPER_GENERATIONS * reference_s:.0f} s, (e) '
+        f'{PAPER_GENERATIONS * c_engine.generation_s:.0f} s')
 
 
 def tables(args, mesh) -> None:
@@ -360,8 +445,10 @@ def sweep(args, mesh) -> None:
   import jax
   backend = jax.default_backend()
   devices = mesh.devices.flat[0]
-  print(f'sweep of engine {args.engine} on {mesh.size} {backend} device(s) '
-        f'({devices.device_kind}); '
+  where = f'{mesh.size} {backend} device(s) ({devices.device_kind})'
+  if args.engine == 'c':
+    where = f'{args.threads} thread(s) of the host'
+  print(f'sweep of engine {args.engine} on {where}; '
         f'jax {jax.__version__}; the GA breeds from the best quarter '
         '(ga.parent_fraction 0.25, ga.random_fraction 0.2)')
   print(f'{"segments":>8} {"population":>10} {"steps":>5} {"compile s":>9} '
@@ -371,7 +458,7 @@ def sweep(args, mesh) -> None:
   for segments, population, steps in sweep_plan(args, backend):
     config = _config(segments, population, steps, args)
     timing = time_mjx_generation(config, mesh, 1 if args.quick else 2,
-                                 reload=False)
+                                 reload=False, threads=args.threads)
     device_peak = _device_peak_mb(mesh)
     device_text = f'{device_peak:,.0f}' if device_peak is not None else '-'
     print(f'{segments:>8} {population:>10} {steps:>5} '
@@ -387,7 +474,8 @@ def main() -> None:
   from centipede import parallel
   parallel.request_cpu_devices(args.devices)
   import jax
-  mesh = parallel.population_mesh(min(args.devices, len(jax.devices())))
+  mesh = parallel.population_mesh(
+      1 if args.engine == 'c' else min(args.devices, len(jax.devices())))
   # A cache of its own, so that the cold compile is measured on every run.
   with tempfile.TemporaryDirectory() as cache:
     jax.config.update('jax_compilation_cache_dir', cache)

@@ -4,7 +4,9 @@ docs/spec.md §3 accepts a physics setting only if, over random genomes, the
 Spearman rank correlation between its fitness and a fine reference's is at
 least 0.9. The reference here is C MuJoCo in float64 with a 1/2400 s step,
 100 Newton iterations and the full collision shapes (torso box, leg capsule);
-the candidates are MJX (float32) settings, the default among them. The script
+the candidates are settings of a training engine, MJX (float32) by default
+or the engine c (C MuJoCo in float64 at the training step, ``--engine c``),
+the default setting among them. The script
 also reports what the default costs: the JAX compile time and the time to
 evaluate one population of 20 on this machine. With several --seed values
 the verdict is on the rho of all their genomes pooled, which is steadier: on
@@ -19,6 +21,8 @@ float32 rounding (such as another batch split).
     python experiments/physics_fidelity.py --genomes 100 \
         --torso capsule ellipsoid
     python experiments/physics_fidelity.py --genomes 100 --terrain 0.01
+    python experiments/physics_fidelity.py --genomes 100 --seed 0 1 2 \
+        --engine mjx c
 """
 
 from __future__ import annotations
@@ -32,8 +36,9 @@ import numpy as np
 from scipy import stats
 
 import centipede
-from centipede import fitness as fitness_lib
-from centipede.config import SOLVERS, TORSO_PROXIES, BodySpec, TaskSpec
+from centipede.config import (SOLVERS, TORSO_PROXIES, BodySpec, RunConfig,
+                              TaskSpec)
+from centipede.replay import replay_trial
 from centipede.reference import CReference, run_trial_c
 
 REFERENCE = BodySpec(collision_proxies=False, substeps=40, solver='Newton',
@@ -50,7 +55,8 @@ def random_genomes(seed: int, count: int) -> np.ndarray:
 
 def time_population(body: BodySpec, task: TaskSpec, genomes: np.ndarray
                     ) -> tuple[np.ndarray, float, float]:
-  """MJX fitness of ``genomes``; returns (fitness, compile s, run s)."""
+  """The fitness of ``genomes`` in body.engine, jitted; returns (fitness,
+  compile s, run s)."""
   fitness = jax.jit(centipede.make_fitness(body, task))
   start = time.perf_counter()
   compiled = fitness.lower(genomes).compile()
@@ -74,18 +80,20 @@ def parse_solver(parser: argparse.ArgumentParser,
 
 
 def candidates(proxies: list[bool], torsos: list[str], substeps: list[int],
-               solvers: list[tuple[str, int, int]]) -> list[BodySpec]:
+               solvers: list[tuple[str, int, int]],
+               engines: list[str]) -> list[BodySpec]:
   """Every combination of the candidate settings; the torso proxy only
   varies where the collision proxies are on."""
   bodies = []
-  for proxy in proxies:
-    for torso in (torsos if proxy else [BodySpec().torso_proxy]):
-      for steps in substeps:
-        for solver, iterations, linesearch in solvers:
-          bodies.append(dataclasses.replace(
-              BodySpec(), collision_proxies=proxy, torso_proxy=torso,
-              substeps=steps, solver=solver, solver_iterations=iterations,
-              linesearch_iterations=linesearch))
+  for engine in engines:
+    for proxy in proxies:
+      for torso in (torsos if proxy else [BodySpec().torso_proxy]):
+        for steps in substeps:
+          for solver, iterations, linesearch in solvers:
+            bodies.append(dataclasses.replace(
+                BodySpec(), collision_proxies=proxy, torso_proxy=torso,
+                substeps=steps, solver=solver, solver_iterations=iterations,
+                linesearch_iterations=linesearch, engine=engine))
   return bodies
 
 
@@ -99,17 +107,19 @@ def torso_and_solver(body: BodySpec) -> tuple[str, str]:
 
 def report_evolved(path: str, bodies: list[BodySpec], task: TaskSpec) -> None:
   """Prints an evolved genome's fitness, and how far its head moved along
-  +x, in the reference and in each candidate (MJX, a batch of one): an
-  evolved motion can exploit a cheap setting where random genomes do not."""
+  +x, in the reference and in each candidate (in its engine): an evolved
+  motion can exploit a cheap setting where random genomes do not."""
   genome = np.load(path).astype(np.float32)
   trial = run_trial_c(genome, REFERENCE, task)
   moved = trial.head_position[-1, 0] - trial.head_position[0, 0]
   print(f'{path}: reference fitness {trial.fitness:.1f}, moved {moved:.2f} m')
   for body in bodies:
-    fitness, trajectory = fitness_lib.replay(genome, body, task)
+    fitness, trajectory = replay_trial(genome, RunConfig(body=body,
+                                                          task=task))
     moved = trajectory.head_position[-1, 0] - trajectory.head_position[0, 0]
     torso, solver = torso_and_solver(body)
-    print(f'  {torso} {solver} at {body.timestep:.4g} s: fitness '
+    print(f'  {body.engine} {torso} {solver} at {body.timestep:.4g} s: '
+          f'fitness '
           f'{fitness:.1f}, moved {moved:.2f} m', flush=True)
 
 
@@ -144,6 +154,9 @@ def main() -> None:
                       'reference and every candidate (default: flat)')
   parser.add_argument('--terrain-seed', type=int, default=0,
                       help='the terrain\'s seed (default %(default)s)')
+  parser.add_argument('--engine', nargs='+', choices=('mjx', 'c'),
+                      default=['mjx'],
+                      help='candidate engines (default %(default)s)')
   parser.add_argument('--proxies', choices=['on', 'off', 'both'],
                       default='on' if BodySpec().collision_proxies else 'off',
                       help='collision proxies in the candidates')
@@ -187,17 +200,18 @@ def main() -> None:
   columns = ' '.join(f'{f"rho s{seed}":>6}' for seed in args.seed)
   if len(sets) > 1:
     columns += f' {"pooled":>6}'
-  print(f'{"substeps":>8} {"step (s)":>9} {"torso":>9} {"solver":>12} '
-        f'{columns} {"compile":>8} {"run":>7}')
-  bodies = candidates(proxies, args.torso, args.substeps, solvers)
+  print(f'{"engine":>6} {"substeps":>8} {"step (s)":>9} {"torso":>9} '
+        f'{"solver":>12} {columns} {"compile":>8} {"run":>7}')
+  bodies = candidates(proxies, args.torso, args.substeps, solvers,
+                      args.engine)
   for body in bodies:
     values, compile_s, run_s = time_population(body, task, genomes)
     rho = stats.spearmanr(values, reference).statistic
     verdict = 'ok' if rho >= RHO_REQUIRED else 'BELOW 0.9'
     torso, solver = torso_and_solver(body)
-    print(f'{body.substeps:>8} {body.timestep:>9.4g} {torso:>9} {solver:>12} '
-          f'{rhos(values)} {compile_s:>7.1f}s {run_s:>6.1f}s  {verdict}',
-          flush=True)
+    print(f'{body.engine:>6} {body.substeps:>8} {body.timestep:>9.4g} '
+          f'{torso:>9} {solver:>12} {rhos(values)} {compile_s:>7.1f}s '
+          f'{run_s:>6.1f}s  {verdict}', flush=True)
 
   for path in args.evolved:
     report_evolved(path, bodies, task)

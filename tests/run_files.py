@@ -1,4 +1,4 @@
-"""Comparing run directories, for the tests that run the real command.
+"""Running the real command and comparing its run directories.
 
 Two rules, one for each kind of comparison (docs/performance.md,
 *Determinism*): on one machine a run is the same run bit for bit
@@ -11,6 +11,8 @@ a GA's whole course, differs between CPUs.
 import itertools
 import math
 import pathlib
+import sys
+import time
 
 import numpy as np
 
@@ -57,3 +59,29 @@ def assert_follows_reference(rows, reference_rows):
     got, reference = float(rows[0][field]), float(reference_rows[0][field])
     assert abs(got - reference) <= REFERENCE_TOLERANCE * abs(reference), (
         field, got, reference)
+
+
+def command(*args):
+  return [sys.executable, '-m', 'centipede.train', *args]
+
+
+def signal_at_generation(targets, generation, timeout=900):
+  """Sends each (process, run_dir, signal) its signal as soon as run_dir's
+  checkpoint has ``generation`` generations, polling all of them together
+  (a generation of the tiny run takes a few hundredths of a second). The
+  timeouts here and in ``runs`` only stop a hung run: on a loaded machine
+  the three concurrent compiles alone can take minutes."""
+  pending = list(targets)
+  deadline = time.monotonic() + timeout
+  while pending and time.monotonic() < deadline:
+    for target in list(pending):
+      process, run_dir, signum = target
+      assert process.poll() is None, process.communicate()
+      done = rundir.checkpoint_generation(run_dir)
+      if done is not None and done >= generation:
+        process.send_signal(signum)
+        pending.remove(target)
+    time.sleep(0.002)
+  if pending:
+    raise TimeoutError(f'{[t[1] for t in pending]} never reached generation '
+                       f'{generation}')

@@ -65,6 +65,24 @@ def test_the_native_baseline_and_the_reference_score_the_same_trials():
   assert len(set(values.tolist())) == 3 and np.isfinite(values).all()
 
 
+def test_the_c_engine_timing_splits_its_generation():
+  """The benchmark's (e) times the engine c's GA generation, its fitness
+  through JAX and its trials called directly, MuJoCo's steps within them;
+  its fitness is the lockstep native population's, in float32."""
+  from centipede.reference import NativePopulation
+  benchmark = load('benchmark')
+  config = centipede.RunConfig(
+      body=centipede.BodySpec(n_segments=2), task=centipede.TaskSpec(
+          n_steps=20), ga=centipede.GASpec(population_size=6, parent_pool=3,
+                                           n_random=1))
+  timing = benchmark.time_c_engine(config, threads=2, n_timed=1)
+  assert 0 < timing.physics_s < timing.trials_s
+  assert timing.generation_s > 0 and timing.fitness_s > 0
+  expected, _ = NativePopulation(config.body, config.task).run(
+      np.asarray(timing.population))
+  np.testing.assert_array_equal(timing.fitness, expected.astype(np.float32))
+
+
 @pytest.mark.slow
 def test_the_walking_study_runs_resumes_and_tabulates(tmp_path, monkeypatch):
   """The study on a tiny variant: it trains, skips a finished run, and writes

@@ -18,8 +18,6 @@ import pathlib
 import shutil
 import signal
 import subprocess
-import sys
-import time
 
 import jax
 import numpy as np
@@ -31,39 +29,14 @@ from centipede import rundir
 from centipede import train
 from centipede.config import BodySpec, ControllerSpec, GASpec, RunConfig
 from centipede.controller import genome_size
-from run_files import assert_same_checkpoint, without_wall_time
+from run_files import (assert_same_checkpoint, command, signal_at_generation,
+                       without_wall_time)
 
 # Some tests call train.main() in this process (conftest.py).
 pytestmark = pytest.mark.usefixtures('keep_xla_flags')
 
 TINY = ['--segments', '2', '--population', '6', '--steps', '30']
 GENERATIONS = 24
-
-
-def command(*args):
-  return [sys.executable, '-m', 'centipede.train', *args]
-
-
-def signal_at_generation(targets, generation, timeout=900):
-  """Sends each (process, run_dir, signal) its signal as soon as run_dir's
-  checkpoint has ``generation`` generations, polling all of them together
-  (a generation of the tiny run takes a few hundredths of a second). The
-  timeouts here and in ``runs`` only stop a hung run: on a loaded machine
-  the three concurrent compiles alone can take minutes."""
-  pending = list(targets)
-  deadline = time.monotonic() + timeout
-  while pending and time.monotonic() < deadline:
-    for target in list(pending):
-      process, run_dir, signum = target
-      assert process.poll() is None, process.communicate()
-      done = rundir.checkpoint_generation(run_dir)
-      if done is not None and done >= generation:
-        process.send_signal(signum)
-        pending.remove(target)
-    time.sleep(0.002)
-  if pending:
-    raise TimeoutError(f'{[t[1] for t in pending]} never reached generation '
-                       f'{generation}')
 
 
 @pytest.fixture(scope='module')

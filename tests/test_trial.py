@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from centipede import controller
-from centipede import evaluate
+from centipede import replay
 from centipede import trial
 from centipede.config import BodySpec, ControllerSpec, RunConfig, TaskSpec
 
@@ -30,7 +30,7 @@ def test_one_trial_through_every_engine():
   genome = np.asarray(jax.random.uniform(
       jax.random.key(3), (controller.genome_size(spec),), minval=-1,
       maxval=1))
-  trials = {engine: evaluate.replay_trial(genome, RunConfig(
+  trials = {engine: replay.replay_trial(genome, RunConfig(
       body=dataclasses.replace(TINY, engine=engine), task=SHORT,
       controller=spec)) for engine in ('mjx', 'warp', 'reference')}
   _, mjx = trials['mjx']

@@ -3,6 +3,7 @@
     python experiments/walking/study.py               # run what is missing
     python experiments/walking/study.py --only combo_compliant --seeds 0
     python experiments/walking/study.py --report      # table only, no training
+    python experiments/walking/study.py --set body.engine=c   # new runs in C
 
 Each variant is a partial RunConfig in ``variants/<name>.json`` over the
 paper's defaults. Its runs live in ``runs/<name>/seed<k>/`` (the run files
@@ -80,6 +81,11 @@ def parse_args() -> argparse.Namespace:
   parser.add_argument('--devices', type=int, default=2,
                       help='CPU devices to split a population over (default '
                            '2: the split the committed runs used)')
+  parser.add_argument('--set', action='append', default=[],
+                      metavar='SECTION.FIELD=VALUE',
+                      help='set a config field of every run it starts, e.g. '
+                           'body.engine=c (a run made without it resumes '
+                           'only without it); repeatable')
   return parser.parse_args()
 
 
@@ -95,20 +101,29 @@ def planned_runs(args: argparse.Namespace) -> list[tuple[str, int]]:
           if seed < seeds and (args.seeds is None or seed in args.seeds)]
 
 
-def variant_config(name: str, seed: int):
+def variant_config(name: str, seed: int, assignments: tuple[str, ...] = ()):
+  """The variant's RunConfig for a seed, with each 'section.field=value' of
+  assignments over it."""
   from centipede import cli
   from centipede.config import RunConfig
   try:
     data = json.loads((VARIANTS / f'{name}.json').read_text())
-    return RunConfig.from_dict(data, base=RunConfig()).replace('seed', seed)
+    config = RunConfig.from_dict(data, base=RunConfig()).replace('seed', seed)
+    for assignment in assignments:
+      config = config.with_assignment(assignment)
+    return config
   except (OSError, ValueError) as error:
     raise cli.UsageError(f'variant {name}: {error}') from None
 
 
-def train(name: str, seed: int, mesh) -> bool:
-  """Runs or resumes one run; True if it finished."""
-  from centipede import evolution, rundir
-  config = variant_config(name, seed)
+def train(name: str, seed: int, mesh, assignments: tuple[str, ...] = ()
+          ) -> bool:
+  """Runs or resumes one run (on one device in the engine c, which runs
+  over threads); True if it finished."""
+  from centipede import evolution, fitness, parallel, rundir
+  config = variant_config(name, seed, assignments)
+  if fitness.on_host(config.body):
+    mesh = parallel.population_mesh(1)
   run_dir = RUNS / name / f'seed{seed}'
   if (run_dir / rundir.SUMMARY).exists():
     return True
@@ -136,7 +151,7 @@ def evaluate(run_dir: pathlib.Path) -> dict[str, Any]:
   import numpy as np
 
   from centipede import analysis, rundir
-  from centipede.evaluate import replay_trial
+  from centipede.replay import replay_trial
   cached = run_dir / 'evaluation.json'
   if cached.exists():
     return json.loads(cached.read_text())
@@ -333,7 +348,7 @@ def main() -> int:
   if not args.report:
     mesh = parallel.population_mesh(args.devices)
     for name, seed in plan:
-      if not train(name, seed, mesh):
+      if not train(name, seed, mesh, tuple(args.set)):
         print('study: stopped; run it again to continue', file=sys.stderr)
         return 130
   rows = [row for name, seeds in STUDY for seed in range(seeds)
