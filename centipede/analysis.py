@@ -11,7 +11,7 @@ it up; ``walking_row`` picks the figures that say whether it walks.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import mujoco
 import numpy as np
@@ -22,17 +22,52 @@ from centipede.config import RunConfig
 from centipede.trial import Trajectory
 
 
-def torso_heights(compiled: CompiledBody, qpos: np.ndarray) -> np.ndarray:
-  """f[T, N]: each torso centre's height above the floor, m, for the
-  recorded qpos f[T, nq] (C MuJoCo kinematics)."""
+# The version of these measures, recorded in what they write: an
+# evaluation written by another version is recomputed, never reused.
+# 2: slip-aware stance, the wave's pairs weighed by their consistency,
+# strides and dragging.
+ANALYSIS_VERSION = 2
+
+
+class Kinematics(NamedTuple):
+  """Where the parts of a recorded trial were (C MuJoCo kinematics of its
+  qpos): torso_heights f[T, N], each torso centre's height, m;
+  foot_centres f[T, N, 2, 3], each foot sphere's centre (the leg tip), m;
+  foot_rotations f[T, N, 2, 3, 3], the orientation of its frame."""
+
+  torso_heights: np.ndarray
+  foot_centres: np.ndarray
+  foot_rotations: np.ndarray
+
+
+def kinematics(compiled: CompiledBody, qpos: np.ndarray) -> Kinematics:
+  """``Kinematics`` of the recorded qpos f[T, nq]."""
   model = compiled.model
   data = mujoco.MjData(model)
-  heights = np.empty((qpos.shape[0], compiled.torso_bodies.size))
+  tips = np.array([[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE,
+                                      f'tip_{side}{i}') for side in 'LR']
+                   for i in range(compiled.spec.n_segments)])
+  steps = qpos.shape[0]
+  heights = np.empty((steps, compiled.torso_bodies.size))
+  centres = np.empty((steps, *tips.shape, 3))
+  rotations = np.empty((steps, *tips.shape, 3, 3))
   for t, row in enumerate(qpos):
     data.qpos[:] = row
     mujoco.mj_kinematics(model, data)
     heights[t] = data.xpos[compiled.torso_bodies, 2]
-  return heights
+    centres[t] = data.site_xpos[tips]
+    rotations[t] = data.site_xmat[tips].reshape(*tips.shape, 3, 3)
+  return Kinematics(heights, centres, rotations)
+
+
+def slip_threshold(trajectory: Trajectory, dt: float) -> float:
+  """The speed below which a touching foot stands, m/s:
+  gait.STANCE_SLIP_FRACTION of the head's mean horizontal speed over the
+  trial, at least gait.STANCE_SLIP_FLOOR_M_S."""
+  steps = np.diff(np.asarray(trajectory.head_position, float)[:, :2], axis=0)
+  speed = float(np.linalg.norm(steps, axis=1).mean() / dt) if len(steps) \
+      else 0.0
+  return max(gait.STANCE_SLIP_FRACTION * speed, gait.STANCE_SLIP_FLOOR_M_S)
 
 
 def measure(config: RunConfig, fitness: float,
@@ -44,13 +79,17 @@ def measure(config: RunConfig, fitness: float,
   moved = config.task.light_distance - float(trajectory.light_distance[-1])
   path = np.linalg.norm(np.diff(trajectory.head_position, axis=0), axis=1)
   compiled = compile_body(config.body, config.task)
-  heights = torso_heights(compiled, trajectory.qpos).mean(axis=1)
+  parts = kinematics(compiled, np.asarray(trajectory.qpos, float))
+  heights = parts.torso_heights.mean(axis=1)
+  slip = gait.contact_point_slip(parts.foot_centres, parts.foot_rotations,
+                                 config.body.leg_radius, dt)
   body_length = config.body.n_segments * config.body.segment_spacing
   work = float(np.nansum(trajectory.hip_work))
   transport = work / (compiled.weight * moved) if moved > 0 else None
   turns = (trajectory.leg_angles[-1] - trajectory.leg_angles[0]) / (2 * np.pi)
   speeds = np.abs(np.diff(trajectory.leg_angles, axis=0)) / dt
   return {
+      'analysis_version': ANALYSIS_VERSION,
       'n_segments': config.body.n_segments,
       'n_steps': config.task.n_steps,
       'duration_s': duration,
@@ -69,9 +108,13 @@ def measure(config: RunConfig, fitness: float,
                         'std': float(heights.std())},
       'leg_turns': {'mean': float(turns.mean()),
                     'min': float(turns.min()), 'max': float(turns.max())},
+      'leg_turns_per_s': float(np.abs(turns).mean() / duration),
       'leg_angular_speed_rad_s': float(speeds.mean()),
       'gait': gait.gait_metrics(trajectory.leg_contact,
-                                trajectory.torso_contact, dt),
+                                trajectory.torso_contact, dt, slip=slip,
+                                slip_threshold=slip_threshold(trajectory,
+                                                              dt),
+                                leg_angles=trajectory.leg_angles),
   }
 
 
@@ -86,9 +129,10 @@ def stride_period(gait_figures: dict[str, Any]) -> float | None:
 def walking_row(figures: dict[str, Any]) -> dict[str, Any]:
   """The figures that say whether a trial walks, from ``measure``'s: moved_m,
   body_lengths_per_s, body_lengths_per_stride (distance per stride cycle in
-  body lengths; None without strides), duty_factor (mean over legs),
-  wave_L / wave_R (retrograde, direct or none) and their consistency,
-  antiphase_fraction, torso_floor_fraction, hip_work_J,
+  body lengths; None without strides), duty_factor (stance, slip-aware,
+  mean over legs), contact_duty_factor, slip_fraction, strides_per_leg,
+  dragging, wave_L / wave_R (retrograde, direct or none) and their
+  consistency, antiphase_fraction, torso_floor_fraction, hip_work_J,
   cost_of_transport."""
   g = figures['gait']
   period = stride_period(g)
@@ -98,6 +142,10 @@ def walking_row(figures: dict[str, Any]) -> dict[str, Any]:
       'body_lengths_per_stride': (None if period is None
                                   else figures['body_lengths_per_s'] * period),
       'duty_factor': g['mean_duty_factor'],
+      'contact_duty_factor': g.get('mean_contact_duty_factor'),
+      'slip_fraction': g.get('slip_fraction'),
+      'strides_per_leg': g.get('strides_per_leg'),
+      'dragging': g.get('dragging'),
       'wave_L': g['L']['wave']['direction'],
       'wave_R': g['R']['wave']['direction'],
       'wave_consistency_L': g['L']['wave']['consistency'],
@@ -127,6 +175,14 @@ def describe(figures: dict[str, Any]) -> str:
         np.array([pair['phase'] for pair in pairs]))
     left_right = f'{mean:.2f} (consistency {consistency:.2f})'
   duty = g['mean_duty_factor']
+  slip = g.get('slip_fraction')
+  stance = (f'duty factor {duty:.2f} (contact '
+            f"{g['mean_contact_duty_factor']:.2f}, "
+            + ('no contact' if slip is None
+               else f'{100 * slip:.0f} % of contact steps sliding') + ')')
+  strides = ('' if g['strides_per_leg'] is None else
+             f"{g['strides_per_leg']:.1f} strides per leg"
+             + (' (dragging)' if g['dragging'] else '') + ', ')
   transport = figures['cost_of_transport']
   transport = 'none' if transport is None else f'{transport:.2f}'
   period = stride_period(g)
@@ -137,7 +193,7 @@ def describe(figures: dict[str, Any]) -> str:
       f"{figures['moved_toward_light_m']:.3f} m toward the light "
       f"({figures['mean_speed_toward_light_m_s']:.3f} m/s)"
       + (' [unstable]' if figures['unstable'] else ''),
-      f'gait: duty factor {duty:.2f}, stride {stride}, wave {side("L")}, '
+      f'gait: {stance}, stride {stride}, {strides}wave {side("L")}, '
       f'{side("R")}; left-right phase {left_right}, '
       f"{100 * g['antiphase_fraction']:.0f} % of pairs in antiphase",
       f"torso on the floor {100 * g['torso_contact_fraction']:.0f} % of the "

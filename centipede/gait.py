@@ -1,20 +1,32 @@
-"""Gait metrics from which legs touch the floor at each control step.
+"""Gait metrics from which legs stand on the floor at each control step.
 
-Everything here is NumPy on one trial's record (``Trajectory.leg_contact``,
-``torso_contact``). A leg is in *stance* while its tip touches the floor and
-in *swing* otherwise; a swing of a step or two inside a stance is contact
-chatter and counts as stance (``fill_gaps``). A leg's events are its
-lift-offs (stance -> swing); the phase of leg B relative to leg A is where,
-within A's stride (from one of A's lift-offs to the next), B lifts off:
-0 = together, 0.5 = halfway (antiphase). Phases are averaged on the circle;
-their *consistency* is the length of the mean phase vector (1: always the
-same lag, 0: no relation).
+Everything here is NumPy on one trial's record. A leg is in *stance* while
+its foot touches the floor (``Trajectory.leg_contact``) and its contact
+point stays nearly still (``contact_point_slip`` below a threshold from the
+body's speed, docs/spec.md §6): a foot sliding over the floor touches it
+but does not stand. Otherwise the leg is in *swing*. A swing of a step or
+two inside a stance is contact chatter and counts as stance
+(``fill_gaps``), and a stance of a step or two between slides is none
+(``drop_blips``). A leg's events are its lift-offs (stance -> swing); the
+phase of leg B relative to leg A is where, within A's stride (from one of
+A's lift-offs to the next), B lifts off: 0 = together, 0.5 = halfway
+(antiphase). Phases are averaged on the circle; their *consistency* is the
+length of the mean phase vector (1: always the same lag, 0: no relation).
 
 Wave direction, on one side: in a *retrograde* wave the swing travels from
-head to tail (leg i+1 lifts shortly after leg i, the lag of i+1 behind i is
-in (0, 0.5)), as in centipedes; in a *direct* wave it travels from tail to
-head (lag in (0.5, 1)); *none* if the legs move together, in antiphase, or
-without a consistent lag.
+head to tail, front to rear (leg i+1 lifts shortly after leg i, the lag of
+i+1 behind i is in (0, 0.5)), as in centipedes; in a *direct* wave it
+travels from tail to head (lag in (0.5, 1)); *none* if the legs move
+together, in antiphase, without a consistent lag, or if fewer than half of
+the side's neighbour pairs have a measurable lag. Each pair weighs by its
+own consistency, so one consistent pair among erratic ones makes no wave.
+
+A leg's strides are the cycles of its own motion (``leg_strides``: a swing
+back and forth, or a full turn) in which its foot leaves the floor: a
+foot scraped back and forth makes none. A gait whose legs make fewer than
+DRAGGING_STRIDES strides each in the whole trial (the median leg) is
+*dragging*, whatever its duty factor: the feet stay down because the legs
+hardly step.
 """
 
 from __future__ import annotations
@@ -35,6 +47,74 @@ ANTIPHASE_TOLERANCE = 0.15
 # swing gaps up to this long between two stances count as stance (50 ms at
 # 60 Hz, a tenth of the shortest real swing seen here).
 MAX_GAP_STEPS = 3
+# A touching foot stands while its contact point moves horizontally slower
+# than this share of the body's mean horizontal speed, and never slower
+# than STANCE_SLIP_FLOOR_M_S (docs/spec.md §6 says why).
+STANCE_SLIP_FRACTION = 0.25
+STANCE_SLIP_FLOOR_M_S = 0.005
+# Fewer strides than this per leg (the median over the legs) in the whole
+# trial: dragging.
+DRAGGING_STRIDES = 1.0
+# A leg's motion reverses when it turns back this far from its furthest
+# angle (20 degrees): smaller wobbles are no step.
+STRIDE_REVERSAL_RAD = 0.35
+
+
+def leg_strides(angles: np.ndarray,
+                reversal: float = STRIDE_REVERSAL_RAD) -> int:
+  """How many strides one leg's hip angle f[T] (rad, unwrapped) makes: a
+  leg that swings back and forth makes one per two reversals (a turn back
+  of more than ``reversal`` from its furthest angle), one that turns round
+  one per full turn between reversals."""
+  angles = np.asarray(angles, float)
+  if angles.size == 0:
+    return 0
+  reversals, turns = 0, 0
+  start = extreme = angles[0]
+  direction = 0  # +1 turning up, -1 down
+  for angle in angles[1:]:
+    if direction == 0:  # not yet moved far enough to have a direction
+      if abs(angle - start) > reversal:
+        direction, extreme = (1 if angle > start else -1), angle
+    elif (angle - extreme) * direction > 0:
+      extreme = angle
+    elif (extreme - angle) * direction > reversal:
+      reversals += 1
+      turns += int(abs(extreme - start) // (2 * np.pi))
+      start, extreme, direction = extreme, angle, -direction
+  turns += int(abs(extreme - start) // (2 * np.pi))
+  return reversals // 2 + turns
+
+
+def contact_point_slip(centres: np.ndarray, rotations: np.ndarray,
+                       radius: float, dt: float) -> np.ndarray:
+  """f[T, ...]: how fast each foot's contact point slides over the floor,
+  m/s, horizontally.
+
+  Args:
+    centres: f[T, ..., 3], each foot sphere's centre at each step, m.
+    rotations: f[T, ..., 3, 3], the orientation of each foot's body frame
+      (world from body).
+    radius: the foot sphere's radius, m.
+    dt: seconds per step.
+
+  The contact point at step t is the foot's material point lowest on the
+  sphere (centre - radius * z, the floor taken as level); its speed is how
+  far that same material point moved horizontally from step t - 1 to t,
+  over dt (step 0 takes step 1's). A foot that rolls or pivots on the floor
+  without slipping keeps that point still; one dragged over the floor moves
+  it with the body.
+  """
+  centres = np.asarray(centres, float)
+  rotations = np.asarray(rotations, float)
+  down = np.array([0.0, 0.0, -radius])
+  # The lowest material point at step t, in the foot's frame of step t ...
+  local = np.einsum('...ji,j->...i', rotations[1:], down)
+  # ... and where that point was at step t - 1.
+  before = centres[:-1] + np.einsum('...ij,...j->...i', rotations[:-1], local)
+  now = centres[1:] + down
+  speed = np.linalg.norm((now - before)[..., :2], axis=-1) / dt
+  return np.concatenate([speed[:1], speed]) if speed.size else speed
 
 
 def bouts(contact: np.ndarray) -> list[tuple[int, int, bool]]:
@@ -57,6 +137,21 @@ def fill_gaps(contact: np.ndarray, max_gap: int = MAX_GAP_STEPS) -> np.ndarray:
       if not stance and end - begin <= max_gap:
         flat[begin:end, leg] = True
   return flat.reshape(contact.shape)
+
+
+def drop_blips(stance: np.ndarray, max_blip: int = MAX_GAP_STEPS
+               ) -> np.ndarray:
+  """bool[T, ...] stance with every stance bout of at most ``max_blip``
+  steps turned into swing (axis 0 is time): a foot that skids after
+  touching down stands still for a step or two between slides, which is
+  no stance of its own."""
+  stance = np.array(stance, bool)
+  flat = stance.reshape(stance.shape[0], -1)
+  for leg in range(flat.shape[1]):
+    for begin, end, standing in bouts(flat[:, leg]):
+      if standing and end - begin <= max_blip:
+        flat[begin:end, leg] = False
+  return flat.reshape(stance.shape)
 
 
 def runs(contact: np.ndarray) -> tuple[list[int], list[int]]:
@@ -99,20 +194,36 @@ def circular_mean(phases: np.ndarray) -> tuple[float, float]:
   return float(np.angle(vector) / (2 * np.pi) % 1.0), float(abs(vector))
 
 
+# Where a side's swing travels along the body, by wave direction: the
+# paper's criterion of a wave.
+TRAVELS = {'retrograde': 'front to rear', 'direct': 'rear to front',
+           'none': 'none'}
+
+
 def wave_direction(lags: list[tuple[float, float] | None]) -> dict[str, Any]:
   """The wave of one body side from the (phase, consistency) of each leg
-  behind its front neighbour: {'direction', 'mean_lag' in (-0.5, 0.5],
-  'consistency'}; mean_lag is None when no lag is known."""
-  known = [phase for phase, _ in filter(None, lags)]
-  if not known:
-    return {'direction': 'none', 'mean_lag': None, 'consistency': 0.0}
-  mean, consistency = circular_mean(np.array(known))
+  behind its front neighbour (None where unmeasurable): {'direction',
+  'travels' (TRAVELS), 'mean_lag' in (-0.5, 0.5], 'consistency',
+  'measured_pairs'}. The mean weighs each pair's phase vector by the pair's
+  consistency; with fewer than half of the pairs measured there is no wave
+  and no mean_lag (None)."""
+  known = [lag for lag in lags if lag is not None]
+  result = {'direction': 'none', 'travels': 'none', 'mean_lag': None,
+            'consistency': 0.0, 'measured_pairs': len(known)}
+  if not known or 2 * len(known) < len(lags):
+    return result
+  phases, weights = np.array(known).T
+  vector = (weights * np.exp(2j * np.pi * phases)).mean()
+  mean = float(np.angle(vector) / (2 * np.pi) % 1.0)
   lag = mean - 1.0 if mean > 0.5 else mean
+  consistency = float(abs(vector))
   direction = 'none'
   if (consistency >= WAVE_MIN_CONSISTENCY
       and WAVE_MIN_LAG <= abs(lag) <= 0.5 - WAVE_MIN_LAG):
     direction = 'retrograde' if lag > 0 else 'direct'
-  return {'direction': direction, 'mean_lag': lag, 'consistency': consistency}
+  result.update(direction=direction, travels=TRAVELS[direction],
+                mean_lag=lag, consistency=consistency)
+  return result
 
 
 def _mean_seconds(lengths: list[int], dt: float) -> float | None:
@@ -124,34 +235,7 @@ def _pair(result: tuple[float, float] | None) -> dict[str, float] | None:
                                       'consistency': result[1]}
 
 
-def gait_metrics(leg_contact: np.ndarray, torso_contact: np.ndarray,
-                 dt: float, max_gap: int = MAX_GAP_STEPS) -> dict[str, Any]:
-  """The gait of one trial, as a JSON-ready dict.
-
-  Args:
-    leg_contact: bool[T, N, 2], whether the tip of segment i's left (0) and
-      right (1) leg touches the floor at each control step.
-    torso_contact: bool[T, N], whether each torso touches the floor.
-    dt: seconds per step.
-    max_gap: swing gaps of at most this many steps inside a stance are
-      contact chatter and count as stance (``fill_gaps``; 0 keeps them).
-
-  Returns:
-    Per side 'L' and 'R', lists over segments 1..N: 'duty_factor' (fraction
-    of steps in stance), 'stance_s' and 'swing_s' (mean complete bout, s),
-    'stride_period_s' (mean time between lift-offs, s), and 'lag_behind_front'
-    (N - 1 {'phase', 'consistency'}: leg i+1 relative to leg i); 'wave' per
-    side (see ``wave_direction``); 'left_right' (per segment, the right leg's
-    {'phase', 'consistency'} relative to the left: 0.5 = antiphase);
-    'antiphase_fraction' (the share of the N pairs whose phase is within
-    ANTIPHASE_TOLERANCE of 0.5; a pair without one counts as not in
-    antiphase), 'mean_duty_factor' (over all legs),
-    'torso_contact_fraction' (steps in which any torso touches the floor).
-    'gap_filled_s' (the longest swing counted as chatter, s). Entries that
-    the record cannot give (a leg that never lifts has no stride) are None.
-  """
-  leg_contact = np.asarray(leg_contact, bool)
-  torso_contact = np.asarray(torso_contact, bool)
+def _check(leg_contact, torso_contact, dt, max_gap, slip, slip_threshold):
   if leg_contact.ndim != 3 or leg_contact.shape[2] != 2:
     raise ValueError(f'leg_contact must be bool[T, N, 2], got shape '
                      f'{leg_contact.shape}')
@@ -162,25 +246,118 @@ def gait_metrics(leg_contact: np.ndarray, torso_contact: np.ndarray,
     raise ValueError(f'dt must be a number of seconds > 0, got {dt!r}')
   if not (isinstance(max_gap, int) and max_gap >= 0):
     raise ValueError(f'max_gap must be an integer >= 0, got {max_gap!r}')
-  leg_contact = fill_gaps(leg_contact, max_gap)
-  n_segments = leg_contact.shape[1]
-  events = [[lift_offs(leg_contact[:, i, side]) for i in range(n_segments)]
+  if slip is not None:
+    if slip.shape != leg_contact.shape:
+      raise ValueError(f'slip must be f[T, N, 2] = {leg_contact.shape}, got '
+                       f'{slip.shape}')
+    if not (isinstance(slip_threshold, (int, float))
+            and math.isfinite(slip_threshold) and slip_threshold > 0):
+      raise ValueError(f'slip_threshold must be a speed > 0 (m/s) with '
+                       f'slip, got {slip_threshold!r}')
+
+
+def _slip_figures(leg_contact, stance, slip, threshold, dt):
+  """(share of contact steps that slide, mean slip distance per stance in
+  m) of one trial, None where there is no contact or no stance."""
+  touching = leg_contact.sum()
+  sliding = (leg_contact & (slip >= threshold)).sum()
+  distances = []
+  for i in range(stance.shape[1]):
+    for side in (0, 1):
+      for begin, end, standing in bouts(stance[:, i, side]):
+        if standing:
+          steps = slice(begin, end)
+          distances.append(float((slip[steps, i, side]
+                                  * leg_contact[steps, i, side]).sum() * dt))
+  return (float(sliding / touching) if touching else None,
+          float(np.mean(distances)) if distances else None)
+
+
+def gait_metrics(leg_contact: np.ndarray, torso_contact: np.ndarray,
+                 dt: float, max_gap: int = MAX_GAP_STEPS,
+                 slip: np.ndarray | None = None,
+                 slip_threshold: float | None = None,
+                 leg_angles: np.ndarray | None = None) -> dict[str, Any]:
+  """The gait of one trial, as a JSON-ready dict.
+
+  Args:
+    leg_contact: bool[T, N, 2], whether the foot of segment i's left (0) and
+      right (1) leg touches the floor at each control step.
+    torso_contact: bool[T, N], whether each torso touches the floor.
+    dt: seconds per step.
+    max_gap: swing gaps of at most this many steps inside a stance are
+      contact chatter and count as stance (``fill_gaps``; 0 keeps them);
+      with slip, stances of at most this many steps between slides are
+      none (``drop_blips``).
+    slip: f[T, N, 2], how fast each foot's contact point slides
+      (``contact_point_slip``), m/s; None takes every contact as stance.
+    slip_threshold: with slip, the speed below which a touching foot
+      stands, m/s.
+    leg_angles: f[T, N, 2], the hips' unwrapped angles, rad, for the
+      strides (``leg_strides``); None leaves strides and dragging None.
+
+  Returns:
+    Per side 'L' and 'R', lists over segments 1..N: 'duty_factor' (fraction
+    of steps in stance), 'contact_duty_factor' (fraction touching),
+    'stance_s' and 'swing_s' (mean complete bout, s), 'stride_period_s'
+    (mean time between lift-offs, s), 'strides' (the leg's strides in the
+    trial: cycles of its motion, ``leg_strides``, but no more than its
+    foot's lift-offs from the floor), and 'lag_behind_front' (N - 1
+    {'phase', 'consistency'}: leg
+    i+1 relative to leg i); 'wave' per side (see ``wave_direction``);
+    'left_right' (per segment, the right leg's {'phase', 'consistency'}
+    relative to the left: 0.5 = antiphase); 'antiphase_fraction' (the share
+    of the N pairs whose phase is within ANTIPHASE_TOLERANCE of 0.5; a pair
+    without one counts as not in antiphase), 'mean_duty_factor' and
+    'mean_contact_duty_factor' (over all legs), 'slip_fraction' (the share
+    of contact steps whose contact point slides), 'slip_per_stance_m' (how
+    far a contact point moves in a stance, on average), 'slip_threshold_m_s',
+    'strides_per_leg' (the median over legs), 'dragging' (strides_per_leg <
+    DRAGGING_STRIDES), 'torso_contact_fraction' (steps in which any torso
+    touches the floor), 'gap_filled_s' (the longest swing counted as
+    chatter, s). Entries that the record cannot give (a leg that never
+    lifts has no stride; the slip figures without slip) are None.
+  """
+  leg_contact = np.asarray(leg_contact, bool)
+  torso_contact = np.asarray(torso_contact, bool)
+  if slip is not None:
+    slip = np.asarray(slip, float)
+  if leg_angles is not None:
+    leg_angles = np.asarray(leg_angles, float)
+    if leg_angles.shape != leg_contact.shape:
+      raise ValueError(f'leg_angles must be f[T, N, 2] = {leg_contact.shape}'
+                       f', got {leg_angles.shape}')
+  _check(leg_contact, torso_contact, dt, max_gap, slip, slip_threshold)
+  stance = fill_gaps(leg_contact, max_gap)
+  if slip is not None:  # the touching steps that stand, without blips
+    stance = drop_blips(fill_gaps(leg_contact & (slip < slip_threshold),
+                                  max_gap), max_gap)
+  contact = fill_gaps(leg_contact, max_gap)
+  n_segments = stance.shape[1]
+  events = [[lift_offs(stance[:, i, side]) for i in range(n_segments)]
             for side in (0, 1)]
   result: dict[str, Any] = {'gap_filled_s': max_gap * dt}
   for side, name in enumerate('LR'):
-    stance, swing, period = [], [], []
+    stance_s, swing_s, period = [], [], []
     for i in range(n_segments):
-      stance_runs, swing_runs = runs(leg_contact[:, i, side])
-      stance.append(_mean_seconds(stance_runs, dt))
-      swing.append(_mean_seconds(swing_runs, dt))
+      stance_runs, swing_runs = runs(stance[:, i, side])
+      stance_s.append(_mean_seconds(stance_runs, dt))
+      swing_s.append(_mean_seconds(swing_runs, dt))
       period.append(_mean_seconds(list(np.diff(events[side][i])), dt))
     lags = [relative_phase(events[side][i], events[side][i + 1])
             for i in range(n_segments - 1)]
     result[name] = {
-        'duty_factor': leg_contact[:, :, side].mean(axis=0).tolist(),
-        'stance_s': stance,
-        'swing_s': swing,
+        'duty_factor': stance[:, :, side].mean(axis=0).tolist(),
+        'contact_duty_factor': contact[:, :, side].mean(axis=0).tolist(),
+        'stance_s': stance_s,
+        'swing_s': swing_s,
         'stride_period_s': period,
+        # A stride is a cycle of the leg's motion in which the foot
+        # leaves the floor: no more than either count.
+        'strides': (None if leg_angles is None else
+                    [min(leg_strides(leg_angles[:, i, side]),
+                         len(lift_offs(contact[:, i, side])))
+                     for i in range(n_segments)]),
         'lag_behind_front': [_pair(lag) for lag in lags],
         'wave': wave_direction(lags),
     }
@@ -189,6 +366,16 @@ def gait_metrics(leg_contact: np.ndarray, torso_contact: np.ndarray,
   result['antiphase_fraction'] = sum(
       pair is not None and abs(pair['phase'] - 0.5) <= ANTIPHASE_TOLERANCE
       for pair in result['left_right']) / n_segments
-  result['mean_duty_factor'] = float(leg_contact.mean())
+  result['mean_duty_factor'] = float(stance.mean())
+  result['mean_contact_duty_factor'] = float(contact.mean())
+  result['slip_fraction'], result['slip_per_stance_m'] = (
+      (None, None) if slip is None
+      else _slip_figures(leg_contact, stance, slip, slip_threshold, dt))
+  result['slip_threshold_m_s'] = slip_threshold
+  result['strides_per_leg'] = result['dragging'] = None
+  if leg_angles is not None:
+    result['strides_per_leg'] = float(np.median(result['L']['strides']
+                                                + result['R']['strides']))
+    result['dragging'] = result['strides_per_leg'] < DRAGGING_STRIDES
   result['torso_contact_fraction'] = float(torso_contact.any(axis=1).mean())
   return result

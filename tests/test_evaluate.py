@@ -12,6 +12,7 @@ import sys
 import numpy as np
 import pytest
 
+from centipede import analysis
 from centipede import evaluate
 from centipede import render
 from centipede import rundir
@@ -56,7 +57,15 @@ def test_evaluation_json_holds_the_trial_figures(evaluated):
     assert len(gait[side]['duty_factor']) == 2
     assert all(0 <= d <= 1 for d in gait[side]['duty_factor'])
     assert gait[side]['wave']['direction'] in ('retrograde', 'direct', 'none')
+    # Stance is the touching steps that stand: never more than contact.
+    assert all(stance <= contact for stance, contact in zip(
+        gait[side]['duty_factor'], gait[side]['contact_duty_factor'],
+        strict=True))
   assert 0 <= gait['torso_contact_fraction'] <= 1
+  assert figures['analysis_version'] == analysis.ANALYSIS_VERSION
+  assert gait['slip_threshold_m_s'] >= 0.005
+  assert gait['dragging'] == (gait['strides_per_leg'] < 1)
+  assert figures['leg_turns_per_s'] >= 0
 
 
 def test_pictures_are_png_files(evaluated):

@@ -106,6 +106,12 @@ def test_the_walking_study_runs_resumes_and_tabulates(tmp_path, monkeypatch):
   assert (run_dir / rundir.LOG).read_bytes() == log
   row = study.result_row('tiny', 0)
   assert set(row) == set(study.COLUMNS)
+  # Figures of another version of the measures are recomputed, not reused.
+  cached = run_dir / 'evaluation.json'
+  stale = json.loads(cached.read_text())
+  stale['own'].update(analysis_version=1, moved_toward_light_m=-99.0)
+  cached.write_text(json.dumps(stale))
+  assert study.result_row('tiny', 0) == row
   assert row['generations'] == 2 and row['body'] == 'rigid (paper)'
   assert row['wave_L'] in ('retrograde', 'direct', 'none')
   study.write_results([row])

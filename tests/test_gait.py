@@ -172,3 +172,150 @@ def test_walking_row_gives_the_distance_per_stride_in_body_lengths():
       0.5 * PERIOD * DT)
   assert stepping['duty_factor'] == pytest.approx(DUTY, abs=0.01)
   assert row(np.ones((T, 6, 2), bool))['body_lengths_per_stride'] is None
+
+
+# ------------------------------------------------- slip-aware stance
+
+RADIUS = 0.01
+
+
+def rolling(steps: int, step_angle: float, slide: float = 0.0):
+  """(centres f[T, 3], rotations f[T, 3, 3]) of a foot sphere on the floor
+  rolling along +x by step_angle rad a step without slipping, and sliding
+  by ``slide`` m a step on top."""
+  angle = step_angle * np.arange(steps)
+  cos, sin = np.cos(angle), np.sin(angle)
+  rotations = np.zeros((steps, 3, 3))
+  rotations[:, 0, 0], rotations[:, 0, 2] = cos, sin  # about +y
+  rotations[:, 1, 1] = 1.0
+  rotations[:, 2, 0], rotations[:, 2, 2] = -sin, cos
+  centres = np.zeros((steps, 3))
+  centres[:, 0] = RADIUS * angle + slide * np.arange(steps)
+  centres[:, 2] = RADIUS
+  return centres, rotations
+
+
+def planted_gait(slip):
+  """The gait of one segment whose two feet touch the floor throughout,
+  their contact points sliding at slip f[T] m/s, stance below 0.05 m/s."""
+  contact = np.ones((slip.size, 1, 2), bool)
+  return gait.gait_metrics(contact, np.zeros((slip.size, 1), bool), DT,
+                           slip=np.repeat(slip[:, None, None], 2, axis=2),
+                           slip_threshold=0.05)
+
+
+def test_a_foot_sliding_on_the_floor_is_not_in_stance():
+  centres, rotations = rolling(50, 0.0, slide=0.002)  # 0.2 m/s, no turning
+  slip = gait.contact_point_slip(centres, rotations, RADIUS, DT)
+  np.testing.assert_allclose(slip, 0.2)
+  result = planted_gait(slip)
+  assert result['mean_duty_factor'] == 0.0
+  assert result['mean_contact_duty_factor'] == 1.0
+  assert result['slip_fraction'] == 1.0
+
+
+def test_a_leg_that_pivots_on_its_planted_foot_is_in_stance():
+  # The foot rolls under a leg turning at 15 rad/s, faster than any evolved
+  # gait's legs here.
+  centres, rotations = rolling(50, 0.15)
+  slip = gait.contact_point_slip(centres, rotations, RADIUS, DT)
+  assert slip.max() < 1e-3  # m/s, while the sphere's centre moves 0.15 m/s
+  np.testing.assert_allclose(np.diff(centres[:, 0]) / DT, 0.15)
+  result = planted_gait(slip)
+  assert result['mean_duty_factor'] == 1.0
+  assert result['slip_fraction'] == 0.0
+  assert result['slip_per_stance_m'] < 1e-3
+
+
+def test_slides_inside_stances_shorten_them():
+  contact = wave(3, lag=0.1)
+  slip = np.zeros(contact.shape)
+  slip[5::PERIOD, 0, 0] = 1.0  # a one-step slide: chatter, still stance
+  slip[6:10, 1, 0] = 1.0  # four steps: break the first stance in two
+  for start in range(6, T, PERIOD):
+    slip[start:start + 4, 1, 0] = 1.0
+  result = gait.gait_metrics(contact, np.zeros((T, 3), bool), DT, slip=slip,
+                             slip_threshold=0.5)
+  left = result['L']
+  assert left['duty_factor'][0] == pytest.approx(DUTY, abs=0.01)
+  assert left['duty_factor'][1] == pytest.approx(DUTY - 4 / PERIOD, abs=0.01)
+  assert left['contact_duty_factor'][1] == pytest.approx(DUTY, abs=0.01)
+  assert 0 < result['slip_fraction'] < 0.1
+
+
+def test_a_foot_that_skids_after_touching_down_stands_only_after():
+  contact = np.array([0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 0, 0], bool)
+  slip = np.array([0, 9, 0, 9, 9, 9, 9, 0, 0, 0, 0, 0, 0, 0], float)
+  result = gait.gait_metrics(
+      np.repeat(contact[:, None, None], 2, axis=2), np.zeros((14, 1), bool),
+      DT, slip=np.repeat(slip[:, None, None], 2, axis=2), slip_threshold=1.0)
+  # The one still step between skids is no stance: stance is steps 7..11.
+  assert result['mean_duty_factor'] == pytest.approx(5 / 14)
+  assert result['mean_contact_duty_factor'] == pytest.approx(11 / 14)
+  np.testing.assert_array_equal(
+      gait.drop_blips(np.array([1, 0, 0, 0, 0, 1, 1, 1, 1, 0], bool), 3),
+      [0, 0, 0, 0, 0, 1, 1, 1, 1, 0])
+
+
+def test_legs_held_still_are_dragging():
+  contact = np.ones((T, 4, 2), bool)  # every foot planted, never lifted
+  wobble = 0.1 * np.sin(np.arange(T) / 3)[:, None, None] * np.ones((1, 4, 2))
+  result = gait.gait_metrics(contact, np.zeros((T, 4), bool), DT,
+                             slip=np.zeros(contact.shape),
+                             slip_threshold=0.05, leg_angles=wobble)
+  assert result['mean_duty_factor'] == 1.0
+  assert result['strides_per_leg'] == 0.0
+  assert result['dragging']
+  swinging = 0.6 * np.sin(2 * np.pi * np.arange(T) / PERIOD)
+  stepping = gait.gait_metrics(
+      wave(4, lag=0.1), np.zeros((T, 4), bool), DT,
+      leg_angles=swinging[:, None, None] * np.ones((1, 4, 2)))
+  assert stepping['strides_per_leg'] >= T / PERIOD - 1
+  assert not stepping['dragging']
+  # Legs that swing as far but scrape their feet over the floor.
+  scraping = gait.gait_metrics(
+      contact, np.zeros((T, 4), bool), DT,
+      leg_angles=swinging[:, None, None] * np.ones((1, 4, 2)))
+  assert scraping['strides_per_leg'] == 0.0 and scraping['dragging']
+
+
+@pytest.mark.parametrize('angles, strides', [
+    (np.zeros(100), 0),                                   # still
+    (0.2 * np.sin(np.arange(100) / 2), 0),                # a wobble
+    (0.6 * np.sin(2 * np.pi * np.arange(200) / 20), 10),  # 10 swings
+    (np.linspace(0, 3.5 * 2 * np.pi, 100), 3),            # 3.5 turns
+    (np.linspace(0, -2.2 * 2 * np.pi, 100), 2),           # backwards
+])
+def test_strides_are_read_from_the_legs_own_motion(angles, strides):
+  assert gait.leg_strides(angles) == strides
+
+
+def test_one_measurable_pair_gives_no_wave():
+  assert gait.wave_direction([None, None, (0.2, 1.0)])['direction'] == 'none'
+  # Half the pairs measured, but the measured one is erratic on its own.
+  weak = gait.wave_direction([(0.2, 0.17), None])
+  assert weak['direction'] == 'none'
+  assert weak['consistency'] == pytest.approx(0.17)
+  strong = gait.wave_direction([(0.2, 0.9), (0.2, 0.9), None])
+  assert strong['direction'] == 'retrograde'
+  assert strong['travels'] == 'front to rear'
+  assert strong['measured_pairs'] == 2
+
+
+def test_a_wave_needs_half_of_its_pairs_measured():
+  contact = wave(6, lag=0.15)
+  contact[:, 2:, 0] = True  # the left legs behind the second never lift
+  result = metrics(contact)
+  assert result['L']['wave']['direction'] == 'none'
+  assert result['L']['wave']['measured_pairs'] == 1
+  assert result['R']['wave']['direction'] == 'retrograde'
+
+
+def test_bad_slip_input_is_named():
+  contact = np.zeros((10, 3, 2), bool)
+  torso = np.zeros((10, 3), bool)
+  with pytest.raises(ValueError, match=r'slip must be f\[T, N, 2\]'):
+    gait.gait_metrics(contact, torso, DT, slip=np.zeros((10, 3)),
+                      slip_threshold=0.1)
+  with pytest.raises(ValueError, match='slip_threshold must be a speed > 0'):
+    gait.gait_metrics(contact, torso, DT, slip=np.zeros((10, 3, 2)))

@@ -52,6 +52,38 @@ def test_mjx_matches_c_mujoco(genomes):
     assert abs(mjx_fitness / c_trial.fitness - 1) < FITNESS_RTOL
 
 
+@pytest.mark.slow
+def test_mjx_and_c_give_the_same_gait_figures():
+  """The slip-aware gait measures on the two engines' trials of the same
+  genomes over the steps where the trials agree: the same stance and
+  contact records but for a step here and there at the slip threshold.
+  (Random genomes of keys 3 and 4: feet that both slide and stand.)"""
+  from centipede import analysis
+  from centipede.config import RunConfig
+  task = TaskSpec(n_steps=COMPARED_STEPS)
+  config = RunConfig(body=CONVERGED_BODY, task=task)
+  pair = np.stack([np.asarray(jax.random.uniform(
+      jax.random.key(seed), (controller.genome_size(),), minval=-1,
+      maxval=1)) for seed in (3, 4)])
+  fitness, traj = jax.jit(centipede.make_trial(CONVERGED_BODY, task))(pair)
+  one_leg_step = 1 / (COMPARED_STEPS * 2 * CONVERGED_BODY.n_segments)
+  for row, genome in enumerate(pair):
+    mjx_trial = jax.tree.map(lambda x, row=row: np.asarray(x[row]), traj)
+    c_run = run_trial_c(genome, CONVERGED_BODY, task)
+    mjx = analysis.measure(config, float(fitness[row]), mjx_trial)['gait']
+    c = analysis.measure(config, c_run.fitness, c_run.trajectory)['gait']
+    assert 0 < c['mean_contact_duty_factor'] < 1
+    assert 0 < c['slip_fraction'] < 1  # some contact steps slide, some stand
+    assert c['mean_duty_factor'] > 0
+    for name in ('mean_duty_factor', 'mean_contact_duty_factor'):
+      assert abs(mjx[name] - c[name]) <= 2 * one_leg_step, name
+    assert mjx['slip_fraction'] == pytest.approx(c['slip_fraction'],
+                                                 abs=0.02)
+    assert mjx['slip_threshold_m_s'] == pytest.approx(
+        c['slip_threshold_m_s'], rel=1e-3)
+    assert mjx['strides_per_leg'] == c['strides_per_leg']
+
+
 def mjx_and_c_trials(spec: ControllerSpec, seed: int,
                      body: BodySpec = SMALL_BODY):
   """(MJX, C) trajectories of one random genome of ``spec``: 20 steps of

@@ -61,7 +61,8 @@ WALKING_DUTY_FACTOR = 0.5
 COLUMNS = (
     'variant', 'body', 'seed', 'generations', 'population', 'best_fitness',
     'moved_m', 'body_lengths_per_s', 'body_lengths_per_stride',
-    'duty_factor', 'wave_L', 'wave_R',
+    'duty_factor', 'contact_duty_factor', 'slip_fraction', 'strides_per_leg',
+    'dragging', 'wave_L', 'wave_R',
     'wave_consistency_L', 'wave_consistency_R', 'antiphase_fraction',
     'torso_floor_fraction', 'hip_work_J', 'cost_of_transport',
     'moved_m_N50', 'wave_L_N50', 'wave_R_N50', 'duty_factor_N50',
@@ -120,17 +121,20 @@ def train(name: str, seed: int, mesh, assignments: tuple[str, ...] = ()
           ) -> bool:
   """Runs or resumes one run (on one device in the engine c, which runs
   over threads); True if it finished."""
-  from centipede import evolution, fitness, parallel, rundir
+  from centipede import cli, evolution, fitness, parallel, rundir
   config = variant_config(name, seed, assignments)
   if fitness.on_host(config.body):
     mesh = parallel.population_mesh(1)
   run_dir = RUNS / name / f'seed{seed}'
   if (run_dir / rundir.SUMMARY).exists():
     return True
-  if (run_dir / rundir.CONFIG).exists():
-    start = rundir.resume(run_dir, config)
-  else:
-    start = rundir.create(run_dir, config)
+  try:
+    if (run_dir / rundir.CONFIG).exists():
+      start = rundir.resume(run_dir, config)
+    else:
+      start = rundir.create(run_dir, config)
+  except rundir.RunDirError as error:
+    raise cli.UsageError(f'{run_dir}: {error}') from None
   print(f'study: {name} seed {seed} -> {run_dir}', file=sys.stderr,
         flush=True)
   with evolution.StopRequest('study') as stop:
@@ -142,7 +146,8 @@ def train(name: str, seed: int, mesh, assignments: tuple[str, ...] = ()
 
 def evaluate(run_dir: pathlib.Path) -> dict[str, Any]:
   """The run's best genome on its body, on 50 segments and, if it trained on
-  rough terrain, on the unseen terrains (cached in evaluation.json). A
+  rough terrain, on the unseen terrains (cached in evaluation.json, and
+  recomputed when analysis.ANALYSIS_VERSION has changed since). A
   passive trunk of 50 segments is a kinematic tree 52 deep, a large MJX
   program to compile level by level; that replay runs in C MuJoCo
   (``centipede.reference``) instead, with the same controller, start and
@@ -154,7 +159,10 @@ def evaluate(run_dir: pathlib.Path) -> dict[str, Any]:
   from centipede.replay import replay_trial
   cached = run_dir / 'evaluation.json'
   if cached.exists():
-    return json.loads(cached.read_text())
+    figures = json.loads(cached.read_text())
+    # Figures of another version of the measures are recomputed.
+    if figures['own'].get('analysis_version') == analysis.ANALYSIS_VERSION:
+      return figures
   config = rundir.read_config(run_dir)
   genome = np.load(run_dir / rundir.BEST_GENOME)
   figures = {}
@@ -166,7 +174,8 @@ def evaluate(run_dir: pathlib.Path) -> dict[str, Any]:
       trial = trial.replace('body.engine', 'reference')
     score, trajectory = replay_trial(genome, trial)
     figures[label] = analysis.measure(trial, score, trajectory)
-    figures[label]['engine'] = 'C MuJoCo' if in_c else 'MJX'
+    figures[label]['engine'] = ('C MuJoCo' if trial.body.engine
+                                in ('c', 'reference') else 'MJX')
   if config.task.terrain_amplitude > 0:
     figures['unseen_terrain'] = unseen_terrain_figures(config, genome)
   rundir.write_json(run_dir, cached.name, figures)
@@ -348,7 +357,11 @@ def main() -> int:
   if not args.report:
     mesh = parallel.population_mesh(args.devices)
     for name, seed in plan:
-      if not train(name, seed, mesh, tuple(args.set)):
+      try:
+        finished = train(name, seed, mesh, tuple(args.set))
+      except cli.UsageError as error:
+        return cli.usage_error('study.py', error)
+      if not finished:
         print('study: stopped; run it again to continue', file=sys.stderr)
         return 130
   rows = [row for name, seeds in STUDY for seed in range(seeds)
