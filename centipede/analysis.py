@@ -132,8 +132,9 @@ def walking_row(figures: dict[str, Any]) -> dict[str, Any]:
   body lengths; None without strides), duty_factor (stance, slip-aware,
   mean over legs), contact_duty_factor, slip_fraction, strides_per_leg,
   dragging, wave_L / wave_R (retrograde, direct or none) and their
-  consistency, antiphase_fraction, torso_floor_fraction, hip_work_J,
-  cost_of_transport."""
+  consistency, antiphase_fraction (from the steps),
+  antiphase_fraction_motion (from the hips' motion), torso_floor_fraction,
+  hip_work_J, cost_of_transport."""
   g = figures['gait']
   period = stride_period(g)
   return {
@@ -151,6 +152,7 @@ def walking_row(figures: dict[str, Any]) -> dict[str, Any]:
       'wave_consistency_L': g['L']['wave']['consistency'],
       'wave_consistency_R': g['R']['wave']['consistency'],
       'antiphase_fraction': g['antiphase_fraction'],
+      'antiphase_fraction_motion': g.get('antiphase_fraction_motion'),
       'torso_floor_fraction': g['torso_contact_fraction'],
       'hip_work_J': figures['hip_work_J'],
       'cost_of_transport': figures['cost_of_transport'],
@@ -187,6 +189,10 @@ def describe(figures: dict[str, Any]) -> str:
   transport = 'none' if transport is None else f'{transport:.2f}'
   period = stride_period(g)
   stride = 'none' if period is None else f'{period:.2f} s'
+  motion = ''
+  if g.get('antiphase_fraction_motion') is not None:
+    motion = (f" by their steps, {100 * g['antiphase_fraction_motion']:.0f} "
+              f"% by their hips' motion")
   return '\n'.join([
       f"{figures['n_segments']} segments, {figures['n_steps']} steps: fitness "
       f"{figures['fitness']:.2f}; the head moved "
@@ -195,7 +201,8 @@ def describe(figures: dict[str, Any]) -> str:
       + (' [unstable]' if figures['unstable'] else ''),
       f'gait: {stance}, stride {stride}, {strides}wave {side("L")}, '
       f'{side("R")}; left-right phase {left_right}, '
-      f"{100 * g['antiphase_fraction']:.0f} % of pairs in antiphase",
+      f"{100 * g['antiphase_fraction']:.0f} % of pairs in antiphase"
+      + motion,
       f"torso on the floor {100 * g['torso_contact_fraction']:.0f} % of the "
       f"time; body height {1000 * figures['body_height_m']['mean']:.1f} ± "
       f"{1000 * figures['body_height_m']['std']:.1f} mm; legs turn "

@@ -21,6 +21,10 @@ together, in antiphase, without a consistent lag, or if fewer than half of
 the side's neighbour pairs have a measurable lag. Each pair weighs by its
 own consistency, so one consistent pair among erratic ones makes no wave.
 
+A pair's antiphase is read from its lift-offs and, apart, from its hips'
+own motion (``motion_left_right``); where the two disagree the evaluation
+says so.
+
 A leg's strides are the cycles of its own motion (``leg_strides``: a swing
 back and forth, or a full turn) in which its foot leaves the floor: a
 foot scraped back and forth makes none. A gait whose legs make fewer than
@@ -84,6 +88,43 @@ def leg_strides(angles: np.ndarray,
       start, extreme, direction = extreme, angle, -direction
   turns += int(abs(extreme - start) // (2 * np.pi))
   return reversals // 2 + turns
+
+
+def motion_phase(angles: np.ndarray) -> np.ndarray | None:
+  """f[T]: where one leg is in its own motion cycle, in cycles, from its
+  hip angle f[T] (rad, unwrapped); None for a leg that hardly moves. A leg
+  that turns round at least once: its angle over a full turn. One that
+  swings back and forth: the phase of its swing (the angle of the analytic
+  signal of the angle about its mean)."""
+  angles = np.asarray(angles, float)
+  if abs(angles[-1] - angles[0]) >= 2 * np.pi:
+    return angles / (2 * np.pi)
+  swing = angles - angles.mean()
+  if swing.std() < STRIDE_REVERSAL_RAD / 4:
+    return None
+  spectrum = np.fft.fft(swing)
+  gain = np.zeros(swing.size)  # the analytic signal's: keep positive freqs
+  gain[0] = 1.0
+  gain[1:(swing.size + 1) // 2] = 2.0
+  if swing.size % 2 == 0:
+    gain[swing.size // 2] = 1.0
+  return np.angle(np.fft.ifft(spectrum * gain)) / (2 * np.pi)
+
+
+def motion_left_right(angles: np.ndarray) -> list[tuple[float, float] | None]:
+  """Per segment, (mean phase in [0, 1), consistency) of the right hip's
+  motion relative to the left's (``motion_phase``), from the hips' angles
+  f[T, N, 2]; None where a leg hardly moves."""
+  pairs = []
+  for i in range(angles.shape[1]):
+    left, right = motion_phase(angles[:, i, 0]), motion_phase(angles[:, i, 1])
+    pairs.append(None if left is None or right is None
+                 else circular_mean(right - left))
+  return pairs
+
+
+def _in_antiphase(pair: dict[str, float] | None) -> bool:
+  return pair is not None and abs(pair['phase'] - 0.5) <= ANTIPHASE_TOLERANCE
 
 
 def contact_point_slip(centres: np.ndarray, rotations: np.ndarray,
@@ -294,7 +335,8 @@ def gait_metrics(leg_contact: np.ndarray, torso_contact: np.ndarray,
     slip_threshold: with slip, the speed below which a touching foot
       stands, m/s.
     leg_angles: f[T, N, 2], the hips' unwrapped angles, rad, for the
-      strides (``leg_strides``); None leaves strides and dragging None.
+      strides (``leg_strides``) and the pairs' motion; None leaves those
+      figures None.
 
   Returns:
     Per side 'L' and 'R', lists over segments 1..N: 'duty_factor' (fraction
@@ -312,6 +354,12 @@ def gait_metrics(leg_contact: np.ndarray, torso_contact: np.ndarray,
     'mean_contact_duty_factor' (over all legs), 'slip_fraction' (the share
     of contact steps whose contact point slides), 'slip_per_stance_m' (how
     far a contact point moves in a stance, on average), 'slip_threshold_m_s',
+    'left_right_motion' (per segment, the right hip's motion's phase
+    relative to the left's, ``motion_left_right``), 'antiphase_fraction_motion'
+    (as 'antiphase_fraction', from it) and 'antiphase_disagrees' (the
+    segments where the two say differently whether the pair is in
+    antiphase: legs that step in antiphase while the hips turn together
+    point to a body rocking, not stepping),
     'strides_per_leg' (the median over legs), 'dragging' (strides_per_leg <
     DRAGGING_STRIDES), 'torso_contact_fraction' (steps in which any torso
     touches the floor), 'gap_filled_s' (the longest swing counted as
@@ -364,8 +412,19 @@ def gait_metrics(leg_contact: np.ndarray, torso_contact: np.ndarray,
   result['left_right'] = [_pair(relative_phase(events[0][i], events[1][i]))
                           for i in range(n_segments)]
   result['antiphase_fraction'] = sum(
-      pair is not None and abs(pair['phase'] - 0.5) <= ANTIPHASE_TOLERANCE
-      for pair in result['left_right']) / n_segments
+      map(_in_antiphase, result['left_right'])) / n_segments
+  result['left_right_motion'] = result['antiphase_fraction_motion'] = None
+  result['antiphase_disagrees'] = None
+  if leg_angles is not None:
+    motion = [_pair(pair) for pair in motion_left_right(leg_angles)]
+    result['left_right_motion'] = motion
+    result['antiphase_fraction_motion'] = sum(
+        map(_in_antiphase, motion)) / n_segments
+    # The segments whose stepping and whose hips' motion disagree on it.
+    result['antiphase_disagrees'] = [
+        i for i, (steps, moves) in enumerate(zip(
+            result['left_right'], motion, strict=True))
+        if _in_antiphase(steps) != _in_antiphase(moves)]
   result['mean_duty_factor'] = float(stance.mean())
   result['mean_contact_duty_factor'] = float(contact.mean())
   result['slip_fraction'], result['slip_per_stance_m'] = (

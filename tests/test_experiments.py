@@ -152,6 +152,39 @@ def test_the_walking_study_runs_resumes_and_tabulates(tmp_path, monkeypatch):
   assert on_terrain['moved_m'] != row['moved_m']  # not the flat floor
 
 
+def test_the_verdict_says_what_the_fitness_pays_for_and_the_controller_imposes():
+  study = load('walking/study')
+  headline = study.criterion_kinds(study.variant_config(
+      'combo_coupled_compliant_buehler', 0))
+  paid, imposed = headline[study.DUTY]
+  assert paid == ['support', 'double support']
+  assert imposed == ['a Buehler reference (its stance share)']
+  assert headline[study.RETROGRADE] == ([], [
+      'lag sign held (wave retrograde)'])
+  assert headline[study.ANTIPHASE][1] == [
+      'sides offset (sides antiphase)',
+      'sides offset (leg phases half a cycle apart)']
+  assert headline[study.TORSO] == (['torso contact'], [])
+  assert headline[study.TRANSPORT] == (['energy'], [])
+  assert headline[study.NOT_DRAGGING] == (['double support'], [])
+  paper = study.criterion_kinds(study.variant_config('paper', 0))
+  assert all(kinds == ([], []) for label, kinds in paper.items()
+             if label != study.MOVED)
+  row = {'duty_factor': 0.6, 'dragging': False, 'wave_L': 'retrograde',
+         'wave_R': 'retrograde', 'wave_consistency_L': 0.9,
+         'wave_consistency_R': 0.8, 'antiphase_fraction': 1.0,
+         'torso_floor_fraction': 0.0, 'moved_m': 1.5,
+         'cost_of_transport': 5.0, 'wave_L_N50': 'retrograde',
+         'wave_R_N50': 'none', 'moved_m_N50': 1.0}
+  walks, own, paid, imposed = study.verdict_cells(
+      [row], 10.0, study.variant_config('combo_coupled_compliant_buehler', 0))
+  assert walks == 'no: N50 retrograde both sides'
+  assert own == 'N50 moved >= 0.3 m'
+  assert 'torso <= 0.05 (torso contact)' in paid
+  assert 'retrograde both sides (lag sign held (wave retrograde))' in imposed
+  assert study.walks([{**row, 'dragging': True}], 10.0)[0] == 'not dragging'
+
+
 def test_the_fine_replay_keeps_the_sliding_foot_and_checks_the_bar():
   fine_replay = load('walking/fine_replay')
   compliant = fine_replay.fine_body(

@@ -319,3 +319,49 @@ def test_bad_slip_input_is_named():
                       slip_threshold=0.1)
   with pytest.raises(ValueError, match='slip_threshold must be a speed > 0'):
     gait.gait_metrics(contact, torso, DT, slip=np.zeros((10, 3, 2)))
+
+
+# --------------------------------------------------- antiphase by motion
+
+
+def swings(n_segments: int, left_right: float) -> np.ndarray:
+  """f[T, N, 2]: every hip swings ±0.6 rad with PERIOD, the right one
+  ``left_right`` cycles after the left."""
+  t = np.arange(T)[:, None, None]
+  offset = np.array([0.0, left_right])[None, None, :] * PERIOD
+  return 0.6 * np.sin(2 * np.pi * (t - offset) / PERIOD) * np.ones(
+      (1, n_segments, 1))
+
+
+@pytest.mark.parametrize('left_right, fraction', [(0.5, 1.0), (0.0, 0.0)])
+def test_antiphase_is_also_read_from_the_hips_motion(left_right, fraction):
+  result = gait.gait_metrics(wave(3, 0.1, left_right=left_right),
+                             np.zeros((T, 3), bool), DT,
+                             leg_angles=swings(3, left_right))
+  assert result['antiphase_fraction_motion'] == fraction
+  assert result['antiphase_fraction'] == fraction
+  assert result['antiphase_disagrees'] == []
+  for pair in result['left_right_motion']:
+    assert pair['phase'] == pytest.approx(left_right % 1, abs=0.01) or \
+        pair['phase'] == pytest.approx(1.0, abs=0.01)
+    assert pair['consistency'] == pytest.approx(1.0, abs=0.01)
+
+
+def test_steps_in_antiphase_on_hips_that_turn_together_disagree():
+  # Contacts alternate (a rocking body) while the hips swing in phase.
+  result = gait.gait_metrics(wave(3, 0.1, left_right=0.5),
+                             np.zeros((T, 3), bool), DT,
+                             leg_angles=swings(3, 0.0))
+  assert result['antiphase_fraction'] == 1.0
+  assert result['antiphase_fraction_motion'] == 0.0
+  assert result['antiphase_disagrees'] == [0, 1, 2]
+
+
+def test_turning_legs_half_a_turn_apart_and_still_legs():
+  turning = np.linspace(0, 10 * 2 * np.pi, T)
+  assert gait.motion_phase(turning)[-1] == pytest.approx(10.0)
+  pairs = gait.motion_left_right(np.stack(
+      [np.stack([turning, turning + np.pi], axis=-1),
+       np.zeros((T, 2))], axis=1))
+  assert pairs[0][0] == pytest.approx(0.5)
+  assert pairs[1] is None  # legs that never move have no phase

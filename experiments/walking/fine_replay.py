@@ -51,9 +51,9 @@ def still_walks(fine: dict, mjx: dict) -> list[str]:
   """What the fine replay misses of the headline check; empty if none."""
   missed = []
   if fine['duty_factor'] < study.WALKING_DUTY_FACTOR:
-    missed.append(f'duty factor >= {study.WALKING_DUTY_FACTOR}')
+    missed.append(study.DUTY)
   if not fine['wave_L'] == fine['wave_R'] == 'retrograde':
-    missed.append('retrograde both sides')
+    missed.append(study.RETROGRADE)
   if abs(fine['moved_m'] - mjx['moved_m']) > (DISTANCE_TOLERANCE
                                               * abs(mjx['moved_m'])):
     missed.append(f'distance within {DISTANCE_TOLERANCE:.0%} of MJX')

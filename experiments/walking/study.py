@@ -64,7 +64,8 @@ COLUMNS = (
     'duty_factor', 'contact_duty_factor', 'slip_fraction', 'strides_per_leg',
     'dragging', 'wave_L', 'wave_R',
     'wave_consistency_L', 'wave_consistency_R', 'antiphase_fraction',
-    'torso_floor_fraction', 'hip_work_J', 'cost_of_transport',
+    'antiphase_fraction_motion', 'torso_floor_fraction', 'hip_work_J',
+    'cost_of_transport',
     'moved_m_N50', 'wave_L_N50', 'wave_R_N50', 'duty_factor_N50',
     'moved_m_unseen_terrain', 'duty_factor_unseen_terrain',
 )
@@ -228,39 +229,112 @@ def result_row(name: str, seed: int) -> dict[str, Any] | None:
   }
 
 
-def walks(rows: list[dict[str, Any]], paper_transport: float | None
-          ) -> list[str]:
-  """The parts of the walking bar (docs/spec.md §6) that the median over
-  rows misses; empty if it walks."""
+# The walking bar's criteria (docs/spec.md §6), as bar_checks names them.
+DUTY = f'duty factor >= {WALKING_DUTY_FACTOR}'
+NOT_DRAGGING = 'not dragging'
+RETROGRADE = 'retrograde both sides'
+CONSISTENT = 'wave consistency >= 0.6'
+ANTIPHASE = 'antiphase >= 0.75'
+TORSO = 'torso <= 0.05'
+MOVED = 'moved >= 0.6 m'
+TRANSPORT = "CoT below the paper's"
+RETROGRADE_N50 = 'N50 retrograde both sides'
+MOVED_N50 = 'N50 moved >= 0.3 m'
+
+
+def bar_checks(rows: list[dict[str, Any]], paper_transport: float | None
+               ) -> list[tuple[str, bool]]:
+  """(criterion, whether the median over rows meets it) for each criterion
+  of the walking bar (docs/spec.md §6), in order; the duty factor is the
+  slip-aware stance's."""
   def median(column):
     values = [row[column] for row in rows if row[column] is not None]
     return statistics.median(values) if values else None
 
-  def retrograde(side):
-    return (sum(row[side] == 'retrograde' for row in rows) > len(rows) / 2)
+  def most(test):
+    return sum(bool(test(row)) for row in rows) > len(rows) / 2
 
-  missed = []
-  checks = [
-      (f'duty factor >= {WALKING_DUTY_FACTOR}',
-       (median('duty_factor') or 0) >= WALKING_DUTY_FACTOR),
-      ('retrograde both sides', retrograde('wave_L') and retrograde('wave_R')),
-      ('wave consistency >= 0.6',
-       min(median('wave_consistency_L'), median('wave_consistency_R'))
-       >= 0.6),
-      ('antiphase >= 0.75', median('antiphase_fraction') >= 0.75),
-      ('torso <= 0.05', median('torso_floor_fraction') <= 0.05),
-      ('moved >= 0.6 m', median('moved_m') >= 0.6),
-      ('CoT below the paper\'s',
-       paper_transport is not None and median('cost_of_transport') is not None
+  return [
+      (DUTY, (median('duty_factor') or 0) >= WALKING_DUTY_FACTOR),
+      (NOT_DRAGGING, most(lambda row: row['dragging'] is False)),
+      (RETROGRADE, most(lambda row: row['wave_L'] == 'retrograde')
+       and most(lambda row: row['wave_R'] == 'retrograde')),
+      (CONSISTENT, min(median('wave_consistency_L'),
+                       median('wave_consistency_R')) >= 0.6),
+      (ANTIPHASE, median('antiphase_fraction') >= 0.75),
+      (TORSO, median('torso_floor_fraction') <= 0.05),
+      (MOVED, median('moved_m') >= 0.6),
+      (TRANSPORT, paper_transport is not None
+       and median('cost_of_transport') is not None
        and median('cost_of_transport') < paper_transport),
-      ('N50 retrograde both sides',
-       retrograde('wave_L_N50') and retrograde('wave_R_N50')),
-      ('N50 moved >= 0.3 m', median('moved_m_N50') >= 0.3),
+      (RETROGRADE_N50, most(lambda row: row['wave_L_N50'] == 'retrograde')
+       and most(lambda row: row['wave_R_N50'] == 'retrograde')),
+      (MOVED_N50, median('moved_m_N50') >= 0.3),
   ]
-  for label, ok in checks:
-    if not ok:
-      missed.append(label)
-  return missed
+
+
+def walks(rows: list[dict[str, Any]], paper_transport: float | None
+          ) -> list[str]:
+  """The criteria of the walking bar that the median over rows misses;
+  empty if it walks."""
+  return [label for label, ok in bar_checks(rows, paper_transport) if not ok]
+
+
+def criterion_kinds(config) -> dict[str, tuple[list[str], list[str]]]:
+  """For each criterion of the bar, (the fitness terms of config that pay
+  for it directly, what config's controller imposes on it by structure);
+  a criterion with neither is the variant's own result."""
+  task, ctrl = config.task, config.controller
+  support = [name for name, weight in (
+      ('support', task.support_cost),
+      ('double support', task.double_support_cost)) if weight]
+  one_lag = (['one lag for every pair (the oscillator)']
+             if ctrl.oscillator != 'none' else [])
+  lag_sign = (['lag sign held (wave retrograde)']
+              if ctrl.oscillator != 'none' and ctrl.wave == 'retrograde'
+              else [])
+  sides = ([f'sides offset ({reason})' for reason, on in (
+      ('sides antiphase', ctrl.sides == 'antiphase'),
+      ('leg phases half a cycle apart',
+       ctrl.oscillator != 'none' and ctrl.phase_input != 'absolute'))
+      if on])
+  buehler = (['a Buehler reference (its stance share)']
+             if ctrl.oscillator != 'none' and ctrl.phase_input == 'buehler'
+             else [])
+  distance = ['the summed distance (the paper)']
+  return {
+      DUTY: (support, buehler),
+      NOT_DRAGGING: ([name for name in support if name == 'double support'],
+                     []),
+      RETROGRADE: ([], lag_sign),
+      CONSISTENT: ([], one_lag),
+      ANTIPHASE: (support, sides),
+      TORSO: (['torso contact'] if task.torso_contact_cost else [], []),
+      MOVED: (distance, []),
+      TRANSPORT: (['energy'] if task.energy_cost else [], []),
+      RETROGRADE_N50: ([], lag_sign),
+      MOVED_N50: ([], []),
+  }
+
+
+def verdict_cells(rows: list[dict[str, Any]], paper_transport: float | None,
+                  config) -> tuple[str, str, str, str]:
+  """The verdict of one variant, as table cells: walks? (what the median
+  misses), the criteria met with neither pay nor structure, those met that
+  its fitness pays for (with the terms), and those met that its controller
+  imposes (with how)."""
+  checks = bar_checks(rows, paper_transport)
+  kinds = criterion_kinds(config)
+  missed = [label for label, ok in checks if not ok]
+  met = [label for label, ok in checks if ok]
+  own = [label for label in met if kinds[label] == ([], [])]
+  paid = [f'{label} ({", ".join(kinds[label][0])})' for label in met
+          if kinds[label][0]]
+  imposed = [f'{label} ({", ".join(kinds[label][1])})' for label in met
+             if kinds[label][1]]
+  return ('yes' if not missed else 'no: ' + ', '.join(missed),
+          '; '.join(own) or '-', '; '.join(paid) or '-',
+          '; '.join(imposed) or '-')
 
 
 def _cell(value) -> str:
@@ -287,21 +361,22 @@ def write_results(rows: list[dict[str, Any]]) -> None:
                 if row['cost_of_transport'] is not None]
   paper_transport = statistics.median(transports) if transports else None
   lines += ['', '| variant | seeds | median moved (m) | median duty factor | '
-            'walks? (what the median misses) |', '| --- | --- | --- | --- | '
-            '--- |']
+            'walks? (what the median misses) | met, neither paid for nor '
+            'imposed | met, paid for by its fitness | met, imposed by its '
+            'controller |', '| --- | --- | --- | --- | --- | --- | --- | --- |']
   walking = set()
   for name, _ in STUDY:
     mine = [row for row in rows if row['variant'] == name]
     if not mine:
       continue
-    missed = walks(mine, paper_transport)
-    if not missed:
+    cells = verdict_cells(mine, paper_transport, variant_config(name, 0))
+    if cells[0] == 'yes':
       walking.add(name)
     lines.append(
         f'| {name} | {len(mine)} | '
         f'{statistics.median(r["moved_m"] for r in mine):.2f} | '
         f'{statistics.median(r["duty_factor"] for r in mine):.2f} | '
-        f'{"yes" if not missed else "no: " + ", ".join(missed)} |')
+        + ' | '.join(cells) + ' |')
   (HERE / 'results.md').write_text('\n'.join(lines) + '\n')
   write_figure(rows, walking)
 
