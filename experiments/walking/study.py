@@ -383,7 +383,7 @@ def write_results(rows: list[dict[str, Any]]) -> None:
 
 # The panels of results.png: (column, axis label, the bar's threshold).
 FIGURE_PANELS = (
-    ('duty_factor', 'duty factor', WALKING_DUTY_FACTOR),
+    ('duty_factor', 'stance duty factor', WALKING_DUTY_FACTOR),
     ('antiphase_fraction', 'pairs in antiphase', 0.75),
     ('moved_m', 'moved toward the light (m)', 0.6),
 )
