@@ -44,9 +44,7 @@ def kinematics(compiled: CompiledBody, qpos: np.ndarray) -> Kinematics:
   """``Kinematics`` of the recorded qpos f[T, nq]."""
   model = compiled.model
   data = mujoco.MjData(model)
-  tips = np.array([[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE,
-                                      f'tip_{side}{i}') for side in 'LR']
-                   for i in range(compiled.spec.n_segments)])
+  tips = compiled.tip_sites
   steps = qpos.shape[0]
   heights = np.empty((steps, compiled.torso_bodies.size))
   centres = np.empty((steps, *tips.shape, 3))

@@ -266,6 +266,8 @@ class CompiledBody:
       (and foot_L0, foot_R0 with compliant legs).
     head_mass_fraction: f32 masses of those bodies over their sum.
     leg_geoms: (N, 2) id of the geom by which each leg meets the floor.
+    tip_sites: (N, 2) ids of the sites tip_L{i}, tip_R{i} (each foot
+      sphere's centre).
     torso_geoms: (N,) ids of each torso's floor-contact geom.
     floor_geom: id of the floor.
     sensed_geoms: (K,) the geoms whose contact sensor is the k-th (legs
@@ -281,6 +283,7 @@ class CompiledBody:
   head_bodies: np.ndarray
   head_mass_fraction: np.ndarray
   leg_geoms: np.ndarray
+  tip_sites: np.ndarray
   torso_geoms: np.ndarray
   floor_geom: int
   sensed_geoms: np.ndarray
@@ -364,6 +367,7 @@ def compile_body(spec: BodySpec = BodySpec(), task: TaskSpec | None = None,
       head_bodies=head_bodies,
       head_mass_fraction=(head_masses / head_masses.sum()).astype(np.float32),
       leg_geoms=ids(mujoco.mjtObj.mjOBJ_GEOM, leg_geom),
+      tip_sites=ids(mujoco.mjtObj.mjOBJ_SITE, 'tip_{side}{i}'),
       torso_geoms=ids(mujoco.mjtObj.mjOBJ_GEOM, torso_geom),
       floor_geom=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, 'floor'),
       sensed_geoms=np.array(sensed, np.int64),

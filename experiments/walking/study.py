@@ -304,7 +304,7 @@ def criterion_kinds(config) -> dict[str, tuple[list[str], list[str]]]:
   distance = ['the summed distance (the paper)']
   return {
       DUTY: (support, buehler),
-      NOT_DRAGGING: ([name for name in support if name == 'double support'],
+      NOT_DRAGGING: (['double support'] if task.double_support_cost else [],
                      []),
       RETROGRADE: ([], lag_sign),
       CONSISTENT: ([], one_lag),
