@@ -68,6 +68,26 @@ def slip_threshold(trajectory: Trajectory, dt: float) -> float:
   return max(gait.STANCE_SLIP_FRACTION * speed, gait.STANCE_SLIP_FLOOR_M_S)
 
 
+def stance(config: RunConfig, trajectory: Trajectory) -> np.ndarray:
+  """bool[T, N, 2]: the steps in which each foot of the recorded trial
+  stands (``gait.stance_steps`` with its contact points' slip), the stance
+  that ``measure``'s gait figures read."""
+  dt = config.body.control_dt
+  parts = kinematics(compile_body(config.body, config.task),
+                     np.asarray(trajectory.qpos, float))
+  return gait.stance_steps(np.asarray(trajectory.leg_contact, bool),
+                           slip=contact_slip(config, parts),
+                           slip_threshold=slip_threshold(trajectory, dt))
+
+
+def contact_slip(config: RunConfig, parts: Kinematics) -> np.ndarray:
+  """f[T, N, 2]: how fast each foot's contact point moves, m/s
+  (``gait.contact_point_slip`` of the trial's kinematics)."""
+  return gait.contact_point_slip(parts.foot_centres, parts.foot_rotations,
+                                 config.body.leg_radius,
+                                 config.body.control_dt)
+
+
 def measure(config: RunConfig, fitness: float,
             trajectory: Trajectory) -> dict[str, Any]:
   """The figures of one replayed trial (NumPy Trajectory, leading axis T),
@@ -79,8 +99,7 @@ def measure(config: RunConfig, fitness: float,
   compiled = compile_body(config.body, config.task)
   parts = kinematics(compiled, np.asarray(trajectory.qpos, float))
   heights = parts.torso_heights.mean(axis=1)
-  slip = gait.contact_point_slip(parts.foot_centres, parts.foot_rotations,
-                                 config.body.leg_radius, dt)
+  slip = contact_slip(config, parts)
   body_length = config.body.n_segments * config.body.segment_spacing
   work = float(np.nansum(trajectory.hip_work))
   transport = work / (compiled.weight * moved) if moved > 0 else None

@@ -73,6 +73,7 @@ OSCILLATORS = ('none', 'clock', 'coupled')
 WAVES = ('free', 'retrograde')
 SIDES = ('independent', 'antiphase')
 PHASE_INPUTS = ('absolute', 'relative', 'buehler')
+LAWS = ('network', 'tracking')
 TRUNKS = ('rigid', 'passive')
 # sqrt(k / m) * dt of a foot spring must stay below this (explicit Euler).
 SPRING_STABILITY = 1.5
@@ -285,6 +286,11 @@ class ControllerSpec:
       Needs an oscillator.
     phase_input: 'absolute', 'relative' or 'buehler': what the network sees
       of the phase. Needs an oscillator.
+    law: 'network' (the evolved network drives the legs) or 'tracking' (a
+      fixed law drives each leg toward the angle its phase stands for, and
+      the network's genes are ignored: the walking study's control of
+      what evolving the network adds). Needs an oscillator.
+    tracking_gain: the tracking law's gain k on sin of a leg's lead.
   """
 
   n_hidden: int = 20
@@ -297,11 +303,13 @@ class ControllerSpec:
   wave: str = 'free'
   sides: str = 'independent'
   phase_input: str = 'absolute'
+  law: str = 'network'
+  tracking_gain: float = 3.0
 
   def __post_init__(self):
     _check_positive_ints(self, 'n_hidden')
     _check_positive_reals(self, 'velocity_scale', 'clock_max_hz',
-                          'coupling_max', 'reset_max')
+                          'coupling_max', 'reset_max', 'tracking_gain')
     _require(self, 'oscillator', self.oscillator in OSCILLATORS,
              f'one of {OSCILLATORS}')
     _require(self, 'foot_contact', isinstance(self.foot_contact, bool),
@@ -319,6 +327,10 @@ class ControllerSpec:
     _require(self, 'phase_input',
              self.phase_input == 'absolute' or self.oscillator != 'none',
              "'absolute' without an oscillator (there is no phase to see)")
+    _require(self, 'law', self.law in LAWS, f'one of {LAWS}')
+    _require(self, 'law', self.law == 'network' or self.oscillator != 'none',
+             "'network' without an oscillator (the tracking law follows the "
+             "oscillator's phase)")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -69,7 +69,8 @@ ADDED_LATER = {
     'task.double_support_cost': 0.0,
     'controller.coupling_max': 10.0, 'controller.reset_max': 10.0,
     'controller.wave': 'free', 'controller.sides': 'independent',
-    'controller.phase_input': 'absolute',
+    'controller.phase_input': 'absolute', 'controller.law': 'network',
+    'controller.tracking_gain': 3.0,
     'ga.parent_fraction': None, 'ga.random_fraction': None,
 }
 

@@ -20,6 +20,8 @@ option, each entry a few pure functions chosen once from the spec:
   phase_input  PHASE_INPUTS  its genes and the inputs made of the phases
   foot_contact FOOT_CONTACT  the inputs made of the feet's floor contact
   sides        SIDES         the outputs and how they drive the two legs
+  law          LAWS          what turns the observation into commands: the
+                             network, or a fixed law tracking the phases
 
 The genome is one flat float32 vector laid out by ``layout(spec)``: the
 network's W1 (I x H, row-major), b1 (H), W2 (H x O, row-major), b2 (O), then
@@ -253,11 +255,48 @@ SIDES: dict[str, Sides] = {
 }
 
 
+# --- law: network, tracking ------------------------------------------------
+
+# The tracking law's saturation: the torque reaches 0.995 of its limit when
+# k sin(lead) saturates its own tanh.
+TRACKING_SATURATION = 3.0
+
+
+def _network_commands(genes: Genes, spec: ControllerSpec,
+                      observation: Observation, phase):
+  params = _network(genes, spec)
+  return SIDES[spec.sides].commands(
+      lambda inputs: mlp(params, inputs), _input_builder(genes, spec),
+      observation, phase)
+
+
+def _tracking_commands(genes: Genes, spec: ControllerSpec,
+                       observation: Observation, phase):
+  """-tanh(3 tanh(k sin(theta - reference))) for each leg, the reference
+  the angle its phase stands for (``leg_references``): a torque that turns
+  a leg back toward its reference, two weights of the network's shape (a
+  hidden unit of gain k on sin of the lead, an output weight of -3)."""
+  xp = array_namespace(observation.angles, phase)
+  references = PHASE_INPUTS[spec.phase_input].references(genes, spec, phase)
+  lead = observation.angles - (_leg_phases(phase) if references is None
+                               else references)
+  return -xp.tanh(TRACKING_SATURATION
+                  * xp.tanh(spec.tracking_gain * xp.sin(lead)))
+
+
+# (genes, spec, observation, phase (..., N) or None) -> commands (..., N, 2)
+LAWS: dict[str, Callable[..., Any]] = {
+    'network': _network_commands,
+    'tracking': _tracking_commands,
+}
+
+
 def _check_tables() -> None:
   """Each table names exactly the options that config.py accepts."""
   for table, names in ((OSCILLATORS, config.OSCILLATORS),
                        (WAVES, config.WAVES), (SIDES, config.SIDES),
-                       (PHASE_INPUTS, config.PHASE_INPUTS)):
+                       (PHASE_INPUTS, config.PHASE_INPUTS),
+                       (LAWS, config.LAWS)):
     if tuple(table) != names:
       raise ImportError(f'controller options {tuple(table)} differ from '
                         f"config's {names}")
@@ -346,6 +385,17 @@ def _lead(genes: Genes) -> tuple[int, ...]:
 def unpack(genome, spec: ControllerSpec = ControllerSpec()) -> MLPParams:
   """The network's weights from a genome (..., genome_size(spec))."""
   return _network(split_genes(genome, spec), spec)
+
+
+def zero_network(genome, spec: ControllerSpec):
+  """A copy of genome (..., genome_size(spec)) with every weight and bias of
+  the network 0 and the oscillator's and phase input's genes kept: a
+  network that commands nothing."""
+  xp = array_namespace(genome)
+  size = sum(n for name, n in layout(spec) if name in _NETWORK)
+  split_genes(genome, spec)  # checks the length
+  mask = xp.arange(genome.shape[-1]) >= size
+  return xp.where(mask, genome, xp.zeros_like(genome))
 
 
 def _network(genes: Genes, spec: ControllerSpec) -> MLPParams:
@@ -560,8 +610,5 @@ def step(genome, spec: ControllerSpec, state: State,
   genes = split_genes(genome, spec)
   phase, phases = OSCILLATORS[spec.oscillator].phases(genes, spec, state,
                                                       observation)
-  params = _network(genes, spec)
-  commands = SIDES[spec.sides].commands(
-      lambda inputs: mlp(params, inputs), _input_builder(genes, spec),
-      observation, phase)
+  commands = LAWS[spec.law](genes, spec, observation, phase)
   return commands, State(phases)

@@ -14,7 +14,8 @@ change):
 
     evaluation.json   fitness, distance moved toward the light, speeds, body
                       height, leg rotation and the gait metrics (gait.py)
-    gait.png          the gait diagram (the paper's Fig. 1)
+    gait.png          the gait diagram (the paper's Fig. 1): stance dark,
+                      sliding contact pale
     fitness.png       best and mean fitness per generation, from log.csv
     trial.mp4         the trial rendered offscreen, the camera following
 
@@ -199,8 +200,9 @@ def evaluate(args: argparse.Namespace, replay: Replay,
   title = (f"{config.body.n_segments} segments, fitness "
            f"{fitness:.1f}, {figures['moved_toward_light_m']:.2f} m")
   plots.gait_diagram(gait.fill_gaps(trajectory.leg_contact),
-                     config.body.control_dt,
-                     out / 'gait.png', f'gait diagram: {title}')
+                     config.body.control_dt, out / 'gait.png',
+                     f'gait diagram: {title}',
+                     stance=analysis.stance(config, trajectory))
   log = rundir.read_log(args.run_dir)
   if log:
     plots.fitness_curve(log, out / 'fitness.png',

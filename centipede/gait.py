@@ -195,6 +195,20 @@ def drop_blips(stance: np.ndarray, max_blip: int = MAX_GAP_STEPS
   return flat.reshape(stance.shape)
 
 
+def stance_steps(leg_contact: np.ndarray, max_gap: int = MAX_GAP_STEPS,
+                 slip: np.ndarray | None = None,
+                 slip_threshold: float | None = None) -> np.ndarray:
+  """bool[T, N, 2]: the steps in which each foot stands, of leg_contact
+  bool[T, N, 2]. Without slip, every touching step (chatter gaps of at most
+  max_gap steps filled); with slip f[T, N, 2] (m/s), the touching steps
+  whose contact point moves slower than slip_threshold, gaps filled, and
+  stances of at most max_gap steps between slides dropped."""
+  if slip is None:
+    return fill_gaps(leg_contact, max_gap)
+  return drop_blips(fill_gaps(leg_contact & (slip < slip_threshold),
+                              max_gap), max_gap)
+
+
 def runs(contact: np.ndarray) -> tuple[list[int], list[int]]:
   """Lengths, in steps, of the complete stance and swing bouts of one leg's
   bool[T] contact record; the bouts cut by the trial's start or end are
@@ -376,10 +390,7 @@ def gait_metrics(leg_contact: np.ndarray, torso_contact: np.ndarray,
       raise ValueError(f'leg_angles must be f[T, N, 2] = {leg_contact.shape}'
                        f', got {leg_angles.shape}')
   _check(leg_contact, torso_contact, dt, max_gap, slip, slip_threshold)
-  stance = fill_gaps(leg_contact, max_gap)
-  if slip is not None:  # the touching steps that stand, without blips
-    stance = drop_blips(fill_gaps(leg_contact & (slip < slip_threshold),
-                                  max_gap), max_gap)
+  stance = stance_steps(leg_contact, max_gap, slip, slip_threshold)
   contact = fill_gaps(leg_contact, max_gap)
   n_segments = stance.shape[1]
   events = [[lift_offs(stance[:, i, side]) for i in range(n_segments)]

@@ -28,28 +28,33 @@ def stance_intervals(contact: np.ndarray) -> list[tuple[int, int]]:
 
 
 def gait_diagram(leg_contact: np.ndarray, dt: float, path: pathlib.Path,
-                 title: str = '') -> None:
+                 title: str = '', stance: np.ndarray | None = None) -> None:
   """Writes the gait diagram of bool[T, N, 2] leg contact to a PNG: one row
-  per leg, L1 ... LN then R1 ... RN from the top, a bar where the leg is in
-  stance (its tip on the floor), time in s on the x axis."""
+  per leg, L1 ... LN then R1 ... RN from the top, time in s on the x axis,
+  a bar where the leg's tip touches the floor; with stance bool[T, N, 2]
+  (``analysis.stance``), the standing steps dark and the sliding contact
+  pale."""
   plt = pyplot()
   n_steps, n_segments, _ = leg_contact.shape
-  rows = [(f'L{i + 1}', leg_contact[:, i, 0]) for i in range(n_segments)]
-  rows += [(f'R{i + 1}', leg_contact[:, i, 1]) for i in range(n_segments)]
+  legs = [(i, side) for side in (0, 1) for i in range(n_segments)]
+  names = [f'{"LR"[side]}{i + 1}' for i, side in legs]
   figure, axes = plt.subplots(
-      figsize=(10, 1.0 + 0.22 * len(rows)), constrained_layout=True)
-  for row, (_, contact) in enumerate(rows):
-    bars = [(begin * dt, length * dt)
-            for begin, length in stance_intervals(contact)]
-    color = 'tab:blue' if row < n_segments else 'tab:orange'
-    axes.broken_barh(bars, (row - 0.4, 0.8), color=color)
-  step = max(1, len(rows) // 40)  # keep labels legible on 50 segments
-  axes.set_yticks(range(0, len(rows), step),
-                  [name for name, _ in rows][::step])
-  axes.set_ylim(len(rows) - 0.5, -0.5)
+      figsize=(10, 1.0 + 0.22 * len(legs)), constrained_layout=True)
+  for row, (i, side) in enumerate(legs):
+    color = 'tab:blue' if side == 0 else 'tab:orange'
+    layers = ([(leg_contact, 1.0)] if stance is None
+              else [(leg_contact, 0.3), (stance, 1.0)])
+    for steps, alpha in layers:
+      bars = [(begin * dt, length * dt)
+              for begin, length in stance_intervals(steps[:, i, side])]
+      axes.broken_barh(bars, (row - 0.4, 0.8), color=color, alpha=alpha)
+  step = max(1, len(legs) // 40)  # keep labels legible on 50 segments
+  axes.set_yticks(range(0, len(legs), step), names[::step])
+  axes.set_ylim(len(legs) - 0.5, -0.5)
   axes.set_xlim(0, n_steps * dt)
   axes.set_xlabel('time (s)')
-  axes.set_ylabel('leg (bar: tip on the floor)')
+  axes.set_ylabel('leg (bar: tip on the floor)' if stance is None else
+                  'leg (dark: stance, pale: sliding contact)')
   axes.set_title(title or 'gait diagram')
   figure.savefig(path, dpi=100)
   plt.close(figure)

@@ -1,7 +1,8 @@
 """The segment controller: the shared MLP (genome layout, inputs, padding,
 any body size), its option tables and their dynamics (the clock, the
 coupled oscillators, the foot-contact input, antiphase sides, the relative
-and Buehler phase inputs), in JAX and NumPy, one body or a batch."""
+and Buehler phase inputs, the tracking law), in JAX and NumPy, one body or a
+batch."""
 
 import dataclasses
 
@@ -412,13 +413,81 @@ def test_the_buehler_clock_sets_the_angle_each_leg_is_led_to():
 @pytest.mark.parametrize('field, default, value', [
     ('wave', 'free', 'retrograde'), ('sides', 'independent', 'antiphase'),
     ('phase_input', 'absolute', 'relative'),
-    ('phase_input', 'absolute', 'buehler')])
+    ('phase_input', 'absolute', 'buehler'), ('law', 'network', 'tracking')])
 def test_the_oscillator_settings_need_an_oscillator(field, default, value):
   with pytest.raises(ValueError, match=rf"ControllerSpec\.{field} must be "
                                        rf"'{default}' without an oscillator"):
     ControllerSpec(**{field: value})
   with pytest.raises(ValueError, match=rf'ControllerSpec\.{field} must be one '):
     ControllerSpec(oscillator='clock', **{field: 'sideways'})
+
+
+@pytest.mark.parametrize('spec', [TRACKING, BUEHLER],
+                         ids=['relative', 'buehler'])
+def test_the_tracking_law_is_the_two_weight_network_it_stands_for(spec):
+  """The fixed law gives the commands of the network that reads only sin of
+  each leg's lead (gain 3 into a hidden unit, -3 out), whatever the
+  genome's own network genes."""
+  rng = np.random.default_rng(11)
+  evolved = rng.normal(0, 1, controller.genome_size(spec)).astype(np.float32)
+  oscillator = {name: evolved[controller.gene_index(spec, name)]
+                for name, _ in controller.layout(spec)[4:]}
+  reader = set_genes(phase_reader(spec), spec, **oscillator)
+  law = dataclasses.replace(spec, law='tracking', tracking_gain=3.0)
+  angles, velocities, contact, phases = random_state(5, 12)
+  tracked = commands(evolved, angles, velocities, law, contact=contact,
+                     phases=phases)
+  np.testing.assert_allclose(
+      tracked, commands(reader, angles, velocities, spec, contact=contact,
+                        phases=phases), atol=1e-5)
+  assert np.abs(tracked).max() > 0.5
+  jitted = jax.jit(lambda *state: commands(evolved, *state[:2], law,
+                                           contact=state[2],
+                                           phases=state[3]))
+  np.testing.assert_allclose(jitted(angles, velocities, contact, phases),
+                             tracked, atol=1e-5)
+
+
+def test_a_zero_network_keeps_the_oscillator_and_commands_nothing():
+  rng = np.random.default_rng(4)
+  genome = rng.normal(0, 1, controller.genome_size(BUEHLER)).astype(
+      np.float32)
+  zeroed = controller.zero_network(genome, BUEHLER)
+  network = controller.unpack(zeroed, BUEHLER)
+  assert all(not np.any(block) for block in network)
+  assert all(zeroed[controller.gene_index(BUEHLER, name)]
+             == genome[controller.gene_index(BUEHLER, name)]
+             for name, _ in controller.layout(BUEHLER)[4:])
+  angles, velocities, contact, phases = random_state(3, 6)
+  np.testing.assert_array_equal(
+      commands(zeroed, angles, velocities, BUEHLER, contact=contact,
+               phases=phases), 0.0)
+  with pytest.raises(ValueError, match='genome must have shape'):
+    controller.zero_network(genome[:-1], BUEHLER)
+
+
+def test_the_tracking_law_turns_each_leg_toward_its_phase():
+  """With the clock's absolute phases, each leg is driven toward its phase
+  (the right leg's half a cycle on), -tanh(3 tanh(k sin(lead))), on either
+  side, and the network's genes do nothing."""
+  spec = ControllerSpec(oscillator='clock', law='tracking',
+                        tracking_gain=10.0)
+  genome = set_genes(np.random.default_rng(2).normal(
+      0, 1, controller.genome_size(spec)), spec, frequency=0.3, lag=0.4)
+  frequency, lag = controller.clock(genome, spec)
+  phases = 2 * np.pi * (frequency * 0.7 - lag * np.arange(4))
+  lead = np.array([[0.2, -0.1], [-0.5, 0.05], [1.0, -2.0], [0.0, 3.0]],
+                  np.float32)
+  angles = (np.stack([phases, phases + np.pi], axis=-1) + lead).astype(
+      np.float32)
+  still = np.zeros((4, 2), np.float32)
+  driven = commands(genome, angles, still, spec, time=0.7)
+  np.testing.assert_allclose(
+      driven, -np.tanh(3 * np.tanh(10 * np.sin(lead))), atol=1e-4)
+  other = set_genes(np.zeros(controller.genome_size(spec)), spec,
+                    frequency=0.3, lag=0.4)
+  np.testing.assert_allclose(commands(other, angles, still, spec, time=0.7),
+                             driven, atol=1e-6)
 
 
 @pytest.mark.parametrize('n_segments', [1, 2, 5, 50])
@@ -505,7 +574,8 @@ def test_the_coupled_phases_move_on_between_steps_and_start_as_the_clock():
 
 @pytest.mark.parametrize('spec', [
     ControllerSpec(), ControllerSpec(oscillator='clock', foot_contact=True),
-    ANTIPHASE, BUEHLER], ids=['paper', 'clock', 'antiphase', 'buehler'])
+    ANTIPHASE, BUEHLER, dataclasses.replace(BUEHLER, law='tracking')],
+    ids=['paper', 'clock', 'antiphase', 'buehler', 'tracking'])
 def test_a_batch_is_each_individual_in_one_call(spec):
   """The native engine's one NumPy call per control step for a whole
   population gives each individual's own commands and state."""
@@ -533,6 +603,7 @@ def test_the_tables_name_what_the_config_accepts_and_derive_the_layout():
   from centipede import config
   assert tuple(controller.OSCILLATORS) == config.OSCILLATORS
   assert tuple(controller.PHASE_INPUTS) == config.PHASE_INPUTS
+  assert tuple(controller.LAWS) == config.LAWS
   spec = dataclasses.replace(BUEHLER, n_hidden=3)
   names = [name for name, _ in controller.layout(spec)]
   assert names == ['w1', 'b1', 'w2', 'b2', 'frequency', 'lag', 'coupling',

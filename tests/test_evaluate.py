@@ -75,6 +75,20 @@ def test_pictures_are_png_files(evaluated):
     assert data.startswith(b'\x89PNG\r\n\x1a\n') and len(data) > 5000, name
 
 
+def test_the_gait_diagram_draws_the_stance_the_figures_read(run_dir):
+  from centipede import gait
+  from centipede.replay import replay_trial
+  config = rundir.read_config(run_dir).replace('body.engine', 'c')
+  score, trajectory = replay_trial(
+      np.load(run_dir / rundir.BEST_GENOME), config)
+  stance = analysis.stance(config, trajectory)
+  figures = analysis.measure(config, score, trajectory)['gait']
+  assert stance.shape == trajectory.leg_contact.shape
+  assert stance.mean() == pytest.approx(figures['mean_duty_factor'])
+  contact = gait.fill_gaps(trajectory.leg_contact)
+  assert not (stance & ~contact).any() and (contact & ~stance).any()
+
+
 def test_the_video_moves(evaluated):
   import imageio.v2 as imageio
   out, _ = evaluated

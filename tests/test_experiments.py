@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import centipede
+from centipede import analysis
 
 EXPERIMENTS = pathlib.Path(__file__).parent.parent / 'experiments'
 
@@ -86,11 +87,13 @@ def test_the_c_engine_timing_splits_its_generation():
 @pytest.mark.slow
 def test_the_walking_study_runs_resumes_and_tabulates(tmp_path, monkeypatch):
   """The study on a tiny variant: it trains, skips a finished run, and writes
-  one results row per run with the columns the study promises."""
+  one results row per run and one per control of it, with the columns the
+  study promises."""
   study = load('walking/study')
   (tmp_path / 'variants').mkdir()
   (tmp_path / 'variants' / 'tiny.json').write_text(json.dumps({
       'body': {'n_segments': 2}, 'task': {'n_steps': 20},
+      'controller': {'oscillator': 'clock'},
       'ga': {'population_size': 6, 'n_generations': 2, 'parent_pool': 3,
              'n_random': 1}}))
   for name, value in (('HERE', tmp_path), ('VARIANTS', tmp_path / 'variants'),
@@ -104,20 +107,35 @@ def test_the_walking_study_runs_resumes_and_tabulates(tmp_path, monkeypatch):
   log = (run_dir / rundir.LOG).read_bytes()
   assert study.train('tiny', 0, mesh)  # finished: skipped, nothing rewritten
   assert (run_dir / rundir.LOG).read_bytes() == log
-  row = study.result_row('tiny', 0)
-  assert set(row) == set(study.COLUMNS)
+  rows = study.result_rows('tiny', 0)
+  row, tracking, zero = rows
+  assert [r['controller'] for r in rows] == ['evolved', 'tracking law',
+                                             'zero network']
+  assert all(set(r) == set(study.COLUMNS) for r in rows)
+  # A network of zeros commands nothing: the feet stay where they stood.
+  assert abs(zero['moved_m']) < 1e-3 and zero['moved_m'] != row['moved_m']
+  assert tracking['moved_m'] not in (row['moved_m'], zero['moved_m'])
+  controls = json.loads((run_dir / 'controls.json').read_text())
+  assert controls['tracking law']['own']['engine'] == 'C MuJoCo'
   # Figures of another version of the measures are recomputed, not reused.
-  cached = run_dir / 'evaluation.json'
-  stale = json.loads(cached.read_text())
-  stale['own'].update(analysis_version=1, moved_toward_light_m=-99.0)
-  cached.write_text(json.dumps(stale))
-  assert study.result_row('tiny', 0) == row
+  for name, keys in (('evaluation.json', ('own',)),
+                     ('controls.json', ('tracking law', 'own'))):
+    cached = run_dir / name
+    stale = json.loads(cached.read_text())
+    figures = stale
+    for key in keys:
+      figures = figures[key]
+    figures.update(analysis_version=1, moved_toward_light_m=-99.0)
+    cached.write_text(json.dumps(stale))
+  assert study.result_rows('tiny', 0) == rows
   assert row['generations'] == 2 and row['body'] == 'rigid (paper)'
   assert row['wave_L'] in ('retrograde', 'direct', 'none')
-  study.write_results([row])
+  study.write_results(rows)
   with open(tmp_path / 'results.csv', newline='') as file:
-    assert [r['variant'] for r in csv.DictReader(file)] == ['tiny']
+    assert [r['controller'] for r in csv.DictReader(file)] == [
+        'evolved', 'tracking law', 'zero network']
   table = (tmp_path / 'results.md').read_text()
+  assert '| tiny | zero network | 1 | ' in table
   verdict = 'yes' if not study.walks([row], None) else 'no: '
   assert (f"| tiny | 1 | {row['moved_m']:.2f} | {row['duty_factor']:.2f} | "
           f'{verdict}') in table
@@ -130,6 +148,7 @@ def test_the_walking_study_runs_resumes_and_tabulates(tmp_path, monkeypatch):
   result = fine_replay.replay_fine(run_dir)
   assert json.loads((run_dir / 'fine_replay.json').read_text()) == result
   assert result['body']['substeps'] == 40
+  assert result['analysis_version'] == analysis.ANALYSIS_VERSION
   assert result['body']['solver'] == 'Newton'
   assert not result['body']['collision_proxies']  # rigid legs: full shapes
   assert result['mjx']['moved_m'] == row['moved_m']
@@ -145,6 +164,7 @@ def test_the_walking_study_runs_resumes_and_tabulates(tmp_path, monkeypatch):
     terrain_transfer.transfer(run_dir, 'tiny')  # a flat-floor variant
   rough = terrain_transfer.transfer(run_dir, 'rough')
   assert rough['terrain_amplitude'] == 0.02
+  assert rough['analysis_version'] == analysis.ANALYSIS_VERSION
   assert rough['terrain_seeds'] == [101]
   [on_terrain] = rough['per_terrain']
   assert set(on_terrain) == set(result['mjx'])
@@ -183,6 +203,17 @@ def test_the_verdict_says_what_the_fitness_pays_for_and_the_controller_imposes()
   assert 'torso <= 0.05 (torso contact)' in paid
   assert 'retrograde both sides (lag sign held (wave retrograde))' in imposed
   assert study.walks([{**row, 'dragging': True}], 10.0)[0] == 'not dragging'
+  assert [label for label, _ in study.bar_checks([row], 10.0)] == list(
+      study.BAR)
+  # A control whose feet never lift has no wave to measure: it fails those
+  # criteria instead of breaking the table.
+  still = {**row, 'wave_consistency_L': None, 'wave_consistency_R': None,
+           'antiphase_fraction': None, 'wave_L': 'none', 'dragging': True}
+  assert study.walks([still], 10.0) == [
+      study.NOT_DRAGGING, study.RETROGRADE, study.CONSISTENT, study.ANTIPHASE,
+      study.RETROGRADE_N50]
+  with pytest.raises(ValueError, match=r"control must be one of .*'nothing'"):
+    study.control_trial(study.variant_config('clock', 0), None, 'nothing')
 
 
 def test_the_fine_replay_keeps_the_sliding_foot_and_checks_the_bar():

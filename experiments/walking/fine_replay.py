@@ -71,7 +71,8 @@ def replay_fine(run_dir: pathlib.Path) -> dict:
   fine = analysis.walking_row(
       analysis.measure(fine_config, trial.fitness, trial.trajectory))
   mjx = analysis.walking_row(study.evaluate(run_dir)['own'])
-  result = {'engine': 'C MuJoCo, float64',
+  result = {'analysis_version': analysis.ANALYSIS_VERSION,
+            'engine': 'C MuJoCo, float64',
             'body': dataclasses.asdict(fine_config.body),
             'fine': fine, 'mjx': mjx, 'missed': still_walks(fine, mjx)}
   rundir.write_json(run_dir, 'fine_replay.json', result)

@@ -59,7 +59,8 @@ TRANSFER_SEGMENTS = 50
 # the fine replay's.
 WALKING_DUTY_FACTOR = 0.5
 COLUMNS = (
-    'variant', 'body', 'seed', 'generations', 'population', 'best_fitness',
+    'variant', 'body', 'seed', 'controller', 'generations', 'population',
+    'best_fitness',
     'moved_m', 'body_lengths_per_s', 'body_lengths_per_stride',
     'duty_factor', 'contact_duty_factor', 'slip_fraction', 'strides_per_leg',
     'dragging', 'wave_L', 'wave_R',
@@ -148,38 +149,99 @@ def train(name: str, seed: int, mesh, assignments: tuple[str, ...] = ()
 def evaluate(run_dir: pathlib.Path) -> dict[str, Any]:
   """The run's best genome on its body, on 50 segments and, if it trained on
   rough terrain, on the unseen terrains (cached in evaluation.json, and
-  recomputed when analysis.ANALYSIS_VERSION has changed since). A
-  passive trunk of 50 segments is a kinematic tree 52 deep, a large MJX
-  program to compile level by level; that replay runs in C MuJoCo
-  (``centipede.reference``) instead, with the same controller, start and
-  fitness, and the figures say which engine ran."""
-
+  recomputed when analysis.ANALYSIS_VERSION has changed since)."""
   import numpy as np
 
-  from centipede import analysis, rundir
-  from centipede.replay import replay_trial
-  cached = run_dir / 'evaluation.json'
-  if cached.exists():
-    figures = json.loads(cached.read_text())
-    # Figures of another version of the measures are recomputed.
-    if figures['own'].get('analysis_version') == analysis.ANALYSIS_VERSION:
-      return figures
+  from centipede import rundir
+  cached = _cached(run_dir / 'evaluation.json', 'own')
+  if cached is not None:
+    return cached
   config = rundir.read_config(run_dir)
   genome = np.load(run_dir / rundir.BEST_GENOME)
+  figures = replay_figures(config, genome)
+  if config.task.terrain_amplitude > 0:
+    figures['unseen_terrain'] = unseen_terrain_figures(config, genome)
+  rundir.write_json(run_dir, 'evaluation.json', figures)
+  return figures
+
+
+def evaluate_controls(run_dir: pathlib.Path) -> dict[str, dict[str, Any]]:
+  """{control: replay_figures of it} for each of CONTROLS, in CONTROL_ENGINE
+  (cached in controls.json like evaluation.json); {} if the run's
+  controller has no oscillator."""
+  import numpy as np
+
+  from centipede import rundir
+  config = rundir.read_config(run_dir)
+  if config.controller.oscillator == 'none':
+    return {}
+  cached = _cached(run_dir / 'controls.json', TRACKING_LAW, 'own')
+  if cached is not None:
+    return cached
+  genome = np.load(run_dir / rundir.BEST_GENOME)
+  config = config.replace('body.engine', CONTROL_ENGINE)
+  figures = {control: replay_figures(*control_trial(config, genome, control))
+             for control in CONTROLS}
+  rundir.write_json(run_dir, 'controls.json', figures)
+  return figures
+
+
+def _cached(path: pathlib.Path, *keys: str) -> dict[str, Any] | None:
+  """The figures in path if they exist and were written by this version of
+  the measures (analysis.ANALYSIS_VERSION, read at figures[keys...]), else
+  None: figures of another version are recomputed, never reused."""
+  from centipede import analysis
+  if not path.exists():
+    return None
+  figures = json.loads(path.read_text())
+  written = figures
+  for key in keys:
+    written = written.get(key, {})
+  return (figures if written.get('analysis_version')
+          == analysis.ANALYSIS_VERSION else None)
+
+
+# The controls of a run whose controller has an oscillator (docs/spec.md
+# §6): its evolved genome with the fixed tracking law in place of the
+# network, and with the network's weights 0 (the oscillator kept).
+EVOLVED, TRACKING_LAW, ZERO_NETWORK = 'evolved', 'tracking law', 'zero network'
+CONTROLS = (TRACKING_LAW, ZERO_NETWORK)
+# The controls replay in C MuJoCo's batch, 40 times faster than an MJX
+# replay here; a fixed law's trial barely differs between the two
+# (experiments/walking/README.md gives the headline's figures in both).
+CONTROL_ENGINE = 'c'
+
+
+def control_trial(config, genome, control: str):
+  """(config, genome f32[G]) of one of CONTROLS for a run's config and best
+  genome."""
+  from centipede import controller
+  if control == TRACKING_LAW:
+    return config.replace('controller.law', 'tracking'), genome
+  if control == ZERO_NETWORK:
+    return config, controller.zero_network(genome, config.controller)
+  raise ValueError(f'control must be one of {CONTROLS}, got {control!r}')
+
+
+def replay_figures(config, genome) -> dict[str, dict[str, Any]]:
+  """{'own': ..., 'N50': ...}: ``analysis.measure`` of the genome f32[G]
+  replayed in config's engine on its own body and on TRANSFER_SEGMENTS
+  segments. A passive trunk of 50 segments is a kinematic tree 52 deep, a
+  large MJX program to compile level by level; that replay runs in C
+  MuJoCo (engine 'reference') instead, with the same controller, start and
+  fitness, and the figures say which engine ran."""
+  from centipede import analysis
+  from centipede.replay import replay_trial
   figures = {}
   for label, n_segments in (('own', config.body.n_segments),
                             ('N50', TRANSFER_SEGMENTS)):
     trial = config.replace('body.n_segments', n_segments)
-    in_c = trial.body.passive_trunk and n_segments > config.body.n_segments
-    if in_c:
+    if trial.body.passive_trunk and n_segments > config.body.n_segments:
       trial = trial.replace('body.engine', 'reference')
     score, trajectory = replay_trial(genome, trial)
     figures[label] = analysis.measure(trial, score, trajectory)
     figures[label]['engine'] = ('C MuJoCo' if trial.body.engine
                                 in ('c', 'reference') else 'MJX')
-  if config.task.terrain_amplitude > 0:
-    figures['unseen_terrain'] = unseen_terrain_figures(config, genome)
-  rundir.write_json(run_dir, cached.name, figures)
   return figures
 
 
@@ -204,14 +266,27 @@ def body_label(config) -> str:
   return ' + '.join(parts) or 'rigid (paper)'
 
 
-def result_row(name: str, seed: int) -> dict[str, Any] | None:
-  from centipede import analysis, rundir
+def result_rows(name: str, seed: int) -> list[dict[str, Any]]:
+  """The run's row and its controls' rows (none if it has not finished)."""
+  from centipede import rundir
   run_dir = RUNS / name / f'seed{seed}'
   if not (run_dir / rundir.SUMMARY).exists():
-    return None
+    return []
   config = rundir.read_config(run_dir)
   summary = json.loads((run_dir / rundir.SUMMARY).read_text())
-  figures = evaluate(run_dir)
+  rows = [figure_row(name, seed, config, EVOLVED, summary['best_fitness'],
+                     evaluate(run_dir))]
+  for control, figures in evaluate_controls(run_dir).items():
+    rows.append(figure_row(name, seed, config, control,
+                           figures['own']['fitness'], figures))
+  return rows
+
+
+def figure_row(name: str, seed: int, config, controller: str,
+               best_fitness: float, figures: dict[str, Any]
+               ) -> dict[str, Any]:
+  """One row of COLUMNS from a run's config and ``replay_figures``."""
+  from centipede import analysis
   own, far = analysis.walking_row(figures['own']), analysis.walking_row(
       figures['N50'])
   unseen = [analysis.walking_row(f) for f in figures.get('unseen_terrain', [])]
@@ -221,9 +296,10 @@ def result_row(name: str, seed: int) -> dict[str, Any] | None:
       'duty_factor_unseen_terrain': statistics.mean(
           row['duty_factor'] for row in unseen) if unseen else None,
       'variant': name, 'body': body_label(config), 'seed': seed,
+      'controller': controller,
       'generations': config.ga.n_generations,
       'population': config.ga.population_size,
-      'best_fitness': summary['best_fitness'], **own,
+      'best_fitness': best_fitness, **own,
       'moved_m_N50': far['moved_m'], 'wave_L_N50': far['wave_L'],
       'wave_R_N50': far['wave_R'], 'duty_factor_N50': far['duty_factor'],
   }
@@ -242,14 +318,17 @@ RETROGRADE_N50 = 'N50 retrograde both sides'
 MOVED_N50 = 'N50 moved >= 0.3 m'
 
 
+BAR = (DUTY, NOT_DRAGGING, RETROGRADE, CONSISTENT, ANTIPHASE, TORSO, MOVED,
+       TRANSPORT, RETROGRADE_N50, MOVED_N50)
+
+
 def bar_checks(rows: list[dict[str, Any]], paper_transport: float | None
                ) -> list[tuple[str, bool]]:
   """(criterion, whether the median over rows meets it) for each criterion
   of the walking bar (docs/spec.md §6), in order; the duty factor is the
   slip-aware stance's."""
   def median(column):
-    values = [row[column] for row in rows if row[column] is not None]
-    return statistics.median(values) if values else None
+    return _median(rows, column)
 
   def most(test):
     return sum(bool(test(row)) for row in rows) > len(rows) / 2
@@ -259,10 +338,10 @@ def bar_checks(rows: list[dict[str, Any]], paper_transport: float | None
       (NOT_DRAGGING, most(lambda row: row['dragging'] is False)),
       (RETROGRADE, most(lambda row: row['wave_L'] == 'retrograde')
        and most(lambda row: row['wave_R'] == 'retrograde')),
-      (CONSISTENT, min(median('wave_consistency_L'),
-                       median('wave_consistency_R')) >= 0.6),
-      (ANTIPHASE, median('antiphase_fraction') >= 0.75),
-      (TORSO, median('torso_floor_fraction') <= 0.05),
+      (CONSISTENT, all(value is not None and value >= 0.6 for value in (
+          median('wave_consistency_L'), median('wave_consistency_R')))),
+      (ANTIPHASE, (median('antiphase_fraction') or 0) >= 0.75),
+      (TORSO, (median('torso_floor_fraction') or 0) <= 0.05),
       (MOVED, median('moved_m') >= 0.6),
       (TRANSPORT, paper_transport is not None
        and median('cost_of_transport') is not None
@@ -337,6 +416,11 @@ def verdict_cells(rows: list[dict[str, Any]], paper_transport: float | None,
           '; '.join(imposed) or '-')
 
 
+def _median(rows: list[dict[str, Any]], column: str) -> float | None:
+  values = [row[column] for row in rows if row[column] is not None]
+  return statistics.median(values) if values else None
+
+
 def _cell(value) -> str:
   if isinstance(value, float):
     return f'{value:.3g}'
@@ -344,19 +428,22 @@ def _cell(value) -> str:
 
 
 def write_results(rows: list[dict[str, Any]]) -> None:
+  """results.csv (every row), results.md (the rows, the verdict per variant
+  over its evolved runs, and what its controls reach) and results.png."""
   with open(HERE / 'results.csv', 'w', newline='') as file:
     writer = csv.DictWriter(file, COLUMNS, lineterminator='\n')
     writer.writeheader()
     writer.writerows(rows)
-  shown = ('variant', 'body', 'seed', 'best_fitness', 'moved_m',
-           'duty_factor', 'wave_L', 'wave_R', 'antiphase_fraction',
-           'torso_floor_fraction', 'cost_of_transport', 'moved_m_N50',
-           'wave_L_N50', 'wave_R_N50')
+  shown = ('variant', 'body', 'seed', 'controller', 'best_fitness',
+           'moved_m', 'duty_factor', 'slip_fraction', 'dragging', 'wave_L',
+           'wave_R', 'antiphase_fraction', 'torso_floor_fraction',
+           'cost_of_transport', 'moved_m_N50', 'wave_L_N50', 'wave_R_N50')
   lines = ['| ' + ' | '.join(shown) + ' |',
            '| ' + ' | '.join('---' for _ in shown) + ' |']
   lines += ['| ' + ' | '.join(_cell(row[c]) for c in shown) + ' |'
             for row in rows]
-  paper = [row for row in rows if row['variant'] == 'paper']
+  evolved = [row for row in rows if row['controller'] == EVOLVED]
+  paper = [row for row in evolved if row['variant'] == 'paper']
   transports = [row['cost_of_transport'] for row in paper
                 if row['cost_of_transport'] is not None]
   paper_transport = statistics.median(transports) if transports else None
@@ -366,7 +453,7 @@ def write_results(rows: list[dict[str, Any]]) -> None:
             'controller |', '| --- | --- | --- | --- | --- | --- | --- | --- |']
   walking = set()
   for name, _ in STUDY:
-    mine = [row for row in rows if row['variant'] == name]
+    mine = [row for row in evolved if row['variant'] == name]
     if not mine:
       continue
     cells = verdict_cells(mine, paper_transport, variant_config(name, 0))
@@ -377,8 +464,44 @@ def write_results(rows: list[dict[str, Any]]) -> None:
         f'{statistics.median(r["moved_m"] for r in mine):.2f} | '
         f'{statistics.median(r["duty_factor"] for r in mine):.2f} | '
         + ' | '.join(cells) + ' |')
+  lines += ['', *control_lines(rows, paper_transport)]
   (HERE / 'results.md').write_text('\n'.join(lines) + '\n')
   write_figure(rows, walking)
+
+
+def control_lines(rows: list[dict[str, Any]], paper_transport: float | None
+                  ) -> list[str]:
+  """results.md's table of the controls: per oscillator variant and
+  controller (evolved, then CONTROLS), the medians over its seeds and how
+  many of the bar's criteria they meet; on the evolved row, the criteria
+  that the evolved network meets and its tracking law does not (what
+  evolving the network added), and the other way round."""
+  lines = ['| variant | controller | seeds | median moved (m) | median duty '
+           'factor | median antiphase | criteria met | met by the evolved '
+           'network only | met by the tracking law only |',
+           '| --- | --- | --- | --- | --- | --- | --- | --- | --- |']
+  for name, _ in STUDY:
+    met = {}
+    for controller in (EVOLVED, *CONTROLS):
+      mine = [row for row in rows if row['variant'] == name
+              and row['controller'] == controller]
+      if mine:
+        met[controller] = (mine, [label for label, ok in bar_checks(
+            mine, paper_transport) if ok])
+    if set(met) != {EVOLVED, *CONTROLS}:
+      continue
+    network, law = met[EVOLVED][1], met[TRACKING_LAW][1]
+    only = (', '.join(label for label in network if label not in law) or '-',
+            ', '.join(label for label in law if label not in network) or '-')
+    for controller, (mine, labels) in met.items():
+      medians = ['' if value is None else f'{value:.2f}' for value in (
+          _median(mine, column) for column in (
+              'moved_m', 'duty_factor', 'antiphase_fraction'))]
+      lines.append(
+          f'| {name} | {controller} | {len(mine)} | ' + ' | '.join(medians)
+          + f' | {len(labels)} of {len(BAR)} | '
+          + (' | '.join(only) if controller == EVOLVED else ' | ') + ' |')
+  return lines
 
 
 # The panels of results.png: (column, axis label, the bar's threshold).
@@ -389,26 +512,34 @@ FIGURE_PANELS = (
 )
 
 
+# How results.png draws each controller's seeds: (marker, colour).
+MARKERS = {EVOLVED: ('o', 'tab:blue'), TRACKING_LAW: ('x', 'tab:orange'),
+           ZERO_NETWORK: ('+', 'tab:gray')}
+
+
 def write_figure(rows: list[dict[str, Any]], walking: set[str]) -> None:
   """results.png: one row per variant (STUDY's order, the ones that walk by
   the bar in bold), one panel per FIGURE_PANELS column, each seed a point
-  and the median a bar, the threshold a dashed line."""
+  (its controls marked apart) and the median of the evolved runs a bar, the
+  threshold a dashed line."""
   from centipede import plots
   plt = plots.pyplot()
   names = [name for name, _ in STUDY
            if any(row['variant'] == name for row in rows)]
   figure, axes = plt.subplots(
       1, len(FIGURE_PANELS), sharey=True, constrained_layout=True,
-      figsize=(4 + 2.6 * len(FIGURE_PANELS), 1.2 + 0.32 * len(names)))
+      figsize=(4 + 2.6 * len(FIGURE_PANELS), 1.6 + 0.32 * len(names)))
   for ax, (column, label, threshold) in zip(axes, FIGURE_PANELS, strict=True):
     for y, name in enumerate(names):
-      values = [row[column] for row in rows
-                if row['variant'] == name and row[column] is not None]
-      ax.plot(values, [y] * len(values), 'o', color='tab:blue', alpha=0.7,
-              markersize=5)
-      if values:
-        median = statistics.median(values)
-        ax.plot([median] * 2, [y - 0.3, y + 0.3], color='black', lw=2)
+      for controller, (marker, colour) in MARKERS.items():
+        values = [row[column] for row in rows if row['variant'] == name
+                  and row['controller'] == controller
+                  and row[column] is not None]
+        ax.plot(values, [y] * len(values), marker, color=colour, alpha=0.7,
+                markersize=5, label=controller if y == 0 else None)
+        if values and controller == EVOLVED:
+          median = statistics.median(values)
+          ax.plot([median] * 2, [y - 0.3, y + 0.3], color='black', lw=2)
     ax.axvline(threshold, color='tab:red', ls='--', lw=1)
     ax.set_xlabel(label)
     ax.grid(axis='x', alpha=0.3)
@@ -416,9 +547,12 @@ def write_figure(rows: list[dict[str, Any]], walking: set[str]) -> None:
   for tick, name in zip(axes[0].get_yticklabels(), names, strict=True):
     tick.set_fontweight('bold' if name in walking else 'normal')
   axes[0].set_ylim(len(names) - 0.5, -0.5)
-  figure.suptitle('Walking study: each seed a point, the median a bar, the '
-                  'bar\'s threshold dashed (bold: walks by the bar)',
-                  fontsize=10)
+  figure.legend(*axes[0].get_legend_handles_labels(), loc='lower center',
+                ncol=len(MARKERS), fontsize=8, frameon=False)
+  figure.get_layout_engine().set(rect=(0, 0.05, 1, 0.95))
+  figure.suptitle('Walking study: each seed a point, the evolved runs\' '
+                  'median a bar, the bar\'s threshold dashed (bold: walks by '
+                  'the bar)', fontsize=10)
   figure.savefig(HERE / 'results.png', dpi=100)
   plt.close(figure)
 
@@ -440,7 +574,7 @@ def main() -> int:
         print('study: stopped; run it again to continue', file=sys.stderr)
         return 130
   rows = [row for name, seeds in STUDY for seed in range(seeds)
-          if (row := result_row(name, seed)) is not None]
+          for row in result_rows(name, seed)]
   write_results(rows)
   print(f'study: {len(rows)} finished runs in {HERE / "results.md"}')
   return 0

@@ -57,6 +57,7 @@ def transfer(run_dir: pathlib.Path, terrain_variant: str) -> dict:
   rows = [analysis.walking_row(figures)
           for figures in study.unseen_terrain_figures(config, genome)]
   return {
+      'analysis_version': analysis.ANALYSIS_VERSION,
       'engine': 'MJX', 'terrain_from': terrain_variant,
       'terrain_amplitude': ground.terrain_amplitude,
       'terrain_feature_size': ground.terrain_feature_size,
