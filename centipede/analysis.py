@@ -5,7 +5,9 @@ and the gait, as figures and as a few lines for people.
 leading axis T) into a JSON-ready dict: fitness, distance moved toward the
 light, mean speeds (also in body lengths per second), torso height (mean and
 std), leg turns and angular speed, the hips' positive work and the cost of
-transport, and the gait metrics of ``centipede.gait``. ``describe`` writes
+transport, the gait metrics of ``centipede.gait`` and how the legs step at
+that speed (``stepping``: stride frequency and length, stance and swing
+times, the wave's lag and speed). ``describe`` writes
 it up; ``walking_row`` picks the figures that say whether it walks.
 """
 
@@ -105,6 +107,10 @@ def measure(config: RunConfig, fitness: float,
   transport = work / (compiled.weight * moved) if moved > 0 else None
   turns = (trajectory.leg_angles[-1] - trajectory.leg_angles[0]) / (2 * np.pi)
   speeds = np.abs(np.diff(trajectory.leg_angles, axis=0)) / dt
+  gait_figures = gait.gait_metrics(
+      trajectory.leg_contact, trajectory.torso_contact, dt, slip=slip,
+      slip_threshold=slip_threshold(trajectory, dt),
+      leg_angles=trajectory.leg_angles)
   return {
       'analysis_version': ANALYSIS_VERSION,
       'n_segments': config.body.n_segments,
@@ -127,11 +133,9 @@ def measure(config: RunConfig, fitness: float,
                     'min': float(turns.min()), 'max': float(turns.max())},
       'leg_turns_per_s': float(np.abs(turns).mean() / duration),
       'leg_angular_speed_rad_s': float(speeds.mean()),
-      'gait': gait.gait_metrics(trajectory.leg_contact,
-                                trajectory.torso_contact, dt, slip=slip,
-                                slip_threshold=slip_threshold(trajectory,
-                                                              dt),
-                                leg_angles=trajectory.leg_angles),
+      'gait': gait_figures,
+      'stepping': stepping(gait_figures, moved / duration,
+                           config.body.segment_spacing),
   }
 
 
@@ -141,6 +145,59 @@ def stride_period(gait_figures: dict[str, Any]) -> float | None:
   periods = [p for side in ('L', 'R')
              for p in gait_figures[side]['stride_period_s'] if p is not None]
   return float(np.mean(periods)) if periods else None
+
+
+# Below this lag (cycles per segment) the wave's speed along the body is
+# not told: the legs step nearly together.
+WAVE_SPEED_MIN_LAG = 0.02
+
+
+def stepping(gait_figures: dict[str, Any], speed: float,
+             segment_spacing: float) -> dict[str, Any]:
+  """How the legs step at a speed, from ``gait.gait_metrics``' figures, the
+  mean speed toward the light (m/s) and the distance between segments (m):
+  stride_period_s and stride_frequency_hz (over every leg that made a
+  stride), stride_length_m (speed x period), stance_s and swing_s (the mean
+  complete bout over legs), duty_factor (slip-aware), wave_lag_per_segment
+  ({'L', 'R'}: each leg's lag behind the one in front, cycles in (-0.5,
+  0.5], positive head to tail; None where unmeasurable), wave_lag (the
+  mean of the two sides' ``wave_direction`` lags), and wave_speed_m_s (how
+  fast that wave runs along the body: spacing / (lag x period), positive
+  head to tail; None without a lag of at least WAVE_SPEED_MIN_LAG). None
+  where the trial cannot give one."""
+  g = gait_figures
+  period = stride_period(g)
+
+  def mean_over_legs(key):
+    values = [v for side in ('L', 'R') for v in g[side][key] if v is not None]
+    return float(np.mean(values)) if values else None
+
+  def signed(pair):
+    if pair is None:
+      return None
+    return pair['phase'] - 1.0 if pair['phase'] > 0.5 else pair['phase']
+
+  lags = [g[side]['wave']['mean_lag'] for side in ('L', 'R')]
+  lags = [lag for lag in lags if lag is not None]
+  lag = float(np.mean(lags)) if lags else None
+  wave_speed = None
+  if lag is not None and period is not None and (
+      abs(lag) >= WAVE_SPEED_MIN_LAG):
+    wave_speed = segment_spacing / (lag * period)
+  return {
+      'speed_m_s': speed,
+      'stride_period_s': period,
+      'stride_frequency_hz': None if period is None else 1.0 / period,
+      'stride_length_m': None if period is None else speed * period,
+      'stance_s': mean_over_legs('stance_s'),
+      'swing_s': mean_over_legs('swing_s'),
+      'duty_factor': g['mean_duty_factor'],
+      'wave_lag_per_segment': {side: [signed(pair) for pair in
+                                      g[side]['lag_behind_front']]
+                               for side in ('L', 'R')},
+      'wave_lag': lag,
+      'wave_speed_m_s': wave_speed,
+  }
 
 
 def walking_row(figures: dict[str, Any]) -> dict[str, Any]:

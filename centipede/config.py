@@ -366,6 +366,18 @@ class TaskSpec:
       support_cost it favours one foot of each pair down at a time (the
       legs alternating), against feet that never lift: legs that drag their
       feet along the floor pay it on every step. 0 turns it off.
+    target_speed: the speed task (off, None, by default): the speed toward
+      the light the head should hold, m/s. Each control step adds
+      speed_cost times |v - target_speed| to the fitness, v the head's
+      speed toward the light over the last speed_window seconds (from the
+      start, over a full window, before one has passed).
+    speed_cost: the speed term's weight, m per (m/s) per step. The summed
+      distance rewards speed by about n_steps^2 * control_dt / 2 m per m/s
+      (2083 in the paper's trial); n_steps * speed_cost must be well above
+      it for the target, not the light, to set the speed.
+    speed_window: the window over which the speed term measures the head's
+      speed, s (about a stride, so that the speed's rise and fall within a
+      stride is not what it penalises).
     terrain_amplitude: rough terrain (a task option; 0, the paper, is the
       flat floor): the heightfield's highest point above its lowest, m.
     terrain_feature_size: the distance between the terrain's independent
@@ -382,6 +394,9 @@ class TaskSpec:
   bobbing_cost: float = 0.0
   support_cost: float = 0.0
   double_support_cost: float = 0.0
+  target_speed: float | None = None
+  speed_cost: float = 20.0
+  speed_window: float = 1.0
   terrain_amplitude: float = 0.0
   terrain_feature_size: float = 0.1
   terrain_seed: int = 0
@@ -392,8 +407,12 @@ class TaskSpec:
     _check_nonnegative_reals(self, 'settle_time', 'torso_contact_cost',
                              'energy_cost', 'bobbing_cost', 'support_cost',
                              'double_support_cost', 'terrain_amplitude')
-    _check_positive_reals(self, 'terrain_feature_size')
+    _check_positive_reals(self, 'terrain_feature_size', 'speed_cost',
+                          'speed_window')
     _check_nonnegative_ints(self, 'terrain_seed')
+    _require(self, 'target_speed', self.target_speed is None or (
+        _is_real(self.target_speed) and self.target_speed > 0),
+             'None (off) or a speed > 0 in m/s')
 
 
 def check_terrain(body: BodySpec, task: TaskSpec) -> None:

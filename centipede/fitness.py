@@ -38,17 +38,19 @@ FitnessFn = Callable[[jax.Array], jax.Array]
 TrialFn = Callable[[jax.Array], tuple[jax.Array, trial_lib.Trajectory]]
 
 
-def score(trajectory: trial_lib.Trajectory,
-          task: TaskSpec = TaskSpec()) -> jax.Array:
+def score(trajectory: trial_lib.Trajectory, task: TaskSpec = TaskSpec(),
+          control_dt: float | None = None) -> jax.Array:
   """Fitness from a trajectory (time on axis -1 of light_distance, the axis
   after any batch axes elsewhere): the summed light distance, plus
   task.torso_contact_cost per step with a torso on the floor, plus
   task.energy_cost per joule of hip work, plus task.bobbing_cost per metre
   of the head's vertical travel, plus task.support_cost per step times the
   share of segments with neither foot down and task.double_support_cost per
-  step times the share with both feet down; +inf if the trial diverged. A
-  term whose weight is 0 is not computed at all, so the paper's fitness is
-  exactly the summed distance. JAX or NumPy arrays."""
+  step times the share with both feet down, plus task.speed_cost per step
+  times the head's miss of task.target_speed (``speed_misses``; it needs
+  control_dt, the seconds per step); +inf if the trial diverged. A term
+  whose weight is 0 (or target None) is not computed at all, so the
+  paper's fitness is exactly the summed distance. JAX or NumPy arrays."""
   xp = controller.array_namespace(trajectory.light_distance)
   total = trajectory.light_distance.sum(axis=-1)
   if task.torso_contact_cost:
@@ -66,7 +68,35 @@ def score(trajectory: trial_lib.Trajectory,
   if task.double_support_cost:
     doubled = trajectory.leg_contact.all(axis=-1).mean(axis=-1)
     total = total + task.double_support_cost * doubled.sum(axis=-1)
+  if task.target_speed is not None:
+    misses = speed_misses(trajectory.light_distance, task, control_dt)
+    total = total + task.speed_cost * misses.sum(axis=-1)
   return xp.where(trajectory.unstable[..., -1], xp.inf, total)
+
+
+def window_speeds(light_distance, task: TaskSpec, control_dt: float | None):
+  """(..., T) the head's speed toward the light at each step, m/s, over the
+  last task.speed_window seconds: (d[t - w] - d[t]) / (w * control_dt) for
+  light distances d (..., T) and a window of w steps, with d[0] standing
+  for the distances before the trial (a full window's divisor from the
+  start). ValueError without control_dt."""
+  if control_dt is None or not control_dt > 0:
+    raise ValueError('the speed term (TaskSpec.target_speed) needs '
+                     f'control_dt, the seconds per step, got {control_dt!r}')
+  xp = controller.array_namespace(light_distance)
+  steps = light_distance.shape[-1]
+  window = min(steps, max(1, round(task.speed_window / control_dt)))
+  first = xp.repeat(light_distance[..., :1], window, axis=-1)
+  earlier = xp.concatenate([first, light_distance[..., :steps - window]],
+                           axis=-1)
+  return (earlier - light_distance) / (window * control_dt)
+
+
+def speed_misses(light_distance, task: TaskSpec, control_dt: float | None):
+  """(..., T) |window_speeds - task.target_speed|, m/s."""
+  xp = controller.array_namespace(light_distance)
+  return xp.abs(window_speeds(light_distance, task, control_dt)
+                - task.target_speed)
 
 
 def _checked_genomes(genomes: jax.Array, n_genes: int) -> jax.Array:
@@ -123,7 +153,7 @@ def make_trial(body: BodySpec = BodySpec(), task: TaskSpec = TaskSpec(),
     genomes = _checked_genomes(genomes, n_genes)
     trajectory = rollout.run_population(
         setup, engine_for(genomes.shape[0]), ctrl_spec, genomes)
-    return score(trajectory, task), trajectory
+    return score(trajectory, task, body.control_dt), trajectory
 
   return trial
 
@@ -143,7 +173,7 @@ def _host_trial(body: BodySpec, task: TaskSpec, ctrl_spec: ControllerSpec,
   def run_on_host(genomes: np.ndarray):
     lead = genomes.shape[:-1]  # (P,), or (B, P) under vmap
     record = trials.run(genomes.reshape(-1, n_genes))
-    result = (score(record, task), record)
+    result = (score(record, task, body.control_dt), record)
     return jax.tree.map(
         lambda x: x.astype(np.float32 if x.dtype == np.float64 else x.dtype
                            ).reshape(lead + x.shape[1:]), result)

@@ -123,7 +123,8 @@ class CReference:
     """One trial of ``genome`` f32[G] from the settled start."""
     record = trial.run(self.setup, self._engine, self.ctrl_spec,
                        np.asarray(genome, np.float32))
-    return CTrial(float(fitness_lib.score(record, self.task)), record)
+    return CTrial(float(fitness_lib.score(
+        record, self.task, self.setup.body.control_dt)), record)
 
 
 class NativePopulation:
@@ -141,7 +142,8 @@ class NativePopulation:
     genomes = np.asarray(genomes, np.float32)
     engine = CEngine(self.setup, n_worlds=genomes.shape[0])
     record = trial.run(self.setup, engine, self.ctrl_spec, genomes)
-    return fitness_lib.score(record, self.task), record
+    return fitness_lib.score(record, self.task,
+                             self.setup.body.control_dt), record
 
 
 def run_trial_c(genome: np.ndarray, body: BodySpec = BodySpec(),

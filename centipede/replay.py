@@ -31,5 +31,6 @@ def replay_trial(genome: np.ndarray, config: RunConfig
     trials = native.Trials(body, task, ctrl_spec, threads=1)
     record = trials.run(np.asarray(genome, np.float32)[None])
     trajectory = Trajectory(*(field[0] for field in record))
-    return float(fitness_lib.score(trajectory, task)), trajectory
+    return (float(fitness_lib.score(trajectory, task, body.control_dt)),
+            trajectory)
   return fitness_lib.replay(genome, body, task, ctrl_spec)

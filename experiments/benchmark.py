@@ -283,7 +283,8 @@ def time_c_engine(config, threads: int, n_timed: int) -> CTiming:
 
   fitness(genomes).block_until_ready()  # compiles the callback's program
   fitness_s = median_s(lambda: fitness(genomes).block_until_ready())
-  trials_s = median_s(lambda: fitness_lib.score(trials.run(genomes), task))
+  trials_s = median_s(lambda: fitness_lib.score(
+      trials.run(genomes), task, config.body.control_dt))
   return CTiming(timing.generation_s, fitness_s, trials_s,
                  physics_s[0] / max(1, n_timed), genomes, timing.fitness)
 

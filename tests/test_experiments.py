@@ -263,3 +263,49 @@ def test_evosax_drives_the_fitness_inside_one_jit_and_beats_standing_still(
   assert float(best) < standing_still - 0.1, (float(best), standing_still)
   # The genome returned is the one that scored best.
   assert replayed == pytest.approx(float(best), rel=1e-5)
+
+
+@pytest.mark.slow
+def test_the_speed_study_trains_each_target_and_tabulates(tmp_path,
+                                                          monkeypatch):
+  """The speed study on a tiny variant and two targets: each run trains
+  with its target speed in the fitness, and the table and figure give the
+  speed reached and how the legs step."""
+  speed = load('speed/study')
+  walking = speed.walking
+  (tmp_path / 'variants').mkdir()
+  (tmp_path / 'variants' / 'tiny.json').write_text(json.dumps({
+      'body': {'n_segments': 2}, 'task': {'n_steps': 60, 'energy_cost': 0.5},
+      'controller': {'oscillator': 'clock'},
+      'ga': {'population_size': 6, 'n_generations': 2, 'parent_pool': 3,
+             'n_random': 1}}))
+  monkeypatch.setattr(walking, 'VARIANTS', tmp_path / 'variants')
+  for name, value in (('HERE', tmp_path), ('RUNS', tmp_path / 'runs'),
+                      ('VARIANT', 'tiny'), ('TARGETS', (0.05, 0.2)),
+                      ('N_SEEDS', 1)):
+    monkeypatch.setattr(speed, name, value)
+  from centipede import cli, parallel, rundir
+  with pytest.raises(cli.UsageError, match=r'--targets \[0\.3\]'):
+    speed.planned_runs([0.3])
+  mesh = parallel.population_mesh(1)
+  for target, seed in speed.planned_runs():
+    assert walking.train_run(speed.run_config(target, seed),
+                             speed.run_dir(target, seed), mesh, 'tiny')
+  config = rundir.read_config(speed.run_dir(0.2, 0))
+  assert config.task.target_speed == 0.2 and config.body.engine == 'c'
+  rows = [speed.result_row(target, 0) for target in (0.05, 0.2)]
+  assert all(set(row) == set(speed.COLUMNS) for row in rows)
+  for row in rows:
+    assert row['speed'] == pytest.approx(row['moved_m'] / 1.0)
+    assert row['speed_error'] == pytest.approx(
+        row['speed'] / row['target_speed'] - 1)
+  figures = speed.evaluate(speed.run_dir(0.05, 0))
+  assert figures['stepping']['speed_m_s'] == rows[0]['speed']
+  assert figures['analysis_version'] == analysis.ANALYSIS_VERSION
+  speed.write_results(rows)
+  with open(tmp_path / 'results.csv', newline='') as file:
+    assert [float(r['target_speed']) for r in csv.DictReader(file)] == [
+        0.05, 0.2]
+  table = (tmp_path / 'results.md').read_text()
+  assert 'runs hold their target within 15%' in table
+  assert (tmp_path / 'results.png').read_bytes()[:4] == b'\x89PNG'

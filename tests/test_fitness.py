@@ -1,6 +1,8 @@
 """The MJX trial and the paper's fitness: shapes, determinism, physics sense,
 instability, reuse inside other JAX code, bad input."""
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -284,10 +286,34 @@ def test_a_body_lying_on_the_floor_pays_the_torso_cost_every_step():
   assert fitness_lib.score(lying, task) == 10.0 + 1.5 * 5
 
 
+def test_the_speed_term_charges_the_miss_of_the_target_speed():
+  """A head that comes 0.1 m nearer each 0.5 s step (0.2 m/s) scores its
+  miss of the target per step, read over a 1 s window: the first steps
+  read less (their window reaches back before the trial)."""
+  light = 2.0 - 0.1 * np.arange(6)
+  trajectory = constructed(light=light, torso=[False] * 6, work=[0.0] * 6,
+                           height=[0.03] * 6)
+  paper = fitness_lib.score(trajectory, TaskSpec())
+  speeds = fitness_lib.window_speeds(light, TaskSpec(), 0.5)
+  np.testing.assert_allclose(speeds, [0.0, 0.1, 0.2, 0.2, 0.2, 0.2])
+  on_target = TaskSpec(target_speed=0.2, speed_cost=10.0)
+  assert fitness_lib.score(trajectory, on_target, 0.5) == pytest.approx(
+      paper + 10.0 * (0.2 + 0.1))
+  slower = TaskSpec(target_speed=0.05, speed_cost=10.0)
+  assert fitness_lib.score(trajectory, slower, 0.5) == pytest.approx(
+      paper + 10.0 * (0.05 + 0.05 + 4 * 0.15))
+  with pytest.raises(ValueError, match='needs control_dt'):
+    fitness_lib.score(trajectory, slower)
+  for bad in (0.0, -0.1, float('nan')):
+    with pytest.raises(ValueError, match=r'TaskSpec\.target_speed must be '):
+      TaskSpec(target_speed=bad)
+
+
 @pytest.fixture(scope='module')
 def small_trial_with_terms():
   task = TaskSpec(n_steps=60, torso_contact_cost=2.0, energy_cost=0.5,
-                  support_cost=1.0, double_support_cost=0.5)
+                  support_cost=1.0, double_support_cost=0.5,
+                  target_speed=0.1, speed_window=0.25)
   return task, jax.jit(centipede.make_trial(SMALL_BODY, task))
 
 
@@ -300,8 +326,14 @@ def test_no_torque_does_no_work_and_work_is_reported(small_trial_with_terms,
   assert work.shape == (3, 60)
   assert np.all(work[ZERO] == 0.0)  # zero genome: zero torque
   assert np.all(work >= 0) and work[1:].sum(axis=1).min() > 0.1
-  expected = fitness_lib.score(jax.tree.map(np.asarray, trajectory), task)
+  record = jax.tree.map(np.asarray, trajectory)
+  expected = fitness_lib.score(record, task, SMALL_BODY.control_dt)
   np.testing.assert_allclose(fitness, expected, rtol=1e-6)
+  # The speed term is in it: the zero genome stands, missing 0.1 m/s.
+  without = fitness_lib.score(record, dataclasses.replace(
+      task, target_speed=None))
+  np.testing.assert_allclose(expected[ZERO] - without[ZERO],
+                             task.speed_cost * 0.1 * 60, rtol=1e-3)
 
 
 # ------------------------------------------------------------ controllers

@@ -174,6 +174,31 @@ def test_walking_row_gives_the_distance_per_stride_in_body_lengths():
   assert row(np.ones((T, 6, 2), bool))['body_lengths_per_stride'] is None
 
 
+def test_stepping_figures_of_a_known_wave():
+  """A retrograde wave of lag 0.15 cycles, stride 0.2 s, duty 0.6, at
+  0.3 m/s with segments 0.1 m apart: stride 5 Hz and 0.06 m, stance 0.12 s
+  and swing 0.08 s, the wave running head to tail one segment per 0.15
+  stride, 3.33 m/s."""
+  figures = analysis.stepping(metrics(wave(6, lag=0.15)), 0.3, 0.1)
+  assert figures['stride_frequency_hz'] == pytest.approx(1 / (PERIOD * DT))
+  assert figures['stride_length_m'] == pytest.approx(0.3 * PERIOD * DT)
+  assert figures['stance_s'] == pytest.approx(DUTY * PERIOD * DT)
+  assert figures['swing_s'] == pytest.approx((1 - DUTY) * PERIOD * DT)
+  assert figures['duty_factor'] == pytest.approx(DUTY, abs=0.01)
+  assert figures['wave_lag'] == pytest.approx(0.15, abs=1e-6)
+  np.testing.assert_allclose(figures['wave_lag_per_segment']['R'], 0.15,
+                             atol=1e-6)
+  assert figures['wave_speed_m_s'] == pytest.approx(0.1 / (0.15 * 0.2))
+  direct = analysis.stepping(metrics(wave(6, lag=-0.15)), 0.3, 0.1)
+  assert direct['wave_speed_m_s'] == pytest.approx(-0.1 / (0.15 * 0.2))
+  # Legs stepping together have a lag of 0: no wave speed to tell.
+  together = analysis.stepping(metrics(wave(6, lag=0.0)), 0.3, 0.1)
+  assert together['wave_speed_m_s'] is None
+  # Feet that never lift have no strides.
+  still = analysis.stepping(metrics(np.ones((T, 6, 2), bool)), 0.0, 0.1)
+  assert still['stride_frequency_hz'] is None and still['swing_s'] is None
+
+
 # ------------------------------------------------- slip-aware stance
 
 RADIUS = 0.01

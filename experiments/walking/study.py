@@ -121,13 +121,19 @@ def variant_config(name: str, seed: int, assignments: tuple[str, ...] = ()):
 
 def train(name: str, seed: int, mesh, assignments: tuple[str, ...] = ()
           ) -> bool:
-  """Runs or resumes one run (on one device in the engine c, which runs
-  over threads); True if it finished."""
+  """Runs or resumes the variant's run of a seed; True if it finished."""
+  return train_run(variant_config(name, seed, assignments),
+                   RUNS / name / f'seed{seed}', mesh, f'{name} seed {seed}')
+
+
+def train_run(config, run_dir: pathlib.Path, mesh, label: str) -> bool:
+  """Runs config in run_dir, or resumes it there, or skips it if it has
+  finished (summary.json), on mesh (one device in the engine c, which runs
+  over threads); True if it finished, False if stopped (Ctrl-C). A
+  mismatching resume is a cli.UsageError naming run_dir."""
   from centipede import cli, evolution, fitness, parallel, rundir
-  config = variant_config(name, seed, assignments)
   if fitness.on_host(config.body):
     mesh = parallel.population_mesh(1)
-  run_dir = RUNS / name / f'seed{seed}'
   if (run_dir / rundir.SUMMARY).exists():
     return True
   try:
@@ -137,8 +143,7 @@ def train(name: str, seed: int, mesh, assignments: tuple[str, ...] = ()
       start = rundir.create(run_dir, config)
   except rundir.RunDirError as error:
     raise cli.UsageError(f'{run_dir}: {error}') from None
-  print(f'study: {name} seed {seed} -> {run_dir}', file=sys.stderr,
-        flush=True)
+  print(f'study: {label} -> {run_dir}', file=sys.stderr, flush=True)
   with evolution.StopRequest('study') as stop:
     summary = evolution.run(config, start, mesh,
                             evolution.Progress(config.ga.n_generations),
@@ -153,7 +158,7 @@ def evaluate(run_dir: pathlib.Path) -> dict[str, Any]:
   import numpy as np
 
   from centipede import rundir
-  cached = _cached(run_dir / 'evaluation.json', 'own')
+  cached = cached_figures(run_dir / 'evaluation.json', 'own')
   if cached is not None:
     return cached
   config = rundir.read_config(run_dir)
@@ -175,7 +180,7 @@ def evaluate_controls(run_dir: pathlib.Path) -> dict[str, dict[str, Any]]:
   config = rundir.read_config(run_dir)
   if config.controller.oscillator == 'none':
     return {}
-  cached = _cached(run_dir / 'controls.json', TRACKING_LAW, 'own')
+  cached = cached_figures(run_dir / 'controls.json', TRACKING_LAW, 'own')
   if cached is not None:
     return cached
   genome = np.load(run_dir / rundir.BEST_GENOME)
@@ -186,7 +191,7 @@ def evaluate_controls(run_dir: pathlib.Path) -> dict[str, dict[str, Any]]:
   return figures
 
 
-def _cached(path: pathlib.Path, *keys: str) -> dict[str, Any] | None:
+def cached_figures(path: pathlib.Path, *keys: str) -> dict[str, Any] | None:
   """The figures in path if they exist and were written by this version of
   the measures (analysis.ANALYSIS_VERSION, read at figures[keys...]), else
   None: figures of another version are recomputed, never reused."""
@@ -328,7 +333,7 @@ def bar_checks(rows: list[dict[str, Any]], paper_transport: float | None
   of the walking bar (docs/spec.md §6), in order; the duty factor is the
   slip-aware stance's."""
   def median(column):
-    return _median(rows, column)
+    return median_of(rows, column)
 
   def most(test):
     return sum(bool(test(row)) for row in rows) > len(rows) / 2
@@ -416,12 +421,12 @@ def verdict_cells(rows: list[dict[str, Any]], paper_transport: float | None,
           '; '.join(imposed) or '-')
 
 
-def _median(rows: list[dict[str, Any]], column: str) -> float | None:
+def median_of(rows: list[dict[str, Any]], column: str) -> float | None:
   values = [row[column] for row in rows if row[column] is not None]
   return statistics.median(values) if values else None
 
 
-def _cell(value) -> str:
+def cell(value) -> str:
   if isinstance(value, float):
     return f'{value:.3g}'
   return '' if value is None else str(value)
@@ -440,7 +445,7 @@ def write_results(rows: list[dict[str, Any]]) -> None:
            'cost_of_transport', 'moved_m_N50', 'wave_L_N50', 'wave_R_N50')
   lines = ['| ' + ' | '.join(shown) + ' |',
            '| ' + ' | '.join('---' for _ in shown) + ' |']
-  lines += ['| ' + ' | '.join(_cell(row[c]) for c in shown) + ' |'
+  lines += ['| ' + ' | '.join(cell(row[c]) for c in shown) + ' |'
             for row in rows]
   evolved = [row for row in rows if row['controller'] == EVOLVED]
   paper = [row for row in evolved if row['variant'] == 'paper']
@@ -495,7 +500,7 @@ def control_lines(rows: list[dict[str, Any]], paper_transport: float | None
             ', '.join(label for label in law if label not in network) or '-')
     for controller, (mine, labels) in met.items():
       medians = ['' if value is None else f'{value:.2f}' for value in (
-          _median(mine, column) for column in (
+          median_of(mine, column) for column in (
               'moved_m', 'duty_factor', 'antiphase_fraction'))]
       lines.append(
           f'| {name} | {controller} | {len(mine)} | ' + ' | '.join(medians)
