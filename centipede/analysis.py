@@ -27,7 +27,8 @@ from centipede.trial import Trajectory
 # The version of these measures, recorded in what they write: an
 # evaluation written by another version is recomputed, never reused.
 # 2: slip-aware stance, the wave's pairs weighed by their consistency,
-# strides and dragging.
+# strides and dragging. (Figures added later without changing the others,
+# such as 'stepping' and the legs' motion cycles, keep the version.)
 ANALYSIS_VERSION = 2
 
 
@@ -154,19 +155,24 @@ WAVE_SPEED_MIN_LAG = 0.02
 
 def stepping(gait_figures: dict[str, Any], speed: float,
              segment_spacing: float) -> dict[str, Any]:
-  """How the legs step at a speed, from ``gait.gait_metrics``' figures, the
-  mean speed toward the light (m/s) and the distance between segments (m):
-  stride_period_s and stride_frequency_hz (over every leg that made a
-  stride), stride_length_m (speed x period), stance_s and swing_s (the mean
-  complete bout over legs), duty_factor (slip-aware), wave_lag_per_segment
-  ({'L', 'R'}: each leg's lag behind the one in front, cycles in (-0.5,
-  0.5], positive head to tail; None where unmeasurable), wave_lag (the
-  mean of the two sides' ``wave_direction`` lags), and wave_speed_m_s (how
-  fast that wave runs along the body: spacing / (lag x period), positive
-  head to tail; None without a lag of at least WAVE_SPEED_MIN_LAG). None
-  where the trial cannot give one."""
+  """How the legs step at a speed, from ``gait.gait_metrics``' figures (with
+  leg angles), the mean speed toward the light (m/s) and the distance
+  between segments (m): stride_frequency_hz (the median leg's cycles of
+  its own motion per second), stride_period_s, stride_length_m (speed x
+  period), duty_factor (slip-aware stance), stance_s and swing_s (the
+  stance and swing shares of a stride period: duty x period and (1 - duty)
+  x period), stance_bout_s and swing_bout_s (the mean complete bout over
+  legs, which a stance lost to sliding lengthens into two cycles' swing),
+  wave_lag_per_segment ({'L', 'R'}: each leg's lag behind the one in front,
+  cycles in (-0.5, 0.5], positive head to tail; None where unmeasurable),
+  wave_lag (the mean of the two sides' ``wave_direction`` lags), and
+  wave_speed_m_s (how fast that wave runs along the body: spacing / (lag x
+  period), positive head to tail; None without a lag of at least
+  WAVE_SPEED_MIN_LAG). None where the trial cannot give one."""
   g = gait_figures
-  period = stride_period(g)
+  frequency = g.get('stride_frequency_hz')
+  period = None if not frequency else 1.0 / frequency
+  duty = g['mean_duty_factor']
 
   def mean_over_legs(key):
     values = [v for side in ('L', 'R') for v in g[side][key] if v is not None]
@@ -186,12 +192,14 @@ def stepping(gait_figures: dict[str, Any], speed: float,
     wave_speed = segment_spacing / (lag * period)
   return {
       'speed_m_s': speed,
+      'stride_frequency_hz': frequency,
       'stride_period_s': period,
-      'stride_frequency_hz': None if period is None else 1.0 / period,
       'stride_length_m': None if period is None else speed * period,
-      'stance_s': mean_over_legs('stance_s'),
-      'swing_s': mean_over_legs('swing_s'),
-      'duty_factor': g['mean_duty_factor'],
+      'duty_factor': duty,
+      'stance_s': None if period is None else duty * period,
+      'swing_s': None if period is None else (1 - duty) * period,
+      'stance_bout_s': mean_over_legs('stance_s'),
+      'swing_bout_s': mean_over_legs('swing_s'),
       'wave_lag_per_segment': {side: [signed(pair) for pair in
                                       g[side]['lag_behind_front']]
                                for side in ('L', 'R')},

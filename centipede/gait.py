@@ -111,6 +111,18 @@ def motion_phase(angles: np.ndarray) -> np.ndarray | None:
   return np.angle(np.fft.ifft(spectrum * gain)) / (2 * np.pi)
 
 
+def motion_cycles(angles: np.ndarray) -> float | None:
+  """How many cycles of its own motion one leg's hip angle f[T] (rad,
+  unwrapped) makes in the record, fractions of a cycle included (the
+  unwrapped change of ``motion_phase``); None for a leg that hardly
+  moves."""
+  phase = motion_phase(angles)
+  if phase is None:
+    return None
+  return float(abs(np.unwrap(2 * np.pi * phase)[-1]
+                   - 2 * np.pi * phase[0]) / (2 * np.pi))
+
+
 def motion_left_right(angles: np.ndarray) -> list[tuple[float, float] | None]:
   """Per segment, (mean phase in [0, 1), consistency) of the right hip's
   motion relative to the left's (``motion_phase``), from the hips' angles
@@ -374,7 +386,10 @@ def gait_metrics(leg_contact: np.ndarray, torso_contact: np.ndarray,
     segments where the two say differently whether the pair is in
     antiphase: legs that step in antiphase while the hips turn together
     point to a body rocking, not stepping),
-    'strides_per_leg' (the median over legs), 'dragging' (strides_per_leg <
+    'motion_cycles' per side (each leg's cycles of its own motion in the
+    trial, ``motion_cycles``), 'stride_frequency_hz' (their median over
+    legs per second), 'strides_per_leg' (the median over legs), 'dragging'
+    (strides_per_leg <
     DRAGGING_STRIDES), 'torso_contact_fraction' (steps in which any torso
     touches the floor), 'gap_filled_s' (the longest swing counted as
     chatter, s). Entries that the record cannot give (a leg that never
@@ -419,6 +434,9 @@ def gait_metrics(leg_contact: np.ndarray, torso_contact: np.ndarray,
                      for i in range(n_segments)]),
         'lag_behind_front': [_pair(lag) for lag in lags],
         'wave': wave_direction(lags),
+        'motion_cycles': (None if leg_angles is None else
+                          [motion_cycles(leg_angles[:, i, side])
+                           for i in range(n_segments)]),
     }
   result['left_right'] = [_pair(relative_phase(events[0][i], events[1][i]))
                           for i in range(n_segments)]
@@ -443,7 +461,13 @@ def gait_metrics(leg_contact: np.ndarray, torso_contact: np.ndarray,
       else _slip_figures(leg_contact, stance, slip, slip_threshold, dt))
   result['slip_threshold_m_s'] = slip_threshold
   result['strides_per_leg'] = result['dragging'] = None
+  result['stride_frequency_hz'] = None
   if leg_angles is not None:
+    cycles = [c for side in 'LR' for c in result[side]['motion_cycles']
+              if c is not None]
+    if cycles:
+      result['stride_frequency_hz'] = float(
+          np.median(cycles) / (leg_contact.shape[0] * dt))
     result['strides_per_leg'] = float(np.median(result['L']['strides']
                                                 + result['R']['strides']))
     result['dragging'] = result['strides_per_leg'] < DRAGGING_STRIDES

@@ -309,3 +309,21 @@ def test_the_speed_study_trains_each_target_and_tabulates(tmp_path,
   table = (tmp_path / 'results.md').read_text()
   assert 'runs hold their target within 15%' in table
   assert (tmp_path / 'results.png').read_bytes()[:4] == b'\x89PNG'
+
+
+def test_the_speed_study_says_which_figure_carries_the_speed(monkeypatch):
+  """Stride length growing as speed^0.7 and frequency as speed^0.3 carry
+  70 % and 30 % of a change of speed; a swing time 10 % off at one target
+  is a 10 % spread."""
+  speed = load('speed/study')
+  monkeypatch.setattr(speed, 'TARGETS', (0.1, 0.2, 0.4))
+  rows = [{'target_speed': v, 'speed': v, 'stride_length': 0.5 * v ** 0.7,
+           'stride_frequency': 2 * v ** 0.3, 'swing_s': swing,
+           'stance_s': 1 / v}
+          for v, swing in ((0.1, 0.3), (0.2, 0.33), (0.4, 0.3))]
+  assert speed.log_slope(rows, 'stride_length') == pytest.approx(0.7)
+  assert speed.log_slope(rows, 'stride_frequency') == pytest.approx(0.3)
+  assert speed.log_slope(rows, 'stance_s') == pytest.approx(-1.0)
+  assert speed.log_slope(rows[:2], 'stance_s') is None
+  assert speed.swing_spread(rows) == pytest.approx(0.1)
+  assert speed.swing_spread(rows[:1]) is None

@@ -174,29 +174,57 @@ def test_walking_row_gives_the_distance_per_stride_in_body_lengths():
   assert row(np.ones((T, 6, 2), bool))['body_lengths_per_stride'] is None
 
 
+def turning(n_segments):
+  """f[T, N, 2]: every leg turning one full circle a stride."""
+  return np.broadcast_to(2 * np.pi * np.arange(T)[:, None, None] / PERIOD,
+                         (T, n_segments, 2)).copy()
+
+
 def test_stepping_figures_of_a_known_wave():
   """A retrograde wave of lag 0.15 cycles, stride 0.2 s, duty 0.6, at
   0.3 m/s with segments 0.1 m apart: stride 5 Hz and 0.06 m, stance 0.12 s
   and swing 0.08 s, the wave running head to tail one segment per 0.15
   stride, 3.33 m/s."""
-  figures = analysis.stepping(metrics(wave(6, lag=0.15)), 0.3, 0.1)
-  assert figures['stride_frequency_hz'] == pytest.approx(1 / (PERIOD * DT))
-  assert figures['stride_length_m'] == pytest.approx(0.3 * PERIOD * DT)
-  assert figures['stance_s'] == pytest.approx(DUTY * PERIOD * DT)
-  assert figures['swing_s'] == pytest.approx((1 - DUTY) * PERIOD * DT)
+  def stepping(contact, speed=0.3):
+    return analysis.stepping(gait.gait_metrics(
+        contact, np.zeros(contact.shape[:2], bool), DT,
+        leg_angles=turning(contact.shape[1])), speed, 0.1)
+
+  figures = stepping(wave(6, lag=0.15))
+  # (T - 1) / PERIOD cycles in T steps: 0.25 % short of 5 Hz.
+  assert figures['stride_frequency_hz'] == pytest.approx(
+      1 / (PERIOD * DT), rel=0.003)
+  assert figures['stride_length_m'] == pytest.approx(0.3 * PERIOD * DT,
+                                                     rel=0.003)
+  assert figures['stance_s'] == pytest.approx(DUTY * PERIOD * DT, rel=0.02)
+  assert figures['swing_s'] == pytest.approx((1 - DUTY) * PERIOD * DT,
+                                             rel=0.02)
+  assert figures['stance_bout_s'] == pytest.approx(DUTY * PERIOD * DT)
   assert figures['duty_factor'] == pytest.approx(DUTY, abs=0.01)
   assert figures['wave_lag'] == pytest.approx(0.15, abs=1e-6)
   np.testing.assert_allclose(figures['wave_lag_per_segment']['R'], 0.15,
                              atol=1e-6)
-  assert figures['wave_speed_m_s'] == pytest.approx(0.1 / (0.15 * 0.2))
-  direct = analysis.stepping(metrics(wave(6, lag=-0.15)), 0.3, 0.1)
-  assert direct['wave_speed_m_s'] == pytest.approx(-0.1 / (0.15 * 0.2))
+  assert figures['wave_speed_m_s'] == pytest.approx(
+      0.1 / (0.15 * 0.2), rel=0.003)
+  direct = stepping(wave(6, lag=-0.15))
+  assert direct['wave_speed_m_s'] == pytest.approx(-0.1 / (0.15 * 0.2),
+                                                   rel=0.003)
   # Legs stepping together have a lag of 0: no wave speed to tell.
-  together = analysis.stepping(metrics(wave(6, lag=0.0)), 0.3, 0.1)
-  assert together['wave_speed_m_s'] is None
-  # Feet that never lift have no strides.
-  still = analysis.stepping(metrics(np.ones((T, 6, 2), bool)), 0.0, 0.1)
+  assert stepping(wave(6, lag=0.0))['wave_speed_m_s'] is None
+  # Legs that hardly move have no strides.
+  still = analysis.stepping(gait.gait_metrics(
+      np.ones((T, 6, 2), bool), np.zeros((T, 6), bool), DT,
+      leg_angles=np.zeros((T, 6, 2))), 0.0, 0.1)
   assert still['stride_frequency_hz'] is None and still['swing_s'] is None
+
+
+def test_a_leg_s_motion_cycles_count_fractions_of_a_cycle():
+  steps = np.arange(1000)
+  assert gait.motion_cycles(2 * np.pi * steps / 400) == pytest.approx(
+      999 / 400)
+  swinging = 0.8 * np.sin(2 * np.pi * steps / 250)  # 4 swings back and forth
+  assert gait.motion_cycles(swinging) == pytest.approx(4.0, abs=0.1)
+  assert gait.motion_cycles(np.full(1000, 0.3)) is None
 
 
 # ------------------------------------------------- slip-aware stance

@@ -28,6 +28,7 @@ import csv
 import importlib.util
 import json
 import pathlib
+import statistics
 import sys
 from typing import Any
 
@@ -47,6 +48,7 @@ def _load_walking_study():
 
 
 walking = _load_walking_study()
+median_of = walking.median_of
 
 RUNS = HERE / 'runs'
 VARIANT = 'combo_coupled_compliant_buehler'
@@ -170,7 +172,7 @@ def write_results(rows: list[dict[str, Any]]) -> None:
             + f' | {"yes" if holds_target(row) else "no"} |' for row in rows]
   held = sum(map(holds_target, rows))
   lines += ['', f'{held} of {len(rows)} runs hold their target within '
-            f'{SPEED_TOLERANCE:.0%}.', '',
+            f'{SPEED_TOLERANCE:.0%}.', '', *trend_lines(rows), '',
             '| target | runs | ' + ' | '.join(
                 f'median {c}' for c in MEDIANS) + ' |',
             '| --- | --- | ' + ' | '.join('---' for _ in MEDIANS) + ' |']
@@ -178,9 +180,55 @@ def write_results(rows: list[dict[str, Any]]) -> None:
     mine = [row for row in rows if row['target_speed'] == target]
     if mine:
       lines.append(f'| {target} | {len(mine)} | ' + ' | '.join(
-          walking.cell(walking.median_of(mine, c)) for c in MEDIANS) + ' |')
+          walking.cell(median_of(mine, c)) for c in MEDIANS) + ' |')
   (HERE / 'results.md').write_text('\n'.join(lines) + '\n')
   write_figure(rows)
+
+
+def log_slope(rows: list[dict[str, Any]], column: str) -> float | None:
+  """The least-squares slope of ln(column) against ln(speed) over the rows
+  where both are positive (None with fewer than 3): how much of a change
+  of speed, in relative terms, the column carries (stride length and
+  stride frequency carry shares that add up to 1)."""
+  import numpy as np
+  pairs = np.array([(row['speed'], row[column]) for row in rows
+                    if row['speed'] and row['speed'] > 0
+                    and row[column] is not None and row[column] > 0])
+  if len(pairs) < 3:
+    return None
+  logs = np.log(pairs)
+  return float(np.polyfit(logs[:, 0], logs[:, 1], 1)[0])
+
+
+def swing_spread(rows: list[dict[str, Any]]) -> float | None:
+  """The largest departure of a target's median swing time from the median
+  over the targets' medians, as a fraction of the latter (the ±20 %
+  question); None with fewer than 2 targets measured."""
+  medians = [median for target in TARGETS
+             if (median := median_of([row for row in rows
+                                      if row['target_speed'] == target],
+                                     'swing_s')) is not None]
+  if len(medians) < 2:
+    return None
+  centre = statistics.median(medians)
+  return max(abs(value / centre - 1) for value in medians)
+
+
+def trend_lines(rows: list[dict[str, Any]]) -> list[str]:
+  """results.md's answer in numbers: each stepping figure's log-log slope
+  against speed, and the spread of the swing time over the targets."""
+  slopes = {column: log_slope(rows, column) for column in (
+      'stride_length', 'stride_frequency', 'stance_s', 'swing_s')}
+  spread = swing_spread(rows)
+  lines = ['| against speed (every run) | slope of ln(figure) on ln(speed) |',
+           '| --- | --- |']
+  lines += [f'| {column} | {walking.cell(slope)} |'
+            for column, slope in slopes.items()]
+  lines.append('')
+  lines.append('Swing time: the targets\' medians lie within '
+               + ('(too few targets)' if spread is None
+                  else f'{spread:.0%}') + ' of their median.')
+  return lines
 
 
 MEDIANS = ('speed', 'stride_frequency', 'stride_length', 'stance_s',
@@ -210,7 +258,7 @@ def write_figure(rows: list[dict[str, Any]]) -> None:
       ax.plot(points[:, 0], points[:, 1], 'o', color=colour, alpha=0.6,
               label=column.removesuffix('_s'))
       medians = np.array([
-          (walking.median_of(mine, 'speed'), walking.median_of(mine, column))
+          (median_of(mine, 'speed'), median_of(mine, column))
           for target in TARGETS
           if (mine := [row for row in rows if row['target_speed'] == target
                        and row[column] is not None])]).reshape(-1, 2)

@@ -15,11 +15,16 @@ Ctrl-C stops after the generation in progress.
 Each finished run's best genome is then replayed on its own 8-segment body
 and on 50 segments, and a rough-terrain run's also on 3 terrain seeds it
 never trained on (``runs/<name>/seed<k>/evaluation.json`` keeps them all,
-so a report does not replay again), and ``results.csv`` and ``results.md`` are
-written beside this file: one row per variant x seed, and per variant the
-median over its seeds against the walking bar of docs/spec.md §6; and
-``results.png``, the study at a glance: duty factor, antiphase and distance
-per variant, each seed a point, the bar's thresholds drawn.
+so a report does not replay again). A run whose controller has an
+oscillator is also replayed under its two controls (``CONTROLS``: the
+tracking law in place of the evolved network, and a zero network; cached
+in ``controls.json``), which say what evolving the network added. Then
+``results.csv`` and ``results.md`` are written beside this file: one row per
+variant x seed x controller (a control's best_fitness is its replay's),
+per variant the median over its evolved seeds against the walking bar of
+docs/spec.md §6, and per oscillator variant its controls beside it; and
+``results.png``, the study at a glance: stance duty factor, antiphase and
+distance per variant, each seed a point, the bar's thresholds drawn.
 """
 
 from __future__ import annotations
