@@ -265,6 +265,8 @@ def write_figure(rows: list[dict[str, Any]]) -> None:
       ax.plot(medians[:, 0], medians[:, 1], '-', color=colour, lw=2)
     ax.set_xlabel('speed toward the light (m/s)')
     ax.set_ylabel(label)
+    low, high = ax.get_ylim()
+    ax.set_ylim(min(low, 0.0), high)  # from 0: changes at their true size
     ax.grid(alpha=0.3)
     if len(columns) > 1:
       ax.legend(fontsize=8)
