@@ -178,11 +178,6 @@ def stepping(gait_figures: dict[str, Any], speed: float,
     values = [v for side in ('L', 'R') for v in g[side][key] if v is not None]
     return float(np.mean(values)) if values else None
 
-  def signed(pair):
-    if pair is None:
-      return None
-    return pair['phase'] - 1.0 if pair['phase'] > 0.5 else pair['phase']
-
   lags = [g[side]['wave']['mean_lag'] for side in ('L', 'R')]
   lags = [lag for lag in lags if lag is not None]
   lag = float(np.mean(lags)) if lags else None
@@ -200,9 +195,10 @@ def stepping(gait_figures: dict[str, Any], speed: float,
       'swing_s': None if period is None else (1 - duty) * period,
       'stance_bout_s': mean_over_legs('stance_s'),
       'swing_bout_s': mean_over_legs('swing_s'),
-      'wave_lag_per_segment': {side: [signed(pair) for pair in
-                                      g[side]['lag_behind_front']]
-                               for side in ('L', 'R')},
+      'wave_lag_per_segment': {
+          side: [None if pair is None else gait.signed_cycles(pair['phase'])
+                 for pair in g[side]['lag_behind_front']]
+          for side in ('L', 'R')},
       'wave_lag': lag,
       'wave_speed_m_s': wave_speed,
   }

@@ -261,6 +261,11 @@ def circular_mean(phases: np.ndarray) -> tuple[float, float]:
   return float(np.angle(vector) / (2 * np.pi) % 1.0), float(abs(vector))
 
 
+def signed_cycles(phase: float) -> float:
+  """A phase in [0, 1) cycles as a lag in (-0.5, 0.5]."""
+  return phase - 1.0 if phase > 0.5 else phase
+
+
 # Where a side's swing travels along the body, by wave direction: the
 # paper's criterion of a wave.
 TRAVELS = {'retrograde': 'front to rear', 'direct': 'rear to front',
@@ -281,8 +286,7 @@ def wave_direction(lags: list[tuple[float, float] | None]) -> dict[str, Any]:
     return result
   phases, weights = np.array(known).T
   vector = (weights * np.exp(2j * np.pi * phases)).mean()
-  mean = float(np.angle(vector) / (2 * np.pi) % 1.0)
-  lag = mean - 1.0 if mean > 0.5 else mean
+  lag = signed_cycles(float(np.angle(vector) / (2 * np.pi) % 1.0))
   consistency = float(abs(vector))
   direction = 'none'
   if (consistency >= WAVE_MIN_CONSISTENCY

@@ -40,10 +40,10 @@ def gait_diagram(leg_contact: np.ndarray, dt: float, path: pathlib.Path,
   names = [f'{"LR"[side]}{i + 1}' for i, side in legs]
   figure, axes = plt.subplots(
       figsize=(10, 1.0 + 0.22 * len(legs)), constrained_layout=True)
+  layers = ([(leg_contact, 1.0)] if stance is None
+            else [(leg_contact, 0.3), (stance, 1.0)])
   for row, (i, side) in enumerate(legs):
     color = 'tab:blue' if side == 0 else 'tab:orange'
-    layers = ([(leg_contact, 1.0)] if stance is None
-              else [(leg_contact, 0.3), (stance, 1.0)])
     for steps, alpha in layers:
       bars = [(begin * dt, length * dt)
               for begin, length in stance_intervals(steps[:, i, side])]
