@@ -3,14 +3,19 @@
 ``centipede_mjcf(spec)`` writes the model of docs/spec.md §1: N box torsos
 welded into one rigid chain under a free root joint, two legs per segment on
 unlimited hinges about the lateral axis, one torque motor per leg and contact
-with the floor only. Names are stable, so tools can rely on them:
+with the floor only; with stepping legs (BodySpec.legs) each leg is on a
+limited hip hinge about the vertical axis and a limited lift hinge about
+the body axis, each with its motor. Names are stable, so tools can rely on
+them:
 
   bodies     seg{i}, leg_L{i}, leg_R{i}; with compliant legs also
              foot_L{i}, foot_R{i} (each foot on its spring slide)
-  joints     root (free), hip_L{i}, hip_R{i}; with compliant legs also
+  joints     root (free), hip_L{i}, hip_R{i}; with stepping legs also
+             lift_L{i}, lift_R{i}; with compliant legs also
              spring_L{i}, spring_R{i} (the slides); with a passive trunk
              pitch{i}, yaw{i} (i >= 1, segment i to segment i-1)
-  actuators  motor_L{i}, motor_R{i}
+  actuators  motor_L{i}, motor_R{i}; with stepping legs also
+             lift_motor_L{i}, lift_motor_R{i}
   geoms      floor, torso{i}, leg_L{i}, leg_R{i}; with collision proxies also
              belly{i} (torso proxy), foot_L{i}, foot_R{i} (tip spheres)
   sites      tip_L{i}, tip_R{i} (leg tips)
@@ -56,11 +61,8 @@ def _leg_xml(spec: BodySpec, i: int, side: str, indent: str) -> str:
   tip = (0.0, sign * spec.leg_length * math.cos(tilt),
          -spec.leg_length * math.sin(tilt))
   leg_contact = _NO_CONTACT if spec.collision_proxies else _CREATURE_CONTACT
-  lines = [
-      f'<body name="leg_{side}{i}" pos="{_fmt(0, attach_y, 0)}">',
-      f'  <joint name="hip_{side}{i}" type="hinge" axis="0 1 0"'
-      f' damping="{spec.hip_damping:.9g}" armature="{spec.hip_armature:.9g}"/>',
-      f'  <geom name="leg_{side}{i}" type="capsule"'
+  lines = [f'<body name="leg_{side}{i}" pos="{_fmt(0, attach_y, 0)}">',
+           *_hinges_xml(spec, i, side), f'  <geom name="leg_{side}{i}" type="capsule"'
       f' fromto="{_fmt(0, 0, 0, *tip)}" size="{spec.leg_radius:.9g}"'
       f' mass="{spec.leg_mass:.9g}" material="leg" {leg_contact}/>',
   ]
@@ -77,6 +79,29 @@ def _leg_xml(spec: BodySpec, i: int, side: str, indent: str) -> str:
         f'  <site name="tip_{side}{i}" pos="{_fmt(*tip)}" size="0.005"/>')
   lines.append('</body>')
   return '\n'.join(indent + line for line in lines)
+
+
+def _hinges_xml(spec: BodySpec, i: int, side: str) -> list[str]:
+  """A leg's hinges: the crank leg's hip about the lateral axis; the
+  stepping leg's hip about the vertical axis, then its lift hinge about the
+  body axis (turned with the hip), their axes mirrored on the right so that
+  positive angles swing either leg backward and raise either foot."""
+  motor = (f' damping="{spec.hip_damping:.9g}"'
+           f' armature="{spec.hip_armature:.9g}"/>')
+  if not spec.stepping_legs:
+    return [f'  <joint name="hip_{side}{i}" type="hinge" axis="0 1 0"{motor}']
+  sign = 1 if side == 'L' else -1
+  swing = math.radians(spec.swing_range_deg)
+  lift = (-math.radians(spec.lift_down_deg), math.radians(spec.lift_up_deg))
+  return [
+      f'  <joint name="hip_{side}{i}" type="hinge" axis="0 0 {sign}"'
+      f' range="{_fmt(-swing, swing)}"{motor}',
+      f'  <joint name="lift_{side}{i}" type="hinge" axis="{sign} 0 0"'
+      f' range="{_fmt(*lift)}"'
+      f' stiffness="{spec.lift_stiffness:.9g}"'
+      f' damping="{spec.lift_damping:.9g}"'
+      f' armature="{spec.hip_armature:.9g}"/>',
+  ]
 
 
 def _compliant_foot_xml(spec: BodySpec, i: int, side: str,
@@ -213,8 +238,9 @@ def centipede_mjcf(spec: BodySpec = BodySpec(),
                  for i in range(1, n)]
     closing = '    </body>'
   motors = '\n'.join(
-      f'    <motor name="motor_{side}{i}" joint="hip_{side}{i}" gear="1"'
-      f' ctrlrange="{_fmt(-spec.torque_limit, spec.torque_limit)}"/>'
+      f'    <motor name="{motor}_{side}{i}" joint="{joint}_{side}{i}"'
+      f' gear="1" ctrlrange="{_fmt(-limit, limit)}"/>'
+      for motor, joint, limit in _motors(spec)
       for i in range(n) for side in SIDES
   )
   return f"""<mujoco model="centipede_{n}">
@@ -251,6 +277,15 @@ def centipede_mjcf(spec: BodySpec = BodySpec(),
 """
 
 
+def _motors(spec: BodySpec) -> list[tuple[str, str, float]]:
+  """(motor name, joint name, torque limit) of each kind of a leg's
+  motors, in the order of the controller's commands."""
+  motors = [('motor', 'hip', spec.torque_limit)]
+  if spec.stepping_legs:
+    motors.append(('lift_motor', 'lift', spec.lift_torque_limit))
+  return motors
+
+
 @dataclasses.dataclass(frozen=True)
 class CompiledBody:
   """A compiled centipede and where its parts live in MuJoCo's arrays.
@@ -260,7 +295,13 @@ class CompiledBody:
     model: the compiled C model.
     hip_qpos: (N, 2) qpos addresses of hip_L{i}, hip_R{i}.
     hip_dof: (N, 2) dof addresses of the same hinges.
-    motor: (N, 2) actuator ids of motor_L{i}, motor_R{i}.
+    joint_qpos: (N, 2 H) qpos addresses of every driven hinge of segment
+      i, H = BodySpec.leg_hinges per leg: hip_L{i}, hip_R{i} (then
+      lift_L{i}, lift_R{i} with stepping legs), the controller's order.
+    joint_dof: (N, 2 H) dof addresses of the same hinges.
+    motor: (N, 2 H) actuator ids of their motors (motor_L{i}, motor_R{i},
+      then lift_motor_L{i}, lift_motor_R{i}).
+    torque_limits: (2 H,) each of a segment's motors' torque limit, N*m.
     torso_bodies: (N,) body ids of seg{i}.
     head_bodies: ids of the head segment's bodies: seg0, leg_L0, leg_R0
       (and foot_L0, foot_R0 with compliant legs).
@@ -278,7 +319,10 @@ class CompiledBody:
   model: mujoco.MjModel
   hip_qpos: np.ndarray
   hip_dof: np.ndarray
+  joint_qpos: np.ndarray
+  joint_dof: np.ndarray
   motor: np.ndarray
+  torque_limits: np.ndarray
   torso_bodies: np.ndarray
   head_bodies: np.ndarray
   head_mass_fraction: np.ndarray
@@ -346,7 +390,10 @@ def compile_body(spec: BodySpec = BodySpec(), task: TaskSpec | None = None,
     )
     return found if '{side}' in pattern else found[:, 0]
 
-  hips = ids(mujoco.mjtObj.mjOBJ_JOINT, 'hip_{side}{i}')
+  motors = _motors(spec)
+  joints = np.concatenate(
+      [ids(mujoco.mjtObj.mjOBJ_JOINT, f'{joint}_{{side}}{{i}}')
+       for _, joint, _ in motors], axis=1)
   leg_geom, torso_geom = _floor_contact_patterns(spec)
   sensed = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
             for name in _floor_contact_names(spec)] if contact_sensors else []
@@ -360,9 +407,14 @@ def compile_body(spec: BodySpec = BodySpec(), task: TaskSpec | None = None,
   return CompiledBody(
       spec=spec,
       model=model,
-      hip_qpos=model.jnt_qposadr[hips],
-      hip_dof=model.jnt_dofadr[hips],
-      motor=ids(mujoco.mjtObj.mjOBJ_ACTUATOR, 'motor_{side}{i}'),
+      hip_qpos=model.jnt_qposadr[joints[:, :2]],
+      hip_dof=model.jnt_dofadr[joints[:, :2]],
+      joint_qpos=model.jnt_qposadr[joints],
+      joint_dof=model.jnt_dofadr[joints],
+      motor=np.concatenate([
+          ids(mujoco.mjtObj.mjOBJ_ACTUATOR, f'{motor}_{{side}}{{i}}')
+          for motor, _, _ in motors], axis=1),
+      torque_limits=np.repeat([limit for _, _, limit in motors], 2),
       torso_bodies=ids(mujoco.mjtObj.mjOBJ_BODY, 'seg{i}'),
       head_bodies=head_bodies,
       head_mass_fraction=(head_masses / head_masses.sum()).astype(np.float32),

@@ -17,6 +17,7 @@ one field from ``section.field=value`` text, typed from the dataclasses
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from typing import Any
 
@@ -75,6 +76,7 @@ SIDES = ('independent', 'antiphase')
 PHASE_INPUTS = ('absolute', 'relative', 'buehler')
 LAWS = ('network', 'tracking')
 TRUNKS = ('rigid', 'passive')
+LEGS = ('crank', 'stepping')
 # sqrt(k / m) * dt of a foot spring must stay below this (explicit Euler).
 SPRING_STABILITY = 1.5
 SOLVERS = ('Newton', 'CG')
@@ -88,7 +90,8 @@ class BodySpec:
   Segment 0 is the head; the body axis is +x, segment i sits at
   x = -i * segment_spacing. Each segment is a box torso with a left (+y) and a
   right (-y) leg, each leg a capsule on a hinge about the lateral (y) axis
-  through its attachment point at the centre of the torso's side face.
+  through its attachment point at the centre of the torso's side face (the
+  paper's crank legs), or with stepping legs on two limited hinges there.
 
   Attributes:
     n_segments: number of segments N (paper: 8 for training, 50 for transfer).
@@ -150,6 +153,30 @@ class BodySpec:
       explicitly, so sqrt(leg_spring_stiffness / foot_mass) * timestep must
       stay below 1.5: a 2 g foot on 400 N/m bounces the body off the floor
       at 1/180 s; the default 10 g settles.
+    legs: 'crank' (the paper: one unlimited hinge a leg, about the lateral
+      axis, which the leg can turn full circles about) or 'stepping' (a body
+      option: each leg on two limited hinges at its attachment, as an
+      arthropod's coxa: the hip hinge about the vertical axis swings it
+      forward and back within +-swing_range_deg, driven by the hip motor
+      with torque_limit and hip_damping; then the lift hinge about the
+      horizontal axis along the body raises the foot by up to lift_up_deg
+      and lowers it by up to lift_down_deg, with its own motor, damping and
+      spring). A stepping leg cannot turn round: it has to step. Positive
+      angles are mirrored between the sides: a positive hip angle swings
+      either leg backward, a positive lift angle raises either foot.
+    swing_range_deg: a stepping leg's hip range, +- degrees about pointing
+      straight out.
+    lift_up_deg: how far a stepping leg's lift hinge raises the foot from
+      its rest angle (the leg at leg_tilt_deg below horizontal), degrees.
+    lift_down_deg: how far it lowers the foot below its rest angle, degrees.
+    lift_torque_limit: the largest torque of a lift motor, N*m. Holding the
+      body up on half of the feet takes about 0.3 N*m a leg (a 2.3 N load
+      at 0.12 m).
+    lift_damping: viscous damping in each lift hinge, N*m*s/rad.
+    lift_stiffness: the lift hinge's spring toward the rest angle, N*m/rad
+      (a muscle's passive stiffness): with every foot down the body's
+      weight bends it about 5 degrees, so the creature stands without
+      torque; 0 leaves it to the lift motors.
     engine: the physics engine of the trial (docs/spec.md §3): 'mjx' (MJX's
       JAX implementation, float32, the default; on a GPU the accelerator
       path), 'warp' (MJX's Warp implementation, for GPUs; the ``warp``
@@ -187,6 +214,13 @@ class BodySpec:
   trunk: str = 'rigid'
   trunk_stiffness: float = 0.5
   trunk_damping: float = 0.01
+  legs: str = 'crank'
+  swing_range_deg: float = 45.0
+  lift_up_deg: float = 30.0
+  lift_down_deg: float = 15.0
+  lift_torque_limit: float = 0.8
+  lift_damping: float = 0.03
+  lift_stiffness: float = 1.5
   engine: str = 'mjx'
 
   def __post_init__(self):
@@ -227,6 +261,18 @@ class BodySpec:
     _check_positive_reals(self, 'leg_spring_travel', 'foot_mass')
     _check_nonnegative_reals(self, 'trunk_stiffness', 'trunk_damping')
     _require(self, 'trunk', self.trunk in TRUNKS, f'one of {TRUNKS}')
+    _require(self, 'legs', self.legs in LEGS, f'one of {LEGS}')
+    _require(self, 'swing_range_deg', _is_real(self.swing_range_deg)
+             and 0 < self.swing_range_deg < 90,
+             'a number of degrees in (0, 90)')
+    _require(self, 'lift_up_deg', _is_real(self.lift_up_deg)
+             and 0 < self.lift_up_deg < 90, 'a number of degrees in (0, 90)')
+    _require(self, 'lift_down_deg', _is_real(self.lift_down_deg)
+             and 0 <= self.lift_down_deg < 90 - self.leg_tilt_deg,
+             f'a number of degrees in [0, {90 - self.leg_tilt_deg:g}) (90 '
+             f'less leg_tilt_deg: the leg stops short of straight down)')
+    _check_positive_reals(self, 'lift_torque_limit')
+    _check_nonnegative_reals(self, 'lift_damping', 'lift_stiffness')
     if self.leg_spring_stiffness > 0:
       _require(self, 'leg_spring_stiffness', self.collision_proxies,
                '0 without the collision proxies (the foot sphere is what '
@@ -252,6 +298,16 @@ class BodySpec:
   def passive_trunk(self) -> bool:
     """Whether neighbouring segments are joined by passive hinges."""
     return self.trunk == 'passive'
+
+  @property
+  def stepping_legs(self) -> bool:
+    """Whether each leg is on a hip and a lift hinge (legs 'stepping')."""
+    return self.legs == 'stepping'
+
+  @property
+  def leg_hinges(self) -> int:
+    """Driven hinges per leg: 1 (crank legs) or 2 (stepping legs)."""
+    return 2 if self.stepping_legs else 1
 
   @property
   def compliant_legs(self) -> bool:
@@ -426,6 +482,32 @@ def check_terrain(body: BodySpec, task: TaskSpec) -> None:
         "contact, got 'ellipsoid'")
 
 
+def check_legs(body: BodySpec, controller: ControllerSpec) -> None:
+  """ValueError if the controller's options need legs that turn round and
+  the body's legs step: the half cycle between the sides, the tracking law
+  and the relative and Buehler phase inputs all read a leg's angle as the
+  phase of a full turn."""
+  if not body.stepping_legs:
+    return
+  for field, paper in (('sides', 'independent'), ('law', 'network'),
+                       ('phase_input', 'absolute')):
+    value = getattr(controller, field)
+    if value != paper:
+      raise ValueError(
+          f"ControllerSpec.{field} must be {paper!r} with stepping legs "
+          f"(BodySpec.legs 'stepping': a leg's angle is no phase of a full "
+          f'turn), got {value!r}')
+
+
+def _is_json_object_or_empty(text: str) -> bool:
+  if not text:
+    return True
+  try:
+    return isinstance(json.loads(text), dict)
+  except ValueError:
+    return False
+
+
 def _check_probabilities(spec: Any, *fields: str) -> None:
   for field in fields:
     value = getattr(spec, field)
@@ -468,6 +550,17 @@ class GASpec:
     random_fraction: if set, the newcomers are this share of the
       population (rounded) instead of n_random; the paper's 4 of 20 is
       0.2. Default None: the count.
+    strategy: the optimiser (centipede.strategies): 'paper', this GA, or
+      the name of an algorithm of evosax (the ``evosax`` extra), such as
+      'CMA_ES', 'SNES' or 'Open_ES', run by evosax's own code on a
+      population of population_size; the fields above but population_size,
+      n_generations and init_range are then unused.
+    strategy_std: an evosax algorithm's initial search std (its params'
+      std_init, or its constant std schedule), where it has one.
+    strategy_learning_rate: the Adam learning rate of an evosax algorithm
+      that takes an optimizer (Open_ES, SNES, xNES, PGPE, ...).
+    strategy_settings: more of its params as a JSON object (for example
+      '{"c_mean": 0.5}' for CMA_ES), over its defaults; '' for none.
   """
 
   population_size: int = 20
@@ -481,6 +574,10 @@ class GASpec:
   init_range: float = 1.0
   parent_fraction: float | None = None
   random_fraction: float | None = None
+  strategy: str = 'paper'
+  strategy_std: float = 0.1
+  strategy_learning_rate: float = 0.05
+  strategy_settings: str = ''
 
   def __post_init__(self):
     _check_positive_ints(self, 'population_size', 'n_generations',
@@ -494,6 +591,14 @@ class GASpec:
       _require(self, field,
                value is None or (_is_real(value) and 0 < value <= 1),
                'null (use the count) or a share in (0, 1]')
+    _require(self, 'strategy', isinstance(self.strategy, str)
+             and self.strategy.isidentifier(),
+             "'paper' or the name of an evosax algorithm")
+    _check_positive_reals(self, 'strategy_std', 'strategy_learning_rate')
+    _require(self, 'strategy_settings',
+             isinstance(self.strategy_settings, str)
+             and _is_json_object_or_empty(self.strategy_settings),
+             "'' or a JSON object of the evosax algorithm's params")
     # A count too large for the population is named from the population's
     # side, which is what a user usually changed (--population); a parent
     # pool given as a share of the population always fits it.
@@ -570,6 +675,7 @@ class RunConfig:
                f'a {cls.__name__}')
     _check_nonnegative_ints(self, 'seed')
     check_terrain(self.body, self.task)
+    check_legs(self.body, self.controller)
 
   @staticmethod
   def field_paths() -> list[str]:

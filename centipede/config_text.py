@@ -63,7 +63,10 @@ def parse(text: str, kind: Any) -> Any:
 # error (a stored run must not take a default that changed).
 ADDED_LATER = {
     'body.trunk': 'rigid', 'body.trunk_stiffness': 0.5,
-    'body.trunk_damping': 0.01, 'body.engine': 'mjx',
+    'body.trunk_damping': 0.01, 'body.engine': 'mjx', 'body.legs': 'crank',
+    'body.swing_range_deg': 45.0, 'body.lift_up_deg': 30.0,
+    'body.lift_down_deg': 15.0, 'body.lift_torque_limit': 0.8,
+    'body.lift_damping': 0.03, 'body.lift_stiffness': 1.5,
     'task.terrain_amplitude': 0.0, 'task.terrain_feature_size': 0.1,
     'task.terrain_seed': 0, 'task.support_cost': 0.0,
     'task.double_support_cost': 0.0, 'task.target_speed': None,
@@ -73,6 +76,8 @@ ADDED_LATER = {
     'controller.phase_input': 'absolute', 'controller.law': 'network',
     'controller.tracking_gain': 3.0,
     'ga.parent_fraction': None, 'ga.random_fraction': None,
+    'ga.strategy': 'paper', 'ga.strategy_std': 0.1,
+    'ga.strategy_learning_rate': 0.05, 'ga.strategy_settings': '',
 }
 
 

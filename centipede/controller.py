@@ -10,6 +10,11 @@ segment in front (i-1), itself (i) and the one behind (i+1), for its left
 then right leg: sin(angle), cos(angle), velocity_scale * angular velocity
 (the paper's 18 inputs; a missing neighbour contributes zeros), then the
 inputs that the options add: the phase input's, then the foot contact's.
+A body with H hinges per leg (stepping legs: H = 2, the hips then the lift
+hinges) gives the network these three features of each of a segment's
+2 H hinges, 18 H inputs in all, and takes 2 H commands a segment, in the
+order of the hinges (``body.CompiledBody.joint_qpos``); ``hinges`` below is
+H, and the observation's last axis is 2 H.
 
 Each option family of ``ControllerSpec`` is a table here, one entry per
 option, each entry a few pure functions chosen once from the spec:
@@ -71,8 +76,9 @@ class Observation(NamedTuple):
   """What the controller reads of the body at a control step.
 
   Attributes:
-    angles: (..., N, 2) hip angles of each segment's left and right leg, rad.
-    velocities: (..., N, 2) their angular velocities, rad/s.
+    angles: (..., N, 2 H) hinge angles of each segment's left and right leg,
+      rad: the hips (L, R), then with stepping legs the lift hinges (L, R).
+    velocities: (..., N, 2 H) their angular velocities, rad/s.
     contact: (..., N, 2) bool, whether each foot touched the floor after the
       previous step (read by foot_contact and the coupled oscillators).
     time: seconds since the trial's start (read by the clock).
@@ -264,7 +270,7 @@ TRACKING_SATURATION = 3.0
 
 def _network_commands(genes: Genes, spec: ControllerSpec,
                       observation: Observation, phase):
-  params = _network(genes, spec)
+  params = _network(genes, spec, observation.angles.shape[-1] // N_SIDES)
   return SIDES[spec.sides].commands(
       lambda inputs: mlp(params, inputs), _input_builder(genes, spec),
       observation, phase)
@@ -310,62 +316,73 @@ _check_tables()
 _NETWORK = ('w1', 'b1', 'w2', 'b2')
 
 
-def n_outputs(spec: ControllerSpec = ControllerSpec()) -> int:
-  """Outputs of the segment network: 2, one per leg (the paper), or 1 with
-  sides='antiphase'."""
-  return SIDES[spec.sides].n_outputs
+def _check_hinges(hinges: int) -> None:
+  if not isinstance(hinges, int) or isinstance(hinges, bool) or hinges < 1:
+    raise ValueError(f'hinges (per leg) must be an integer >= 1, got '
+                     f'{hinges!r}')
 
 
-def n_inputs(spec: ControllerSpec = ControllerSpec()) -> int:
-  """Inputs of the segment network: the paper's 18 plus what the options
-  add (``PHASE_INPUTS``' n_inputs when there is an oscillator,
-  ``FOOT_CONTACT``'s)."""
+def n_outputs(spec: ControllerSpec = ControllerSpec(), hinges: int = 1
+              ) -> int:
+  """Outputs of the segment network: 2 H, one per leg and hinge (the
+  paper's 2), or H with sides='antiphase'."""
+  _check_hinges(hinges)
+  return SIDES[spec.sides].n_outputs * hinges
+
+
+def n_inputs(spec: ControllerSpec = ControllerSpec(), hinges: int = 1) -> int:
+  """Inputs of the segment network: the paper's 18 per hinge of a leg plus
+  what the options add (``PHASE_INPUTS``' n_inputs when there is an
+  oscillator, ``FOOT_CONTACT``'s)."""
+  _check_hinges(hinges)
   phase = (PHASE_INPUTS[spec.phase_input].n_inputs
            if OSCILLATORS[spec.oscillator].phase_inputs else 0)
-  return N_INPUTS + phase + FOOT_CONTACT[spec.foot_contact]
+  return N_INPUTS * hinges + phase + FOOT_CONTACT[spec.foot_contact]
 
 
-def layout(spec: ControllerSpec = ControllerSpec()
+def layout(spec: ControllerSpec = ControllerSpec(), hinges: int = 1
            ) -> tuple[tuple[str, int], ...]:
   """The genome's blocks in order, (name, gene count): w1, b1, w2, b2, then
-  one gene per name of the oscillator's and the phase input's ``genes``."""
-  h, outputs = spec.n_hidden, n_outputs(spec)
-  network = tuple(zip(_NETWORK, (n_inputs(spec) * h, h, h * outputs,
+  one gene per name of the oscillator's and the phase input's ``genes``;
+  hinges is the body's per leg (BodySpec.leg_hinges)."""
+  h, outputs = spec.n_hidden, n_outputs(spec, hinges)
+  network = tuple(zip(_NETWORK, (n_inputs(spec, hinges) * h, h, h * outputs,
                                  outputs), strict=True))
   names = (OSCILLATORS[spec.oscillator].genes
            + PHASE_INPUTS[spec.phase_input].genes)
   return network + tuple((name, 1) for name in names)
 
 
-def gene_index(spec: ControllerSpec, name: str) -> int:
-  """Where the single gene ``name`` of ``layout(spec)`` sits in the genome;
-  ValueError if the spec has no such gene."""
+def gene_index(spec: ControllerSpec, name: str, hinges: int = 1) -> int:
+  """Where the single gene ``name`` of ``layout(spec, hinges)`` sits in the
+  genome; ValueError if the spec has no such gene."""
   start = 0
-  for block, size in layout(spec):
+  for block, size in layout(spec, hinges):
     if block == name and name not in _NETWORK:
       return start
     start += size
   raise ValueError(f'{spec} has no gene {name!r}')
 
 
-def genome_size(spec: ControllerSpec = ControllerSpec()) -> int:
-  """Number of genes, the sum of ``layout(spec)``: 422 for the paper's
-  18-20-2 network."""
-  return sum(size for _, size in layout(spec))
+def genome_size(spec: ControllerSpec = ControllerSpec(), hinges: int = 1
+                ) -> int:
+  """Number of genes, the sum of ``layout(spec, hinges)``: 422 for the
+  paper's 18-20-2 network, 824 for its 36-20-4 on stepping legs."""
+  return sum(size for _, size in layout(spec, hinges))
 
 
-def split_genes(genome, spec: ControllerSpec) -> Genes:
-  """genome (..., genome_size(spec)) split by ``layout``: the network's
-  blocks (..., size) and each single gene (...,); ValueError naming the
-  options if the length is wrong."""
-  blocks = layout(spec)
+def split_genes(genome, spec: ControllerSpec, hinges: int = 1) -> Genes:
+  """genome (..., genome_size(spec, hinges)) split by ``layout``: the
+  network's blocks (..., size) and each single gene (...,); ValueError
+  naming the options if the length is wrong."""
+  blocks = layout(spec, hinges)
   size = sum(n for _, n in blocks)
   if genome.shape[-1:] != (size,):
     raise ValueError(
         f'genome must have shape ({size},) for {spec.n_hidden} hidden '
-        f'units, oscillator {spec.oscillator!r}, foot_contact '
-        f'{spec.foot_contact}, sides {spec.sides!r} and phase_input '
-        f'{spec.phase_input!r}, got {genome.shape}')
+        f'units, {hinges} hinge(s) a leg, oscillator {spec.oscillator!r}, '
+        f'foot_contact {spec.foot_contact}, sides {spec.sides!r} and '
+        f'phase_input {spec.phase_input!r}, got {genome.shape}')
   genes, start = {}, 0
   for name, n in blocks:
     genes[name] = (genome[..., start:start + n] if name in _NETWORK
@@ -382,27 +399,28 @@ def _lead(genes: Genes) -> tuple[int, ...]:
   return genes['b2'].shape[:-1]
 
 
-def unpack(genome, spec: ControllerSpec = ControllerSpec()) -> MLPParams:
-  """The network's weights from a genome (..., genome_size(spec))."""
-  return _network(split_genes(genome, spec), spec)
+def unpack(genome, spec: ControllerSpec = ControllerSpec(), hinges: int = 1
+           ) -> MLPParams:
+  """The network's weights from a genome (..., genome_size(spec, hinges))."""
+  return _network(split_genes(genome, spec, hinges), spec, hinges)
 
 
-def zero_network(genome, spec: ControllerSpec):
-  """A copy of genome (..., genome_size(spec)) with every weight and bias of
-  the network 0 and the oscillator's and phase input's genes kept: a
-  network that commands nothing."""
+def zero_network(genome, spec: ControllerSpec, hinges: int = 1):
+  """A copy of genome (..., genome_size(spec, hinges)) with every weight and
+  bias of the network 0 and the oscillator's and phase input's genes kept:
+  a network that commands nothing."""
   xp = array_namespace(genome)
-  size = sum(n for name, n in layout(spec) if name in _NETWORK)
-  split_genes(genome, spec)  # checks the length
+  size = sum(n for name, n in layout(spec, hinges) if name in _NETWORK)
+  split_genes(genome, spec, hinges)  # checks the length
   mask = xp.arange(genome.shape[-1]) >= size
   return xp.where(mask, genome, xp.zeros_like(genome))
 
 
-def _network(genes: Genes, spec: ControllerSpec) -> MLPParams:
+def _network(genes: Genes, spec: ControllerSpec, hinges: int) -> MLPParams:
   lead, h = _lead(genes), spec.n_hidden
-  return MLPParams(genes['w1'].reshape(*lead, n_inputs(spec), h), genes['b1'],
-                   genes['w2'].reshape(*lead, h, n_outputs(spec)),
-                   genes['b2'])
+  return MLPParams(
+      genes['w1'].reshape(*lead, n_inputs(spec, hinges), h), genes['b1'],
+      genes['w2'].reshape(*lead, h, n_outputs(spec, hinges)), genes['b2'])
 
 
 def clock_parameters(genes: Genes, spec: ControllerSpec):
@@ -433,20 +451,20 @@ def buehler_parameters(genes: Genes):
           np.pi / 2 * (1 + xp.tanh(genes['half_arc'])))
 
 
-def clock(genome, spec: ControllerSpec):
+def clock(genome, spec: ControllerSpec, hinges: int = 1):
   """``clock_parameters`` of a genome; ValueError without an oscillator."""
   if 'frequency' not in OSCILLATORS[spec.oscillator].genes:
     raise ValueError(f'the oscillator is {spec.oscillator!r}: no clock genes')
-  return clock_parameters(split_genes(genome, spec), spec)
+  return clock_parameters(split_genes(genome, spec, hinges), spec)
 
 
-def coupling(genome, spec: ControllerSpec):
+def coupling(genome, spec: ControllerSpec, hinges: int = 1):
   """``coupling_parameters`` of a genome; ValueError if its oscillator has
   no coupling genes."""
   if 'coupling' not in OSCILLATORS[spec.oscillator].genes:
     raise ValueError(f'the oscillator is {spec.oscillator!r}: no coupling '
                      'genes')
-  return coupling_parameters(split_genes(genome, spec), spec)
+  return coupling_parameters(split_genes(genome, spec, hinges), spec)
 
 
 def buehler(genome, spec: ControllerSpec):
@@ -535,20 +553,22 @@ def observations(angles, velocities,
   """The paper's network inputs.
 
   Args:
-    angles: (..., N, 2) hip angles of the left and right leg, rad.
-    velocities: (..., N, 2) their angular velocities, rad/s.
+    angles: (..., N, 2 H) hinge angles of the left and right leg, rad
+      (H = 1: the hips).
+    velocities: (..., N, 2 H) their angular velocities, rad/s.
     spec: the controller setting (for velocity_scale).
 
   Returns:
-    (..., N, 18) inputs: row i holds segments i-1, i, i+1 (zeros where
-    missing), each as [sin L, cos L, w L, sin R, cos R, w R].
+    (..., N, 18 H) inputs: row i holds segments i-1, i, i+1 (zeros where
+    missing), each as [sin L, cos L, w L, sin R, cos R, w R] of each of its
+    hinges in turn.
   """
   xp = array_namespace(angles, velocities)
-  *lead, n, _ = angles.shape
+  *lead, n, n_hinges = angles.shape
   features = xp.stack(
       [xp.sin(angles), xp.cos(angles), spec.velocity_scale * velocities],
       axis=-1,
-  ).reshape(*lead, n, N_SIDES * N_LEG_FEATURES)
+  ).reshape(*lead, n, n_hinges * N_LEG_FEATURES)
   padded = xp.pad(features, ((0, 0),) * len(lead) + ((1, 1), (0, 0)))
   return xp.concatenate([padded[..., :n, :], padded[..., 1:n + 1, :],
                          padded[..., 2:, :]], axis=-1)
@@ -590,24 +610,27 @@ def _input_builder(genes: Genes, spec: ControllerSpec):
   return inputs
 
 
-def init(genome, spec: ControllerSpec, n_segments: int) -> State:
+def init(genome, spec: ControllerSpec, n_segments: int, hinges: int = 1
+         ) -> State:
   """The controller's State at the start of a trial, for a genome
-  (..., genome_size(spec)) driving n_segments segments."""
-  genes = split_genes(genome, spec)
+  (..., genome_size(spec, hinges)) driving n_segments segments of hinges
+  driven hinges a leg."""
+  genes = split_genes(genome, spec, hinges)
   return State(OSCILLATORS[spec.oscillator].initial(genes, spec, n_segments))
 
 
 def step(genome, spec: ControllerSpec, state: State,
          observation: Observation):
-  """One control step: (commands (..., N, 2) in [-1, 1], the next State).
+  """One control step: (commands (..., N, 2 H) in [-1, 1], the next State).
 
   Args:
-    genome: (..., genome_size(spec)).
+    genome: (..., genome_size(spec, H)), H the hinges a leg, which the
+      observation's angles (..., N, 2 H) tell.
     spec: the controller setting.
     state: from ``init`` or the previous step.
     observation: the body now.
   """
-  genes = split_genes(genome, spec)
+  genes = split_genes(genome, spec, observation.angles.shape[-1] // N_SIDES)
   phase, phases = OSCILLATORS[spec.oscillator].phases(genes, spec, state,
                                                       observation)
   commands = LAWS[spec.law](genes, spec, observation, phase)

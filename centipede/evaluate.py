@@ -126,7 +126,8 @@ def load_replay(args: argparse.Namespace) -> Replay:
   config = replay_config(args, run_config)
   genome_path = args.genome or run_dir / rundir.BEST_GENOME
   where = f'--genome {genome_path}' if args.genome else str(genome_path)
-  n_genes = genome_size(run_config.controller)
+  n_genes = genome_size(run_config.controller,
+                        run_config.body.leg_hinges)
   expected = (f'a genome is a NumPy .npy file of float[{n_genes}], as train '
               f'writes to {rundir.BEST_GENOME}')
   try:

@@ -29,6 +29,7 @@ from centipede import ga
 from centipede import parallel
 from centipede import rollout
 from centipede import rundir
+from centipede import strategies
 from centipede.config import RunConfig
 from centipede.replay import replay_trial
 
@@ -50,7 +51,7 @@ def compile_generation(config: RunConfig, mesh, threads: int | None = None):
     raise ValueError(
         f"BodySpec.engine 'c' runs the whole population on the host's "
         f'threads: its mesh must be one device, not {mesh.size}')
-  step = ga.make_step(fitness, config.ga)
+  step = strategies.make_step(fitness, config.ga, n_genes(config))
   state_sharding = parallel.replicated(mesh)
 
   def run_generation(state):
@@ -78,12 +79,19 @@ def evolve(run_generation, state: ga.GAState, n_generations: int,
   return state
 
 
+def n_genes(config: RunConfig) -> int:
+  """The genome length of config's controller on its body."""
+  return controller.genome_size(config.controller, config.body.leg_hinges)
+
+
 def initial_state(config: RunConfig, start: rundir.Start) -> ga.GAState:
-  """The GA state a run starts from: the checkpoint's, or the seed's."""
+  """The state a run starts from: the checkpoint's, or the seed's (its
+  optimiser's, ``strategies.init``)."""
+  seeded = strategies.init(jax.random.key(config.seed), n_genes(config),
+                           config.ga)
   if start.checkpoint is not None:
-    return rundir.state_from_checkpoint(start.checkpoint)
-  return ga.init(jax.random.key(config.seed),
-                 controller.genome_size(config.controller), config.ga)
+    return rundir.state_from_checkpoint(start.checkpoint, seeded)
+  return seeded
 
 
 def run(config: RunConfig, start: rundir.Start, mesh,

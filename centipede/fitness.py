@@ -135,7 +135,7 @@ def make_trial(body: BodySpec = BodySpec(), task: TaskSpec = TaskSpec(),
                      f"{(*rollout.MJX_ENGINES, 'c')} (for one trial in C "
                      'MuJoCo, centipede.reference.CReference)')
   setup = trial_lib.build_setup(body, task)
-  n_genes = controller.genome_size(ctrl_spec)
+  n_genes = controller.genome_size(ctrl_spec, body.leg_hinges)
   if body.engine == 'warp':
     # Its capacity depends on P: one engine per P, built at the first call
     # as constants, even inside a caller's jit.
@@ -168,7 +168,7 @@ def _host_trial(body: BodySpec, task: TaskSpec, ctrl_spec: ControllerSpec,
         f"BodySpec.engine 'c' runs C MuJoCo on the CPU, but JAX's backend "
         f"is {jax.default_backend()!r}: use 'mjx' (or 'warp') there")
   trials = native.Trials(body, task, ctrl_spec, threads)
-  n_genes = controller.genome_size(ctrl_spec)
+  n_genes = controller.genome_size(ctrl_spec, body.leg_hinges)
 
   def run_on_host(genomes: np.ndarray):
     lead = genomes.shape[:-1]  # (P,), or (B, P) under vmap

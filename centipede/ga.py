@@ -24,7 +24,7 @@ state is traced.
 from __future__ import annotations
 
 import dataclasses
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -50,6 +50,9 @@ class GAState:
     key: the run's root PRNG key; generation g draws from
       ``jax.random.fold_in(key, g)`` (see ``generation_key``), so a run
       resumed from any state continues exactly as it would have.
+    strategy: the state of an evosax algorithm driving the run
+      (centipede.strategies), a pytree of arrays; () for the paper's GA,
+      whose state is the population itself.
   """
 
   population: jax.Array
@@ -58,6 +61,7 @@ class GAState:
   best_fitness: jax.Array
   generation: jax.Array
   key: jax.Array
+  strategy: Any = ()
 
   def replace(self, **changes) -> GAState:
     return dataclasses.replace(self, **changes)

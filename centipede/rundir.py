@@ -107,6 +107,9 @@ def write_json(run_dir: pathlib.Path, name: str, data: dict[str, Any]) -> None:
 _STATE_ARRAYS = ('population', 'fitness', 'best_genome', 'best_fitness',
                  'generation')
 _CHECKPOINT_ARRAYS = (*_STATE_ARRAYS, 'key_data', 'key_impl', 'config')
+# The leaves of an evosax algorithm's state (GAState.strategy), in
+# jax.tree.leaves order: strategy0, strategy1, ...
+STRATEGY = 'strategy'
 # The device count a checkpoint records; checkpoints older than the record
 # have none and resume on any count.
 DEVICES = 'devices'
@@ -121,6 +124,8 @@ def save_checkpoint(run_dir: pathlib.Path, state: GAState,
   arrays['key_data'] = np.asarray(jax.random.key_data(state.key))
   arrays['key_impl'] = np.array(str(jax.random.key_impl(state.key)))
   arrays['config'] = np.array(json.dumps(config.to_dict()))
+  for index, leaf in enumerate(jax.tree.leaves(state.strategy)):
+    arrays[f'{STRATEGY}{index}'] = np.asarray(leaf)
   if n_devices is not None:
     arrays[DEVICES] = np.array(n_devices, np.int64)
   _write_atomically(run_dir / CHECKPOINT,
@@ -154,7 +159,8 @@ def read_checkpoint(run_dir: pathlib.Path,
     raise CheckpointError(
         f'{CHECKPOINT} was made for another run than {CONFIG} describes '
         f'(checkpoint vs {CONFIG}): {"; ".join(changed)}')
-  p, g = config.ga.population_size, genome_size(config.controller)
+  p, g = config.ga.population_size, genome_size(config.controller,
+                                                config.body.leg_hinges)
   expected = {'population': (p, g), 'fitness': (p,), 'best_genome': (g,),
               'best_fitness': (), 'generation': ()}
   for name, shape in expected.items():
@@ -172,17 +178,42 @@ def read_checkpoint(run_dir: pathlib.Path,
   return arrays
 
 
-def state_from_checkpoint(arrays: dict[str, np.ndarray]) -> GAState:
-  """The GAState of ``read_checkpoint``'s arrays, bit for bit."""
+def state_from_checkpoint(arrays: dict[str, np.ndarray],
+                          template: GAState | None = None) -> GAState:
+  """The GAState of ``read_checkpoint``'s arrays, bit for bit. An evosax
+  algorithm's state takes its structure from ``template`` (a fresh state
+  of the same run, ``strategies.init``); without one the checkpoint must
+  hold none.
+
+  Raises:
+    CheckpointError: if the saved algorithm state does not fit the
+      template's (another algorithm, or arrays of other shapes).
+  """
+  structure = jax.tree.structure(() if template is None
+                                 else template.strategy)
+  expected = (() if template is None else jax.tree.leaves(template.strategy))
+  saved = sorted((name for name in arrays if name.startswith(STRATEGY)),
+                 key=lambda name: int(name[len(STRATEGY):]))
+  leaves = [arrays[name] for name in saved]
+  if len(leaves) != len(expected) or any(
+      leaf.shape != np.shape(want) or leaf.dtype != np.asarray(want).dtype
+      for leaf, want in zip(leaves, expected, strict=False)):
+    raise CheckpointError(
+        f'{CHECKPOINT} holds {len(leaves)} optimiser arrays that do not fit '
+        f'the run\'s optimiser ({len(expected)} arrays)')
   return GAState(
       **{name: jnp.asarray(arrays[name]) for name in _STATE_ARRAYS},
       key=jax.random.wrap_key_data(arrays['key_data'],
-                                   impl=str(arrays['key_impl'])))
+                                   impl=str(arrays['key_impl'])),
+      strategy=jax.tree.unflatten(structure,
+                                  [jnp.asarray(leaf) for leaf in leaves]))
 
 
-def load_checkpoint(run_dir: pathlib.Path, config: RunConfig) -> GAState:
-  """The GAState saved by ``save_checkpoint``, checked against config."""
-  return state_from_checkpoint(read_checkpoint(run_dir, config))
+def load_checkpoint(run_dir: pathlib.Path, config: RunConfig,
+                    template: GAState | None = None) -> GAState:
+  """The GAState saved by ``save_checkpoint``, checked against config
+  (``state_from_checkpoint``'s template for an evosax algorithm's)."""
+  return state_from_checkpoint(read_checkpoint(run_dir, config), template)
 
 
 def checkpoint_devices(run_dir: pathlib.Path) -> int | None:

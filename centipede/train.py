@@ -40,6 +40,7 @@ from centipede import fitness
 from centipede import native
 from centipede import parallel
 from centipede import rundir
+from centipede import strategies
 from centipede.config import RunConfig
 
 PAPER = RunConfig()
@@ -175,6 +176,18 @@ def open_run_dir(args: argparse.Namespace, config: RunConfig,
     raise cli.UsageError(f'--out {run_dir}: {error}') from None
 
 
+def check_optimiser(config: RunConfig) -> None:
+  """UsageError in one line if the run's optimiser (GASpec.strategy) cannot
+  be built: evosax missing (it names the extra), an unknown algorithm or
+  setting. Builds arrays, so call it once JAX has its devices."""
+  if config.ga.strategy == strategies.PAPER:
+    return
+  try:
+    strategies.make_algorithm(config.ga, evolution.n_genes(config))
+  except ValueError as error:
+    raise cli.UsageError(str(error)) from None
+
+
 def _announce(config: RunConfig, start: rundir.Start, mesh,
               threads: int) -> None:
   resuming = ''
@@ -186,7 +199,9 @@ def _announce(config: RunConfig, start: rundir.Start, mesh,
     where += f' in {jax.process_count()} processes'
   if fitness.on_host(config.body):
     where = f'engine c on {threads} thread(s)'
-  print(f'{PROG}: {config.body.n_segments} segments, population '
+  optimiser = ('' if config.ga.strategy == strategies.PAPER
+               else f'evosax {config.ga.strategy}, ')
+  print(f'{PROG}: {config.body.n_segments} segments, {optimiser}population '
         f'{config.ga.population_size}, {config.ga.n_generations} generations '
         f'of {config.task.n_steps} steps, seed {config.seed}, {where} -> '
         f'{start.run_dir}{resuming}', file=sys.stderr)
@@ -229,6 +244,7 @@ def open_single(args: argparse.Namespace):
           f'{len(jax.devices())} {jax.default_backend()} device(s) here'
       ) from None
     raise cli.UsageError(f'--devices {args.devices}: {error}') from None
+  check_optimiser(config)
   return config, open_run_dir(args, config, mesh.size), mesh
 
 
@@ -260,6 +276,7 @@ def open_multi(args: argparse.Namespace):
         raise cli.UsageError(
             'the engine c runs in one process, over threads: a '
             "multi-process run needs 'mjx' or 'warp'")
+      check_optimiser(config)
       start = open_run_dir(args, config, mesh.size)
     except cli.UsageError as error:
       refusal = str(error)

@@ -43,8 +43,9 @@ class Trajectory(NamedTuple):
       rad, unwrapped (full turns accumulate).
     leg_contact: (T, N, 2) whether each leg touches the floor.
     torso_contact: (T, N) whether each torso touches the floor.
-    hip_work: (T,) the hips' positive mechanical work during the step, J:
-      the sum over hips and physics steps of max(torque * angular velocity,
+    hip_work: (T,) the leg motors' positive mechanical work during the
+      step, J: the sum over driven hinges (the hips, and with stepping legs
+      the lift hinges) and physics steps of max(torque * angular velocity,
       0) * timestep.
     unstable: (T,) whether the simulation had diverged by this step; from then
       on the state is held at the start and the trial's fitness is +inf.
@@ -231,7 +232,8 @@ def has_diverged(qpos, qvel, max_speed: float):
 
 
 def _actuators(xp: ModuleType, nu: int, motor: np.ndarray, torques):
-  """ctrl (..., nu) with the hip torques (..., N, 2) at the motors' ids."""
+  """ctrl (..., nu) with the legs' torques (..., N, 2 H) at the motors'
+  ids (N, 2 H)."""
   if xp is np:
     ctrl = np.zeros((*torques.shape[:-2], nu))
     ctrl[..., motor] = torques
@@ -262,14 +264,14 @@ def control_step(setup: Setup, engine: Engine, ctrl_spec: ControllerSpec,
   compiled, body, xp = setup.compiled, setup.body, engine.xp
   reading = engine.read(physics)
   observation = controller.Observation(
-      angles=reading.qpos[..., compiled.hip_qpos].astype(np.float32),
-      velocities=reading.qvel[..., compiled.hip_dof].astype(np.float32),
+      angles=reading.qpos[..., compiled.joint_qpos].astype(np.float32),
+      velocities=reading.qvel[..., compiled.joint_dof].astype(np.float32),
       contact=contact, time=step * body.control_dt, dt=body.control_dt)
   commands, state = controller.step(genome, ctrl_spec, state, observation)
-  torques = body.torque_limit * commands.astype(engine.dtype)
+  torques = compiled.torque_limits * commands.astype(engine.dtype)
 
   def hip_work(total, qvel):  # positive work only: braking costs nothing
-    power = torques * qvel[..., compiled.hip_dof]
+    power = torques * qvel[..., compiled.joint_dof]
     return total + xp.maximum(power, 0.0).sum(axis=(-2, -1)) * body.timestep
 
   physics, work = engine.advance(
@@ -320,7 +322,8 @@ def run(setup: Setup, engine: Engine, ctrl_spec: ControllerSpec, genome,
   carry = (engine.start(world), xp.zeros(lead, bool),
            xp.broadcast_to(xp.asarray(setup.start_leg_contact),
                            lead + setup.start_leg_contact.shape),
-           controller.init(genome, ctrl_spec, setup.body.n_segments))
+           controller.init(genome, ctrl_spec, setup.body.n_segments,
+                           setup.body.leg_hinges))
 
   def scan_body(carry, step):
     return control_step(setup, engine, ctrl_spec, genome, carry, step)

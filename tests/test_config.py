@@ -40,7 +40,7 @@ def test_assignments_are_typed_by_the_field(assignment, path, value):
 
 
 @pytest.mark.parametrize('assignment, message', [
-    ('body.legs=3', "body.legs=3: unknown setting 'body.legs': body has"),
+    ('body.wings=3', "body.wings=3: unknown setting 'body.wings': body has"),
     ('bodies.n_segments=3', "unknown setting 'bodies.n_segments': a path is "
                             'seed or section.field'),
     ('body.n_segments', 'body.n_segments: expected section.field=value'),
@@ -68,7 +68,7 @@ def test_a_partial_dict_takes_the_rest_from_its_base():
 
 @pytest.mark.parametrize('data, message', [
     ({'bodies': {}}, 'run config: unknown section bodies'),
-    ({'body': {'legs': 4}}, "run config section 'body': unknown field legs"),
+    ({'body': {'wings': 4}}, "run config section 'body': unknown field wings"),
     ({'body': []}, "run config section 'body' must be a JSON object"),
     ({'body': {'n_segments': 'three'}},
      "BodySpec.n_segments must be an integer >= 1, got 'three'"),
