@@ -61,8 +61,10 @@ def _leg_xml(spec: BodySpec, i: int, side: str, indent: str) -> str:
   tip = (0.0, sign * spec.leg_length * math.cos(tilt),
          -spec.leg_length * math.sin(tilt))
   leg_contact = _NO_CONTACT if spec.collision_proxies else _CREATURE_CONTACT
-  lines = [f'<body name="leg_{side}{i}" pos="{_fmt(0, attach_y, 0)}">',
-           *_hinges_xml(spec, i, side), f'  <geom name="leg_{side}{i}" type="capsule"'
+  lines = [
+      f'<body name="leg_{side}{i}" pos="{_fmt(0, attach_y, 0)}">',
+      *_hinges_xml(spec, i, side),
+      f'  <geom name="leg_{side}{i}" type="capsule"'
       f' fromto="{_fmt(0, 0, 0, *tip)}" size="{spec.leg_radius:.9g}"'
       f' mass="{spec.leg_mass:.9g}" material="leg" {leg_contact}/>',
   ]

@@ -172,7 +172,11 @@ class BodySpec:
     lift_torque_limit: the largest torque of a lift motor, N*m. Holding the
       body up on half of the feet takes about 0.3 N*m a leg (a 2.3 N load
       at 0.12 m).
-    lift_damping: viscous damping in each lift hinge, N*m*s/rad.
+    lift_damping: viscous damping in each lift hinge, N*m*s/rad (its free
+      speed lift_torque_limit / lift_damping = 8 rad/s; at the hip's 0.03
+      the lift motor whips the leg against its stops and the training
+      step's physics no longer ranks as the fine reference's,
+      docs/physics.md).
     lift_stiffness: the lift hinge's spring toward the rest angle, N*m/rad
       (a muscle's passive stiffness): with every foot down the body's
       weight bends it about 5 degrees, so the creature stands without
@@ -219,7 +223,7 @@ class BodySpec:
   lift_up_deg: float = 30.0
   lift_down_deg: float = 15.0
   lift_torque_limit: float = 0.8
-  lift_damping: float = 0.03
+  lift_damping: float = 0.1
   lift_stiffness: float = 1.5
   engine: str = 'mjx'
 

@@ -66,7 +66,7 @@ ADDED_LATER = {
     'body.trunk_damping': 0.01, 'body.engine': 'mjx', 'body.legs': 'crank',
     'body.swing_range_deg': 45.0, 'body.lift_up_deg': 30.0,
     'body.lift_down_deg': 15.0, 'body.lift_torque_limit': 0.8,
-    'body.lift_damping': 0.03, 'body.lift_stiffness': 1.5,
+    'body.lift_damping': 0.1, 'body.lift_stiffness': 1.5,
     'task.terrain_amplitude': 0.0, 'task.terrain_feature_size': 0.1,
     'task.terrain_seed': 0, 'task.support_cost': 0.0,
     'task.double_support_cost': 0.0, 'task.target_speed': None,

@@ -12,7 +12,7 @@ checkpoint), and ``ga.tell`` keeps the best and the metrics as for the GA:
     step = jax.jit(strategies.make_step(fitness, spec, n_genes))
     state, metrics = step(ga.generation_key(state), state)
 
-evosax is an optional extra (``pip install 'centipede-evo[evosax]'``); it is
+evosax is an optional extra (``pip install -e '.[evosax]'``); it is
 imported only when a strategy other than 'paper' is asked for.
 
 Fitness is minimised, as evosax does. Non-finite fitness (a diverged
@@ -29,6 +29,7 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
+from centipede import extras
 from centipede import ga
 from centipede.config import GASpec
 
@@ -42,13 +43,10 @@ def evosax_algorithms() -> ModuleType:
   """``evosax.algorithms``; ValueError naming the extra to install if
   evosax is missing."""
   try:
-    import evosax.algorithms as algorithms
+    return extras.require('evosax.algorithms',
+                          f"GASpec.strategy other than {PAPER!r}", EXTRA)
   except ImportError as error:
-    raise ValueError(
-        f"GASpec.strategy other than 'paper' runs evosax, which is not "
-        f"installed: pip install 'centipede-evo[{EXTRA}]' ({error})"
-    ) from None
-  return algorithms
+    raise ValueError(str(error)) from None
 
 
 def _algorithm_class(name: str):

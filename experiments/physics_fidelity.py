@@ -23,6 +23,11 @@ float32 rounding (such as another batch split).
     python experiments/physics_fidelity.py --genomes 100 --terrain 0.01
     python experiments/physics_fidelity.py --genomes 100 --seed 0 1 2 \
         --engine mjx c
+    python experiments/physics_fidelity.py --genomes 100 --seed 0 1 2 \
+        --legs stepping
+
+``--legs stepping`` checks the stepping-legs body (BodySpec.legs), in the
+reference and in every candidate.
 """
 
 from __future__ import annotations
@@ -36,8 +41,8 @@ import numpy as np
 from scipy import stats
 
 import centipede
-from centipede.config import (SOLVERS, TORSO_PROXIES, BodySpec, RunConfig,
-                              TaskSpec)
+from centipede.config import (LEGS, SOLVERS, TORSO_PROXIES, BodySpec,
+                              RunConfig, TaskSpec)
 from centipede.replay import replay_trial
 from centipede.reference import CReference, run_trial_c
 
@@ -46,11 +51,13 @@ REFERENCE = BodySpec(collision_proxies=False, substeps=40, solver='Newton',
 RHO_REQUIRED = 0.9
 
 
-def random_genomes(seed: int, count: int) -> np.ndarray:
-  """GA-style initial individuals: genes uniform in [-1, 1]."""
+def random_genomes(seed: int, count: int, hinges: int = 1) -> np.ndarray:
+  """GA-style initial individuals for legs of ``hinges`` hinges: genes
+  uniform in [-1, 1]."""
   key = jax.random.key(seed)
   return np.asarray(jax.random.uniform(
-      key, (count, centipede.genome_size()), minval=-1.0, maxval=1.0))
+      key, (count, centipede.genome_size(hinges=hinges)), minval=-1.0,
+      maxval=1.0))
 
 
 def time_population(body: BodySpec, task: TaskSpec, genomes: np.ndarray
@@ -81,7 +88,8 @@ def parse_solver(parser: argparse.ArgumentParser,
 
 def candidates(proxies: list[bool], torsos: list[str], substeps: list[int],
                solvers: list[tuple[str, int, int]],
-               engines: list[str]) -> list[BodySpec]:
+               engines: list[str], base: BodySpec = BodySpec()
+               ) -> list[BodySpec]:
   """Every combination of the candidate settings; the torso proxy only
   varies where the collision proxies are on."""
   bodies = []
@@ -91,7 +99,7 @@ def candidates(proxies: list[bool], torsos: list[str], substeps: list[int],
         for steps in substeps:
           for solver, iterations, linesearch in solvers:
             bodies.append(dataclasses.replace(
-                BodySpec(), collision_proxies=proxy, torso_proxy=torso,
+                base, collision_proxies=proxy, torso_proxy=torso,
                 substeps=steps, solver=solver, solver_iterations=iterations,
                 linesearch_iterations=linesearch, engine=engine))
   return bodies
@@ -105,12 +113,13 @@ def torso_and_solver(body: BodySpec) -> tuple[str, str]:
                  f'{body.linesearch_iterations}')
 
 
-def report_evolved(path: str, bodies: list[BodySpec], task: TaskSpec) -> None:
+def report_evolved(path: str, bodies: list[BodySpec], task: TaskSpec,
+                   reference: BodySpec = REFERENCE) -> None:
   """Prints an evolved genome's fitness, and how far its head moved along
   +x, in the reference and in each candidate (in its engine): an evolved
   motion can exploit a cheap setting where random genomes do not."""
   genome = np.load(path).astype(np.float32)
-  trial = run_trial_c(genome, REFERENCE, task)
+  trial = run_trial_c(genome, reference, task)
   moved = trial.head_position[-1, 0] - trial.head_position[0, 0]
   print(f'{path}: reference fitness {trial.fitness:.1f}, moved {moved:.2f} m')
   for body in bodies:
@@ -157,6 +166,8 @@ def main() -> None:
   parser.add_argument('--engine', nargs='+', choices=('mjx', 'c'),
                       default=['mjx'],
                       help='candidate engines (default %(default)s)')
+  parser.add_argument('--legs', choices=LEGS, default=BodySpec().legs,
+                      help='the body\'s legs (default %(default)s)')
   parser.add_argument('--proxies', choices=['on', 'off', 'both'],
                       default='on' if BodySpec().collision_proxies else 'off',
                       help='collision proxies in the candidates')
@@ -165,18 +176,22 @@ def main() -> None:
 
   task = TaskSpec(terrain_amplitude=args.terrain,
                   terrain_seed=args.terrain_seed)
-  sets = [random_genomes(seed, args.genomes) for seed in args.seed]
+  base = BodySpec(legs=args.legs)
+  reference_body = dataclasses.replace(REFERENCE, legs=args.legs)
+  sets = [random_genomes(seed, args.genomes, base.leg_hinges)
+          for seed in args.seed]
   genomes = np.concatenate(sets)
   print(f'{args.genomes} random genomes for each seed {args.seed}, '
-        f'{task.n_steps} steps, body of {BodySpec().n_segments} segments, '
+        f'{task.n_steps} steps, body of {base.n_segments} segments with '
+        f'{base.legs} legs, '
         + (f'terrain {task.terrain_amplitude} m (seed {task.terrain_seed})'
            if task.terrain_amplitude else 'flat floor'))
 
   start = time.perf_counter()
-  fine = CReference(REFERENCE, task)
+  fine = CReference(reference_body, task)
   reference = np.array([fine.run(genome).fitness for genome in genomes])
-  print(f'reference: C MuJoCo float64, step {REFERENCE.timestep:.3g} s, '
-        f'{REFERENCE.solver_iterations} iterations, full shapes: '
+  print(f'reference: C MuJoCo float64, step {reference_body.timestep:.3g} '
+        f's, {reference_body.solver_iterations} iterations, full shapes: '
         f'{time.perf_counter() - start:.1f} s; fitness '
         f'{np.min(reference):.0f}..{np.max(reference):.0f}')
 
@@ -190,7 +205,8 @@ def main() -> None:
     return ' '.join(f'{rho:>6.3f}' for rho in parts)
 
   if args.ceiling:
-    finer = dataclasses.replace(REFERENCE, substeps=2 * REFERENCE.substeps)
+    finer = dataclasses.replace(reference_body,
+                                substeps=2 * reference_body.substeps)
     ceiling = CReference(finer, task)
     values = np.array([ceiling.run(genome).fitness for genome in genomes])
     print(f'ceiling: reference at step {finer.timestep:.3g} s against the '
@@ -203,7 +219,7 @@ def main() -> None:
   print(f'{"engine":>6} {"substeps":>8} {"step (s)":>9} {"torso":>9} '
         f'{"solver":>12} {columns} {"compile":>8} {"run":>7}')
   bodies = candidates(proxies, args.torso, args.substeps, solvers,
-                      args.engine)
+                      args.engine, base)
   for body in bodies:
     values, compile_s, run_s = time_population(body, task, genomes)
     rho = stats.spearmanr(values, reference).statistic
@@ -214,9 +230,9 @@ def main() -> None:
           f'{run_s:>6.1f}s  {verdict}', flush=True)
 
   for path in args.evolved:
-    report_evolved(path, bodies, task)
+    report_evolved(path, bodies, task, reference_body)
 
-  default = BodySpec()
+  default = base
   population = genomes[:20]
   _, compile_s, run_s = time_population(default, task, population)
   print(f'default setting, population of {len(population)}: compile '

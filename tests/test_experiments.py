@@ -327,3 +327,80 @@ def test_the_speed_study_says_which_figure_carries_the_speed(monkeypatch):
   assert speed.log_slope(rows[:2], 'stance_s') is None
   assert speed.swing_spread(rows) == pytest.approx(0.1)
   assert speed.swing_spread(rows[:1]) is None
+
+
+def test_the_emergence_study_holds_no_gait_prior(tmp_path, monkeypatch):
+  """Every variant of the emergence study is free of the gait's priors,
+  and a variant with one is refused, naming it."""
+  emergence = load('emergence/study')
+  from centipede import cli
+  plan = emergence.planned_runs()
+  assert {name for name, _ in plan} >= {
+      'crank_network', 'crank_oscillator', 'stepping_network',
+      'stepping_oscillator'}
+  for name, seed in plan:
+    config = emergence.variant_config(name, seed)
+    assert emergence.priors(config) == []
+    assert config.ga.strategy == 'SNES' and config.body.engine == 'c'
+  assert emergence.variant_config('stepping_network', 0).body.legs == (
+      'stepping')
+  (tmp_path / 'built_in.json').write_text(json.dumps({
+      'controller': {'oscillator': 'clock', 'wave': 'retrograde'},
+      'task': {'support_cost': 1.0}}))
+  monkeypatch.setattr(emergence, 'VARIANTS', tmp_path)
+  with pytest.raises(cli.UsageError, match=r"controller.wave 'retrograde'"
+                                           r".*task.support_cost 1.0"):
+    emergence.variant_config('built_in', 0)
+
+
+def test_the_emergence_bar_needs_every_criterion():
+  emergence = load('emergence/study')
+  walker = {
+      'stance_duty_factor': 0.55, 'wave_L': 'direct', 'wave_R': 'direct',
+      'wave_consistency_L': 0.7, 'wave_consistency_R': 0.65,
+      'antiphase_fraction': 0.8, 'torso_floor_fraction': 0.01,
+      'dragging': False, 'moved_m': 0.7, 'wave_L_N50': 'direct',
+      'wave_R_N50': 'retrograde'}
+  assert emergence.meets_bar(walker)
+  for column, bad in (('stance_duty_factor', 0.45), ('wave_R', 'retrograde'),
+                      ('wave_L', 'none'), ('wave_consistency_R', 0.5),
+                      ('antiphase_fraction', 0.7),
+                      ('torso_floor_fraction', 0.06), ('dragging', True),
+                      ('moved_m', 0.5), ('wave_L_N50', 'none')):
+    assert not emergence.meets_bar({**walker, column: bad}), column
+
+
+@pytest.mark.slow
+def test_the_emergence_study_trains_and_tabulates(tmp_path, monkeypatch):
+  """The emergence study on a tiny stepping-legs variant, two generations
+  of evosax's SNES in the engine c: the run trains, replays on 50
+  segments, and its row has the issue's columns and the bar's verdict."""
+  emergence = load('emergence/study')
+  (tmp_path / 'variants').mkdir()
+  (tmp_path / 'variants' / 'tiny.json').write_text(json.dumps({
+      'body': {'n_segments': 2, 'legs': 'stepping'},
+      'task': {'n_steps': 40, 'torso_contact_cost': 2.0},
+      'controller': {'oscillator': 'coupled', 'foot_contact': True}}))
+  for name, value in (
+      ('HERE', tmp_path), ('RUNS', tmp_path / 'runs'),
+      ('VARIANTS', tmp_path / 'variants'), ('STUDY', (('tiny', 1),)),
+      ('SETTINGS', ('body.engine=c', 'ga.strategy=SNES',
+                    'ga.population_size=6', 'ga.n_generations=2'))):
+    monkeypatch.setattr(emergence, name, value)
+  from centipede import parallel, rundir
+  mesh = parallel.population_mesh(1)
+  (name, seed), = emergence.planned_runs()
+  assert emergence.walking.train_run(
+      emergence.variant_config(name, seed), emergence.run_dir(name, seed),
+      mesh, 'tiny')
+  with np.load(emergence.run_dir(name, seed) / rundir.CHECKPOINT) as saved:
+    assert any(key.startswith(rundir.STRATEGY) for key in saved.files)
+  row = emergence.result_row(name, seed)
+  assert set(row) == set(emergence.COLUMNS)
+  assert row['optimiser'] == 'SNES' and row['legs'] == 'stepping'
+  assert row['meets_bar'] is emergence.meets_bar(row)
+  figures = emergence.evaluate(emergence.run_dir(name, seed))
+  assert figures['N50']['n_segments'] == 50
+  emergence.write_results([row])
+  table = (tmp_path / 'results.md').read_text()
+  assert '| tiny | 1 |' in table and 'cost (min)' in table

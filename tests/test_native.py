@@ -42,13 +42,14 @@ BODIES = {
     'no proxies': dataclasses.replace(BODY, collision_proxies=False),
     'compliant, passive trunk': dataclasses.replace(
         BODY, leg_spring_stiffness=200.0, trunk='passive'),
+    'stepping legs': dataclasses.replace(BODY, legs='stepping'),
 }
 
 
 def random_genomes(spec: ControllerSpec, n: int, seed: int = 0,
-                   scale: float = 2.0) -> np.ndarray:
+                   scale: float = 2.0, hinges: int = 1) -> np.ndarray:
   rng = np.random.default_rng(seed)
-  return (scale * rng.normal(size=(n, controller.genome_size(spec)))
+  return (scale * rng.normal(size=(n, controller.genome_size(spec, hinges)))
           ).astype(np.float32)
 
 
@@ -60,7 +61,7 @@ def assert_same_trajectory(a, b):
 
 @pytest.mark.parametrize('body', BODIES.values(), ids=BODIES.keys())
 def test_c_trials_are_the_reference_engines_bit_for_bit(body):
-  genomes = random_genomes(CONTACT_SPEC, 5)
+  genomes = random_genomes(CONTACT_SPEC, 5, hinges=body.leg_hinges)
   _, expected = NativePopulation(body, TASK, CONTACT_SPEC).run(genomes)
   for threads in (1, 2):
     got = native.Trials(body, TASK, CONTACT_SPEC, threads).run(genomes)

@@ -150,7 +150,7 @@ def test_without_evosax_train_names_the_extra(tmp_path, monkeypatch, capsys):
   error = capsys.readouterr().err.strip().splitlines()
   assert status == 2
   assert len(error) == 1
-  assert "pip install 'centipede-evo[evosax]'" in error[0]
+  assert "needs evosax: pip install -e '.[evosax]'" in error[0]
   assert not out.exists()  # nothing written before the refusal
 
 

@@ -109,13 +109,15 @@ def planned_runs(args: argparse.Namespace) -> list[tuple[str, int]]:
           if seed < seeds and (args.seeds is None or seed in args.seeds)]
 
 
-def variant_config(name: str, seed: int, assignments: tuple[str, ...] = ()):
-  """The variant's RunConfig for a seed, with each 'section.field=value' of
-  assignments over it."""
+def variant_config(name: str, seed: int, assignments: tuple[str, ...] = (),
+                   variants: pathlib.Path | None = None):
+  """The variant's RunConfig for a seed, from ``<variants>/<name>.json``
+  (default VARIANTS), with each 'section.field=value' of assignments over
+  it."""
   from centipede import cli
   from centipede.config import RunConfig
   try:
-    data = json.loads((VARIANTS / f'{name}.json').read_text())
+    data = json.loads(((variants or VARIANTS) / f'{name}.json').read_text())
     config = RunConfig.from_dict(data, base=RunConfig()).replace('seed', seed)
     for assignment in assignments:
       config = config.with_assignment(assignment)

@@ -1,0 +1,258 @@
+"""The emergence study: does walking evolve when nothing builds it in?
+
+    python experiments/emergence/study.py             # run what is missing
+    python experiments/emergence/study.py --only stepping_network --seeds 0
+    python experiments/emergence/study.py --report    # table only
+
+Every variant (``variants/<name>.json`` over the paper's defaults, then
+SETTINGS) holds none of the gait's priors (``priors`` names them; a
+variant with one is refused): the oscillators' lag and its sign evolve
+freely, each leg has its own output, the network sees no reference
+trajectory, and the fitness pays for no support, double support, phase or
+duty factor. Allowed are the paper's remedies (the torso cost, the energy
+cost, the foot-contact input, free oscillators), any body option (the
+stepping legs, BodySpec.legs) and any optimiser. Runs live in
+``runs/<name>/seed<k>/`` and resume like the walking study's (whose
+training, replay and caching code this study loads); runs go seed by seed.
+
+Each finished run's best genome is replayed on its 8-segment body and on
+50 segments (``evaluation.json``); ``results.csv`` gets one row per run and
+``results.md`` the runs, what each cost, and per variant how many seeds
+meet the bar of issue 28 (``meets_bar``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import importlib.util
+import json
+import pathlib
+import sys
+from typing import Any
+
+HERE = pathlib.Path(__file__).resolve().parent
+VARIANTS = HERE / 'variants'
+RUNS = HERE / 'runs'
+
+
+def _load_walking_study():
+  """The walking study (its training, replay and caching), as the module
+  walking_study."""
+  if 'walking_study' not in sys.modules:
+    spec = importlib.util.spec_from_file_location(
+        'walking_study', HERE.parent / 'walking' / 'study.py')
+    module = importlib.util.module_from_spec(spec)
+    sys.modules['walking_study'] = module
+    spec.loader.exec_module(module)
+  return sys.modules['walking_study']
+
+
+walking = _load_walking_study()
+
+# (variant, seeds): each starts with two seeds; the promising go to five.
+STUDY = (
+    ('crank_network', 2), ('crank_oscillator', 2),
+    ('stepping_network', 2), ('stepping_oscillator', 2),
+)
+# The search, the same for every variant: evosax's separable natural
+# evolution strategy on twice the paper's population, 400 generations
+# (16,000 trials against the paper's 6,000), in the engine c.
+SETTINGS = ('body.engine=c', 'ga.strategy=SNES', 'ga.population_size=40',
+            'ga.n_generations=400', 'ga.strategy_std=0.1',
+            'ga.strategy_learning_rate=0.05')
+COLUMNS = (
+    'variant', 'seed', 'optimiser', 'population', 'generations', 'legs',
+    'oscillator', 'best_fitness', 'stance_duty_factor', 'contact_duty_factor',
+    'slip_fraction', 'strides_per_leg', 'dragging', 'wave_L', 'wave_R',
+    'wave_consistency_L', 'wave_consistency_R', 'antiphase_fraction',
+    'antiphase_fraction_motion', 'torso_floor_fraction', 'moved_m',
+    'cost_of_transport', 'moved_m_N50', 'wave_L_N50', 'wave_R_N50', 'wall_s',
+    'meets_bar',
+)
+# Issue 28's bar, per seed; a variant passes with BAR_SEEDS of >= 5 seeds.
+BAR_SEEDS, BAR_OF = 4, 5
+
+
+def parse_args() -> argparse.Namespace:
+  parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+  parser.add_argument('--only', nargs='+', metavar='VARIANT',
+                      help='these variants only (default: the whole study)')
+  parser.add_argument('--seeds', nargs='+', type=int, metavar='K',
+                      help="these seeds only (default: each variant's)")
+  parser.add_argument('--report', action='store_true',
+                      help='evaluate finished runs and write the table; '
+                           'train nothing')
+  return parser.parse_args()
+
+
+def priors(config) -> list[str]:
+  """The gait priors config holds (issue 28): each as 'field value'."""
+  ctrl, task = config.controller, config.task
+  found = [f'controller.{field} {getattr(ctrl, field)!r}'
+           for field, free in (('wave', 'free'), ('sides', 'independent'),
+                               ('phase_input', 'absolute'),
+                               ('law', 'network'))
+           if getattr(ctrl, field) != free]
+  found += [f'task.{field} {getattr(task, field)}'
+            for field in ('support_cost', 'double_support_cost')
+            if getattr(task, field) > 0]
+  return found
+
+
+def variant_config(name: str, seed: int):
+  """The variant's RunConfig for a seed, with SETTINGS; cli.UsageError if
+  it holds a prior."""
+  from centipede import cli
+  config = walking.variant_config(name, seed, SETTINGS, VARIANTS)
+  found = priors(config)
+  if found:
+    raise cli.UsageError(f'variant {name} holds gait priors: {found}')
+  return config
+
+
+def planned_runs(only=None, seeds=None) -> list[tuple[str, int]]:
+  """(variant, seed) pairs in the order they run: seed by seed."""
+  from centipede import cli
+  unknown = sorted(set(only or ()) - {name for name, _ in STUDY})
+  if unknown:
+    raise cli.UsageError(f'--only {unknown}: the study\'s variants are '
+                         f'{[name for name, _ in STUDY]}')
+  study = [(name, n) for name, n in STUDY if only is None or name in only]
+  most = max(n for _, n in study)
+  return [(name, seed) for seed in range(most) for name, n in study
+          if seed < n and (seeds is None or seed in seeds)]
+
+
+def run_dir(name: str, seed: int) -> pathlib.Path:
+  return RUNS / name / f'seed{seed}'
+
+
+def evaluate(directory: pathlib.Path) -> dict[str, Any]:
+  """``walking.replay_figures`` of the run's best genome (its body and 50
+  segments), cached in evaluation.json (recomputed for another version of
+  the measures)."""
+  import numpy as np
+
+  from centipede import rundir
+  cached = walking.cached_figures(directory / 'evaluation.json', 'own')
+  if cached is not None:
+    return cached
+  config = rundir.read_config(directory)
+  figures = walking.replay_figures(
+      config, np.load(directory / rundir.BEST_GENOME))
+  rundir.write_json(directory, 'evaluation.json', figures)
+  return figures
+
+
+def meets_bar(row: dict[str, Any]) -> bool:
+  """Issue 28's bar for one seed: stance duty factor >= 0.5, a wave on both
+  sides in the same direction with consistency >= 0.6, >= 75 % of pairs in
+  antiphase, torsos down <= 5 % of the steps, not dragging, >= 0.6 m, and
+  on 50 segments a wave on both sides."""
+  consistent = all((row[f'wave_consistency_{side}'] or 0) >= 0.6
+                   for side in 'LR')
+  return bool(
+      (row['stance_duty_factor'] or 0) >= 0.5
+      and row['wave_L'] != 'none' and row['wave_L'] == row['wave_R']
+      and consistent
+      and (row['antiphase_fraction'] or 0) >= 0.75
+      and (row['torso_floor_fraction'] or 0) <= 0.05
+      and row['dragging'] is False
+      and row['moved_m'] >= 0.6
+      and 'none' not in (row['wave_L_N50'], row['wave_R_N50']))
+
+
+def result_row(name: str, seed: int) -> dict[str, Any] | None:
+  """The run's row of COLUMNS; None if it has not finished."""
+  from centipede import analysis, rundir
+  directory = run_dir(name, seed)
+  if not (directory / rundir.SUMMARY).exists():
+    return None
+  config = rundir.read_config(directory)
+  summary = json.loads((directory / rundir.SUMMARY).read_text())
+  figures = evaluate(directory)
+  own = analysis.walking_row(figures['own'])
+  far = analysis.walking_row(figures['N50'])
+  row = {
+      'variant': name, 'seed': seed, 'optimiser': config.ga.strategy,
+      'population': config.ga.population_size,
+      'generations': config.ga.n_generations, 'legs': config.body.legs,
+      'oscillator': config.controller.oscillator,
+      'best_fitness': summary['best_fitness'],
+      'stance_duty_factor': own['duty_factor'],
+      **{column: own[column] for column in (
+          'contact_duty_factor', 'slip_fraction', 'strides_per_leg',
+          'dragging', 'wave_L', 'wave_R', 'wave_consistency_L',
+          'wave_consistency_R', 'antiphase_fraction',
+          'antiphase_fraction_motion', 'torso_floor_fraction', 'moved_m',
+          'cost_of_transport')},
+      'moved_m_N50': far['moved_m'], 'wave_L_N50': far['wave_L'],
+      'wave_R_N50': far['wave_R'], 'wall_s': summary['wall_s'],
+  }
+  row['meets_bar'] = meets_bar(row)
+  return row
+
+
+def write_results(rows: list[dict[str, Any]]) -> None:
+  """results.csv (every run) and results.md (every run with its cost, then
+  per variant the seeds that meet the bar)."""
+  with open(HERE / 'results.csv', 'w', newline='') as file:
+    writer = csv.DictWriter(file, COLUMNS, lineterminator='\n')
+    writer.writeheader()
+    writer.writerows(rows)
+  shown = ('variant', 'seed', 'optimiser', 'stance_duty_factor',
+           'slip_fraction', 'dragging', 'wave_L', 'wave_R',
+           'wave_consistency_L', 'wave_consistency_R', 'antiphase_fraction',
+           'torso_floor_fraction', 'moved_m', 'cost_of_transport',
+           'moved_m_N50', 'wave_L_N50', 'wave_R_N50', 'meets_bar')
+  lines = ['# Emergence study: runs', '',
+           f'Every run: {", ".join(SETTINGS)}; cost is its wall time.', '',
+           '| ' + ' | '.join((*shown, 'cost (min)')) + ' |',
+           '| ' + ' | '.join('---' for _ in (*shown, 0)) + ' |']
+  lines += ['| ' + ' | '.join(walking.cell(row[c]) for c in shown)
+            + f' | {row["wall_s"] / 60:.1f} |' for row in rows]
+  lines += ['', f'## The bar ({BAR_SEEDS} of at least {BAR_OF} seeds)', '',
+            '| variant | finished seeds | seeds meeting the bar | passes |',
+            '| --- | --- | --- | --- |']
+  for name, _ in STUDY:
+    mine = [row for row in rows if row['variant'] == name]
+    met = sum(row['meets_bar'] for row in mine)
+    passes = len(mine) >= BAR_OF and met >= BAR_SEEDS
+    lines.append(f'| {name} | {len(mine)} | {met} | '
+                 f'{"yes" if passes else "no"} |')
+  (HERE / 'results.md').write_text('\n'.join(lines) + '\n')
+
+
+def main() -> int:
+  args = parse_args()
+  from centipede import cli, parallel
+  try:
+    plan = planned_runs(args.only, args.seeds)
+    configs = {(name, seed): variant_config(name, seed)
+               for name, seed in plan}
+  except cli.UsageError as error:
+    return cli.usage_error('emergence/study.py', error)
+  parallel.request_cpu_devices(1)
+  cli.use_compile_cache()
+  if not args.report:
+    mesh = parallel.population_mesh(1)
+    for (name, seed), config in configs.items():
+      try:
+        finished = walking.train_run(config, run_dir(name, seed), mesh,
+                                     f'{name} seed {seed}')
+      except cli.UsageError as error:
+        return cli.usage_error('emergence/study.py', error)
+      if not finished:
+        print('study: stopped; run it again to continue', file=sys.stderr)
+        return 130
+  rows = [row for name, seeds in STUDY for seed in range(seeds)
+          if (row := result_row(name, seed)) is not None]
+  write_results(rows)
+  print(f'emergence study: {len(rows)} finished runs in '
+        f'{HERE / "results.md"}')
+  return 0
+
+
+if __name__ == '__main__':
+  sys.exit(main())
