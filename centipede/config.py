@@ -272,9 +272,12 @@ class BodySpec:
     _require(self, 'lift_up_deg', _is_real(self.lift_up_deg)
              and 0 < self.lift_up_deg < 90, 'a number of degrees in (0, 90)')
     _require(self, 'lift_down_deg', _is_real(self.lift_down_deg)
-             and 0 <= self.lift_down_deg < 90 - self.leg_tilt_deg,
-             f'a number of degrees in [0, {90 - self.leg_tilt_deg:g}) (90 '
-             f'less leg_tilt_deg: the leg stops short of straight down)')
+             and 0 <= self.lift_down_deg < 90, 'a number of degrees in [0, 90)')
+    if self.stepping_legs:
+      _require(self, 'lift_down_deg',
+               self.lift_down_deg < 90 - self.leg_tilt_deg,
+               f'< {90 - self.leg_tilt_deg:g} (90 less leg_tilt_deg) with '
+               'stepping legs: the leg stops short of straight down')
     _check_positive_reals(self, 'lift_torque_limit')
     _check_nonnegative_reals(self, 'lift_damping', 'lift_stiffness')
     if self.leg_spring_stiffness > 0:

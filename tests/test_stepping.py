@@ -143,7 +143,8 @@ def test_options_that_read_a_turning_leg_are_refused(field, value):
 
 @pytest.mark.parametrize('field, value', [
     ('legs', 'hexapod'), ('swing_range_deg', 95.0), ('lift_up_deg', 0.0),
-    ('lift_down_deg', 80.0), ('lift_torque_limit', 0.0),
+    ('lift_down_deg', 80.0), ('lift_down_deg', 95.0),
+    ('lift_torque_limit', 0.0),
     ('lift_stiffness', -1.0)])
 def test_bad_stepping_settings_are_named(field, value):
   with pytest.raises(ValueError, match=f'BodySpec.{field} must be'):

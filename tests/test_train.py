@@ -180,8 +180,8 @@ def test_print_config_round_trips_through_config(tmp_path, capsys):
 
 
 @pytest.mark.parametrize('content, message', [
-    ({'body': {'legs': 4}},
-     "--config {file}: run config section 'body': unknown field legs"),
+    ({'body': {'wings': 4}},
+     "--config {file}: run config section 'body': unknown field wings"),
     ({'body': {'n_segments': 'three'}},
      "--config {file}: BodySpec.n_segments must be an integer >= 1, got "
      "'three'"),
@@ -204,7 +204,7 @@ def test_a_bad_config_file_is_refused_in_one_line(tmp_path, capsys, content,
 
 
 @pytest.mark.parametrize('assignment, message', [
-    ('body.legs=4', "--set body.legs=4: unknown setting 'body.legs'"),
+    ('body.wings=4', "--set body.wings=4: unknown setting 'body.wings'"),
     ('body.n_segments=two', "--set body.n_segments=two: expected an integer, "
                             "got 'two'"),
     ('task.n_steps=0', '--set task.n_steps=0: TaskSpec.n_steps must be an '
