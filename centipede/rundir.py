@@ -6,8 +6,9 @@ A run directory holds:
     log.csv           one row per evaluated generation: generation, best,
                       mean, worst, unstable, wall_s
     best_genome.npy   f32[G], the best individual so far
-    checkpoint.npz    the whole GAState after the last logged generation, and
-                      the config it was made with
+    checkpoint.npz    the whole GAState after the last logged generation (an
+                      evosax algorithm's state as strategy0, strategy1,
+                      ...), and the config it was made with
     summary.json      the final figures, once the run has finished
 
 Every file is written to a temporary name and renamed into place, so a run

@@ -2,14 +2,16 @@
 
 ``centipede.make_fitness`` is a pure JAX function of a population, so an
 evosax algorithm can drive it directly: ask for a population, score it,
-tell. Here the whole search, every generation's ask, trials and tell, runs
-inside one ``jit`` through ``lax.scan``: one compile, one call.
+tell (``centipede.strategies``, the generation that ``train --set
+ga.strategy=NAME`` runs). Here the whole search, every generation's ask,
+trials and tell, runs inside one ``jit`` through ``lax.scan``: one
+compile, one call.
 
     python experiments/evosax_search.py              # both, 3 segments
     python experiments/evosax_search.py --algorithm SimpleGA --segments 8 \
         --steps 500
 
-Needs the experiments extra (``pip install -e '.[experiments]'``). Prints the
+Needs the evosax extra (``pip install -e '.[evosax]'``). Prints the
 best fitness found by each generation, and the wall times of the compile and
 of the run. Fitness is minimised, as evosax does.
 """
@@ -20,79 +22,55 @@ import argparse
 import time
 
 import jax
-import jax.numpy as jnp
 
 import centipede
 
-try:
-  import evosax.algorithms as evosax_algorithms
-  import optax
-except ImportError as error:  # pragma: no cover - a message, not a traceback
-  raise SystemExit(f'evosax_search.py needs evosax: pip install -e '
-                   f"'.[experiments]' ({error})") from None
+from centipede import ga
+from centipede import strategies
+from centipede.config import GASpec
 
 # One evolution strategy and one GA; any algorithm of evosax.algorithms fits
-# the same ask/tell loop.
+# the same ask/tell loop (centipede.strategies).
 ALGORITHMS = ('Open_ES', 'SimpleGA')
-# evosax starts these from a scored population, the others from a mean.
-POPULATION_BASED = (
-    evosax_algorithms.population_based.base.PopulationBasedAlgorithm)
 
 
 def make_algorithm(name: str, population_size: int, n_genes: int,
-                   sigma: float, learning_rate: float):
-  """An evosax algorithm over flat genomes f32[n_genes]: Open_ES (antithetic
-  Gaussian perturbations of std sigma, Adam steps of learning_rate on the
-  mean) or SimpleGA (truncation to the best half, Gaussian mutation of std
-  sigma)."""
-  solution = jnp.zeros(n_genes)
-  sigma_schedule = optax.constant_schedule(sigma)
-  if name == 'Open_ES':
-    return evosax_algorithms.Open_ES(
-        population_size, solution, optimizer=optax.adam(learning_rate),
-        std_schedule=sigma_schedule)
-  if name == 'SimpleGA':
-    return evosax_algorithms.SimpleGA(population_size, solution,
-                                      std_schedule=sigma_schedule)
-  raise ValueError(f'algorithm must be one of {ALGORITHMS}, got {name!r}')
+                   sigma: float, learning_rate: float) -> GASpec:
+  """The GASpec of an evosax algorithm over flat genomes f32[n_genes]
+  (``centipede.strategies``): Open_ES (antithetic Gaussian perturbations of
+  std sigma, Adam steps of learning_rate on the mean) or SimpleGA
+  (truncation to the best half, Gaussian mutation of std sigma). SystemExit
+  naming the extra if evosax is missing."""
+  if name not in ALGORITHMS:
+    raise ValueError(f'algorithm must be one of {ALGORITHMS}, got {name!r}')
+  spec = GASpec(population_size=population_size, strategy=name,
+                strategy_std=sigma, strategy_learning_rate=learning_rate)
+  try:
+    strategies.make_algorithm(spec, n_genes)
+  except ValueError as error:
+    raise SystemExit(f'evosax_search.py: {error}') from None
+  return spec
 
 
-def make_search(algorithm, fitness, n_genes: int, n_generations: int,
-                init_range: float = 1.0):
+def make_search(spec: GASpec, fitness, n_genes: int, n_generations: int):
   """Builds ``search(key) -> (best genome f32[G], best fitness f32[],
   best so far per generation f32[n_generations])``, pure JAX: jit it.
 
-  The start is uniform in [-init_range, init_range], as the project's GA
-  draws it: a population for a population-based algorithm (scored before
-  the first generation, as evosax's init wants), a mean for a
-  distribution-based one.
+  The start is ``strategies.init``'s: uniform in [-init_range,
+  init_range], as the project's GA draws it; each generation is
+  ``strategies.make_step``'s, the one ``train`` runs.
   """
-  params = algorithm.default_params
-  population_based = isinstance(algorithm, POPULATION_BASED)
+  step = strategies.make_step(fitness, spec, n_genes)
 
-  def start(key):
-    init_key, draw_key = jax.random.split(key)
-    if population_based:
-      population = jax.random.uniform(
-          draw_key, (algorithm.population_size, n_genes),
-          minval=-init_range, maxval=init_range)
-      return algorithm.init(init_key, population, fitness(population), params)
-    mean = jax.random.uniform(draw_key, (n_genes,), minval=-init_range,
-                              maxval=init_range)
-    return algorithm.init(init_key, mean, params)
-
-  def generation(state, key):
-    ask_key, tell_key = jax.random.split(key)
-    population, state = algorithm.ask(ask_key, state, params)
-    state, _ = algorithm.tell(tell_key, population, fitness(population),
-                              state, params)
-    return state, state.best_fitness
+  def generation(state, _):
+    state, metrics = step(ga.generation_key(state), state)
+    return state, metrics.best_so_far
 
   def search(key):
-    start_key, run_key = jax.random.split(key)
-    state, history = jax.lax.scan(generation, start(start_key),
-                                  jax.random.split(run_key, n_generations))
-    return state.best_solution, state.best_fitness, history
+    state, history = jax.lax.scan(
+        generation, strategies.init(key, n_genes, spec), None,
+        length=n_generations)
+    return state.best_genome, state.best_fitness, history
 
   return search
 

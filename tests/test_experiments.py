@@ -247,7 +247,9 @@ def test_evosax_drives_the_fitness_inside_one_jit_and_beats_standing_still(
   search_lib = load('evosax_search')
   fitness, jitted = tiny_fitness
   n_genes = centipede.genome_size()
-  algorithm = search_lib.make_algorithm(name, 8, n_genes, sigma=0.1,
+  # A search std as wide as the initial genes': 32 trials close to one
+  # random genome would all barely move in 20 steps.
+  algorithm = search_lib.make_algorithm(name, 8, n_genes, sigma=1.0,
                                         learning_rate=0.05)
   search = jax.jit(search_lib.make_search(algorithm, fitness, n_genes,
                                           n_generations=4))
