@@ -406,3 +406,22 @@ def test_the_emergence_study_trains_and_tabulates(tmp_path, monkeypatch):
   emergence.write_results([row])
   table = (tmp_path / 'results.md').read_text()
   assert '| tiny | 1 |' in table and 'cost (min)' in table
+
+
+def test_a_study_stops_at_a_bad_run_with_one_line(tmp_path, capsys):
+  """walking.train_all, every study's loop: a run whose config cannot be
+  made ends the loop with status 2 and one line, before any later run."""
+  study = load('walking/study')
+  from centipede import cli
+
+  def bad():
+    raise cli.UsageError('variant nope: no such file')
+
+  def never():
+    raise AssertionError('a run after the bad one was started')
+
+  runs = [(bad, tmp_path / 'a', 'nope'), (never, tmp_path / 'b', 'later')]
+  assert study.train_all(runs, None, 'study.py') == 2
+  assert capsys.readouterr().err.strip() == (
+      'study.py: error: variant nope: no such file')
+  assert study.train_all([], None, 'study.py') is None

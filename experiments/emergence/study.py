@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import functools
 import importlib.util
 import json
 import pathlib
@@ -229,23 +230,18 @@ def main() -> int:
   from centipede import cli, parallel
   try:
     plan = planned_runs(args.only, args.seeds)
-    configs = {(name, seed): variant_config(name, seed)
-               for name, seed in plan}
   except cli.UsageError as error:
     return cli.usage_error('emergence/study.py', error)
   parallel.request_cpu_devices(1)
   cli.use_compile_cache()
   if not args.report:
-    mesh = parallel.population_mesh(1)
-    for (name, seed), config in configs.items():
-      try:
-        finished = walking.train_run(config, run_dir(name, seed), mesh,
-                                     f'{name} seed {seed}')
-      except cli.UsageError as error:
-        return cli.usage_error('emergence/study.py', error)
-      if not finished:
-        print('study: stopped; run it again to continue', file=sys.stderr)
-        return 130
+    runs = [(functools.partial(variant_config, name, seed),
+             run_dir(name, seed), f'{name} seed {seed}')
+            for name, seed in plan]
+    status = walking.train_all(runs, parallel.population_mesh(1),
+                               'emergence/study.py')
+    if status is not None:
+      return status
   rows = [row for name, seeds in STUDY for seed in range(seeds)
           if (row := result_row(name, seed)) is not None]
   write_results(rows)

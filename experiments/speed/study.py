@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import functools
 import importlib.util
 import json
 import pathlib
@@ -286,17 +287,13 @@ def main() -> int:
   parallel.request_cpu_devices(1)
   cli.use_compile_cache()
   if not args.report:
-    mesh = parallel.population_mesh(1)
-    for target, seed in plan:
-      try:
-        finished = walking.train_run(
-            run_config(target, seed), run_dir(target, seed), mesh,
-            f'target {target} m/s seed {seed}')
-      except cli.UsageError as error:
-        return cli.usage_error('speed/study.py', error)
-      if not finished:
-        print('study: stopped; run it again to continue', file=sys.stderr)
-        return 130
+    runs = [(functools.partial(run_config, target, seed),
+             run_dir(target, seed), f'target {target} m/s seed {seed}')
+            for target, seed in plan]
+    status = walking.train_all(runs, parallel.population_mesh(1),
+                               'speed/study.py')
+    if status is not None:
+      return status
   rows = [row for seed in range(N_SEEDS) for target in TARGETS
           if (row := result_row(target, seed)) is not None]
   write_results(rows)

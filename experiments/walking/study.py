@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import functools
 import json
 import pathlib
 import statistics
@@ -156,6 +157,23 @@ def train_run(config, run_dir: pathlib.Path, mesh, label: str) -> bool:
                             evolution.Progress(config.ga.n_generations),
                             stop)
   return summary is not None
+
+
+def train_all(runs, mesh, prog: str) -> int | None:
+  """Trains each (config_of, run_dir, label) of runs in order with
+  ``train_run(config_of(), run_dir, mesh, label)``; None when every run has
+  finished, else the command's exit status: 2 for a cli.UsageError (printed
+  as prog's one line) or 130 when a run was stopped (Ctrl-C)."""
+  from centipede import cli
+  for config_of, run_dir, label in runs:
+    try:
+      finished = train_run(config_of(), run_dir, mesh, label)
+    except cli.UsageError as error:
+      return cli.usage_error(prog, error)
+    if not finished:
+      print('study: stopped; run it again to continue', file=sys.stderr)
+      return 130
+  return None
 
 
 def evaluate(run_dir: pathlib.Path) -> dict[str, Any]:
@@ -576,15 +594,13 @@ def main() -> int:
   parallel.request_cpu_devices(args.devices)
   cli.use_compile_cache()
   if not args.report:
-    mesh = parallel.population_mesh(args.devices)
-    for name, seed in plan:
-      try:
-        finished = train(name, seed, mesh, tuple(args.set))
-      except cli.UsageError as error:
-        return cli.usage_error('study.py', error)
-      if not finished:
-        print('study: stopped; run it again to continue', file=sys.stderr)
-        return 130
+    status = train_all(
+        [(functools.partial(variant_config, name, seed, tuple(args.set)),
+          RUNS / name / f'seed{seed}', f'{name} seed {seed}')
+         for name, seed in plan],
+        parallel.population_mesh(args.devices), 'study.py')
+    if status is not None:
+      return status
   rows = [row for name, seeds in STUDY for seed in range(seeds)
           for row in result_rows(name, seed)]
   write_results(rows)
