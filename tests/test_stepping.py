@@ -23,10 +23,6 @@ from centipede.reference import run_trial_c
 STEPPING = BodySpec(n_segments=3, legs='stepping')
 
 
-def joint(model, name):
-  return model.joint(name)
-
-
 @pytest.mark.parametrize('n_segments', [1, 2, 5])
 def test_the_mjcf_builds_for_any_n_with_limited_hinges(n_segments):
   spec = dataclasses.replace(STEPPING, n_segments=n_segments)
@@ -39,7 +35,7 @@ def test_the_mjcf_builds_for_any_n_with_limited_hinges(n_segments):
                                 [0.3, 0.3, 0.8, 0.8])
   for i in range(n_segments):
     for side in 'LR':
-      hip, lift = joint(model, f'hip_{side}{i}'), joint(model, f'lift_{side}{i}')
+      hip, lift = model.joint(f'hip_{side}{i}'), model.joint(f'lift_{side}{i}')
       assert hip.limited and lift.limited
       np.testing.assert_allclose(hip.range, np.radians([-45, 45]))
       np.testing.assert_allclose(lift.range, np.radians([-15, 30]))
@@ -163,9 +159,8 @@ def test_mjx_matches_c_mujoco_on_stepping_legs():
       maxval=1))
   _, mjx_trial = centipede.fitness.replay(genome, body, task, spec)
   c_trial = run_trial_c(genome, body, task, spec).trajectory
-  moved = np.abs(c_trial.qpos[:, body_lib.compile_body(body).joint_qpos]
-                 - c_trial.qpos[0, body_lib.compile_body(body).joint_qpos])
-  assert moved.max() > 0.2  # the hinges moved
+  hinges = c_trial.qpos[:, body_lib.compile_body(body).joint_qpos]
+  assert np.abs(hinges - hinges[0]).max() > 0.2  # the hinges moved
   np.testing.assert_allclose(mjx_trial.qpos, c_trial.qpos, atol=1e-3)
   np.testing.assert_allclose(mjx_trial.head_position, c_trial.head_position,
                              atol=1e-4)
