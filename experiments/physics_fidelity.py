@@ -27,7 +27,8 @@ float32 rounding (such as another batch split).
         --legs stepping
 
 ``--legs stepping`` checks the stepping-legs body (BodySpec.legs), in the
-reference and in every candidate.
+reference and in every candidate; ``--friction MU`` another floor friction
+(BodySpec.friction) likewise.
 """
 
 from __future__ import annotations
@@ -168,6 +169,10 @@ def main() -> None:
                       help='candidate engines (default %(default)s)')
   parser.add_argument('--legs', choices=LEGS, default=BodySpec().legs,
                       help='the body\'s legs (default %(default)s)')
+  parser.add_argument('--friction', type=float, default=BodySpec().friction,
+                      metavar='MU',
+                      help='the floor\'s sliding friction coefficient '
+                      '(default %(default)s)')
   parser.add_argument('--proxies', choices=['on', 'off', 'both'],
                       default='on' if BodySpec().collision_proxies else 'off',
                       help='collision proxies in the candidates')
@@ -176,14 +181,18 @@ def main() -> None:
 
   task = TaskSpec(terrain_amplitude=args.terrain,
                   terrain_seed=args.terrain_seed)
-  base = BodySpec(legs=args.legs)
-  reference_body = dataclasses.replace(REFERENCE, legs=args.legs)
+  try:
+    base = BodySpec(legs=args.legs, friction=args.friction)
+  except ValueError as error:
+    parser.error(str(error))
+  reference_body = dataclasses.replace(REFERENCE, legs=args.legs,
+                                       friction=args.friction)
   sets = [random_genomes(seed, args.genomes, base.leg_hinges)
           for seed in args.seed]
   genomes = np.concatenate(sets)
   print(f'{args.genomes} random genomes for each seed {args.seed}, '
         f'{task.n_steps} steps, body of {base.n_segments} segments with '
-        f'{base.legs} legs, '
+        f'{base.legs} legs, friction {base.friction:g}, '
         + (f'terrain {task.terrain_amplitude} m (seed {task.terrain_seed})'
            if task.terrain_amplitude else 'flat floor'))
 

@@ -52,9 +52,11 @@ def _load_walking_study():
 walking = _load_walking_study()
 
 # (variant, seeds): each starts with two seeds; the promising go to five.
+# stepping_grip_network came after stepping_network's feet slid (README).
 STUDY = (
     ('crank_network', 2), ('crank_oscillator', 2),
     ('stepping_network', 2), ('stepping_oscillator', 2),
+    ('stepping_grip_network', 2),
 )
 # The search, the same for every variant: evosax's separable natural
 # evolution strategy on twice the paper's population, 400 generations
