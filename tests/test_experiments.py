@@ -370,6 +370,17 @@ def test_the_emergence_bar_needs_every_criterion():
                       ('torso_floor_fraction', 0.06), ('dragging', True),
                       ('moved_m', 0.5), ('wave_L_N50', 'none')):
     assert not emergence.meets_bar({**walker, column: bad}), column
+    assert len(emergence.bar_misses({**walker, column: bad})) == 1, column
+  assert emergence.bar_misses(walker) == []
+  assert len(emergence.BAR) == 8
+  sliding = {**walker, 'stance_duty_factor': 0.0, 'moved_m': 2.0}
+  standing = {**sliding, 'moved_m': 0.1}
+  assert emergence.bar_misses(standing) == ['stance >= 0.5',
+                                            'moved >= 0.6 m']
+  runs = [{**standing, 'seed': 0}, {**sliding, 'seed': 1},
+          {**sliding, 'moved_m': 1.0, 'seed': 2}]
+  assert emergence.closest_run(runs)['seed'] == 1
+  assert emergence.closest_run([]) is None
 
 
 @pytest.mark.slow
@@ -406,6 +417,7 @@ def test_the_emergence_study_trains_and_tabulates(tmp_path, monkeypatch):
   emergence.write_results([row])
   table = (tmp_path / 'results.md').read_text()
   assert '| tiny | 1 |' in table and 'cost (min)' in table
+  assert 'Closest to the bar: tiny seed 0 (`runs/tiny/seed0`)' in table
 
 
 def test_a_study_stops_at_a_bad_run_with_one_line(tmp_path, capsys):

@@ -148,22 +148,43 @@ def evaluate(directory: pathlib.Path) -> dict[str, Any]:
   return figures
 
 
+# Issue 28's bar for one seed: (criterion, test of a row), in the order the
+# table names what a run misses.
+BAR = (
+    ('stance >= 0.5', lambda row: (row['stance_duty_factor'] or 0) >= 0.5),
+    ('wave both sides, same direction',
+     lambda row: row['wave_L'] != 'none' and row['wave_L'] == row['wave_R']),
+    ('consistency >= 0.6',
+     lambda row: all((row[f'wave_consistency_{side}'] or 0) >= 0.6
+                     for side in 'LR')),
+    ('antiphase >= 0.75', lambda row: (row['antiphase_fraction'] or 0) >= 0.75),
+    ('torso <= 0.05', lambda row: (row['torso_floor_fraction'] or 0) <= 0.05),
+    ('not dragging', lambda row: row['dragging'] is False),
+    ('moved >= 0.6 m', lambda row: row['moved_m'] >= 0.6),
+    ('N50 waves both sides',
+     lambda row: 'none' not in (row['wave_L_N50'], row['wave_R_N50'])),
+)
+
+
+def bar_misses(row: dict[str, Any]) -> list[str]:
+  """The criteria of BAR that one run's row misses, by name; empty if it
+  meets the bar."""
+  return [name for name, met in BAR if not met(row)]
+
+
 def meets_bar(row: dict[str, Any]) -> bool:
   """Issue 28's bar for one seed: stance duty factor >= 0.5, a wave on both
   sides in the same direction with consistency >= 0.6, >= 75 % of pairs in
   antiphase, torsos down <= 5 % of the steps, not dragging, >= 0.6 m, and
   on 50 segments a wave on both sides."""
-  consistent = all((row[f'wave_consistency_{side}'] or 0) >= 0.6
-                   for side in 'LR')
-  return bool(
-      (row['stance_duty_factor'] or 0) >= 0.5
-      and row['wave_L'] != 'none' and row['wave_L'] == row['wave_R']
-      and consistent
-      and (row['antiphase_fraction'] or 0) >= 0.75
-      and (row['torso_floor_fraction'] or 0) <= 0.05
-      and row['dragging'] is False
-      and row['moved_m'] >= 0.6
-      and 'none' not in (row['wave_L_N50'], row['wave_R_N50']))
+  return not bar_misses(row)
+
+
+def closest_run(rows: list[dict[str, Any]]) -> dict[str, Any] | None:
+  """The row that misses the fewest criteria of the bar (the farthest moved
+  among those): the study's best seed; None without rows."""
+  return min(rows, key=lambda row: (len(bar_misses(row)), -row['moved_m']),
+             default=None)
 
 
 def result_row(name: str, seed: int) -> dict[str, Any] | None:
@@ -215,6 +236,17 @@ def write_results(rows: list[dict[str, Any]]) -> None:
            '| ' + ' | '.join('---' for _ in (*shown, 0)) + ' |']
   lines += ['| ' + ' | '.join(walking.cell(row[c]) for c in shown)
             + f' | {row["wall_s"] / 60:.1f} |' for row in rows]
+  lines += ['', '## What each run misses of the bar', '',
+            '| variant | seed | criteria met | misses |',
+            '| --- | --- | --- | --- |']
+  lines += [f'| {row["variant"]} | {row["seed"]} | '
+            f'{len(BAR) - len(bar_misses(row))} of {len(BAR)} | '
+            f'{", ".join(bar_misses(row)) or "nothing"} |' for row in rows]
+  best = closest_run(rows)
+  if best is not None:
+    where = run_dir(best['variant'], best['seed']).relative_to(HERE)
+    lines += ['', f'Closest to the bar: {best["variant"]} seed '
+              f'{best["seed"]} (`{where}`).']
   lines += ['', f'## The bar ({BAR_SEEDS} of at least {BAR_OF} seeds)', '',
             '| variant | finished seeds | seeds meeting the bar | passes |',
             '| --- | --- | --- | --- |']
