@@ -91,6 +91,21 @@ def contact_slip(config: RunConfig, parts: Kinematics) -> np.ndarray:
                                  config.body.control_dt)
 
 
+def until_arrival(config: RunConfig, trajectory: Trajectory,
+                  radius_m: float) -> tuple[RunConfig, Trajectory]:
+  """The part of a recorded trial (NumPy Trajectory, leading axis T) before
+  the head first comes within radius_m of the light, with config's
+  task.n_steps set to its length, so that ``measure`` reads the gait of a
+  creature on its way and not one standing at the light; the whole trial
+  if the head never gets that close (or is that close from the start)."""
+  near = np.flatnonzero(np.asarray(trajectory.light_distance) < radius_m)
+  if near.size == 0 or near[0] == 0:
+    return config, trajectory
+  steps = int(near[0])
+  return (config.replace('task.n_steps', steps),
+          Trajectory(*(np.asarray(field)[:steps] for field in trajectory)))
+
+
 def measure(config: RunConfig, fitness: float,
             trajectory: Trajectory) -> dict[str, Any]:
   """The figures of one replayed trial (NumPy Trajectory, leading axis T),

@@ -12,13 +12,17 @@ fidelity check also uses the full collision shapes (torso box, leg
 capsule); a compliant leg's foot is the sphere that slides on its spring,
 so a body with compliant legs keeps its collision shapes and only the step
 and the solver are refined. Writes ``fine_replay.json`` in each run
-directory and prints one line per run.
+directory and prints one line per run. A run whose figures were measured
+until its head reached the light (the emergence study's ``arrival_m``) has
+the fine trial cut the same way, and ``fine_replay.json`` also gives both
+arrival times and the whole trials' distances.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import pathlib
 import sys
 
@@ -68,13 +72,28 @@ def replay_fine(run_dir: pathlib.Path) -> dict:
   genome = np.load(run_dir / rundir.BEST_GENOME)
   trial = CReference(fine_config.body, fine_config.task,
                      fine_config.controller).run(genome)
+  own = study.evaluate(run_dir)['own']
+  arrival_m = own.get('arrival_m')
+  measured, trajectory = (
+      (fine_config, trial.trajectory) if arrival_m is None else
+      analysis.until_arrival(fine_config, trial.trajectory, arrival_m))
   fine = analysis.walking_row(
-      analysis.measure(fine_config, trial.fitness, trial.trajectory))
-  mjx = analysis.walking_row(study.evaluate(run_dir)['own'])
+      analysis.measure(measured, trial.fitness, trajectory))
+  mjx = analysis.walking_row(own)
   result = {'analysis_version': analysis.ANALYSIS_VERSION,
             'engine': 'C MuJoCo, float64',
             'body': dataclasses.asdict(fine_config.body),
             'fine': fine, 'mjx': mjx, 'missed': still_walks(fine, mjx)}
+  if arrival_m is not None:
+    summary = json.loads((run_dir / rundir.SUMMARY).read_text())
+    result['until_arrival'] = {
+        'arrival_m': arrival_m, 'arrived_s': own.get('arrived_s'),
+        'fine_arrived_s': (measured.task.n_steps * fine_config.body.control_dt
+                           if measured is not fine_config else None),
+        'whole_trial_moved_m': {
+            'fine': float(fine_config.task.light_distance
+                          - trial.trajectory.light_distance[-1]),
+            'run': summary['moved_toward_light_m']}}
   rundir.write_json(run_dir, 'fine_replay.json', result)
   return result
 
