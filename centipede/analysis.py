@@ -91,17 +91,24 @@ def contact_slip(config: RunConfig, parts: Kinematics) -> np.ndarray:
                                  config.body.control_dt)
 
 
-def until_arrival(config: RunConfig, trajectory: Trajectory,
-                  radius_m: float) -> tuple[RunConfig, Trajectory]:
-  """The part of a recorded trial (NumPy Trajectory, leading axis T) before
-  the head first comes within radius_m of the light, with config's
-  task.n_steps set to its length, so that ``measure`` reads the gait of a
-  creature on its way and not one standing at the light; the whole trial
-  if the head never gets that close (or is that close from the start)."""
-  near = np.flatnonzero(np.asarray(trajectory.light_distance) < radius_m)
-  if near.size == 0 or near[0] == 0:
+def while_travelling(config: RunConfig, trajectory: Trajectory,
+                     share: float) -> tuple[RunConfig, Trajectory]:
+  """The part of a recorded trial (NumPy Trajectory, leading axis T) in
+  which the head travels: up to (not including) the first step by which it
+  has come share (0 < share <= 1) of the way to its closest approach to the
+  light, with config's task.n_steps set to that length, so that
+  ``measure`` reads the gait of a creature on its way and not one that
+  stands once it is near the light. The whole trial if the head never
+  comes closer than it started (or has come that far at the first step)."""
+  if not 0 < share <= 1:
+    raise ValueError(f'share must be in (0, 1], got {share!r}')
+  distance = np.asarray(trajectory.light_distance, float)
+  progress = config.task.light_distance - np.minimum.accumulate(distance)
+  if progress[-1] <= 0:
     return config, trajectory
-  steps = int(near[0])
+  steps = int(np.argmax(progress >= share * progress[-1]))
+  if steps == 0:
+    return config, trajectory
   return (config.replace('task.n_steps', steps),
           Trajectory(*(np.asarray(field)[:steps] for field in trajectory)))
 

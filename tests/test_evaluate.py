@@ -201,27 +201,31 @@ def test_view_without_a_screen_says_so(run_dir, capsys, monkeypatch):
       f'video run: python -m centipede.evaluate {run_dir}\n')
 
 
-def test_the_gait_is_measured_until_the_head_reaches_the_light():
-  """analysis.until_arrival cuts a trial at the first step within the
-  radius of the light (measure then reads that part only) and keeps a
-  trial that never gets there whole."""
+def test_the_gait_is_measured_while_the_head_travels():
+  """analysis.while_travelling cuts a trial at the first step by which the
+  head has come the share of the way to its closest approach to the light
+  (measure then reads that part only): share 1 ends it at the closest
+  approach; a bad share is refused."""
   from centipede.replay import replay_trial
   config = RunConfig(body=BodySpec(n_segments=2, engine='reference'),
                      task=TaskSpec(n_steps=60))
   score, trajectory = replay_trial(
       np.load(BASELINE / rundir.BEST_GENOME), config)
   distance = np.asarray(trajectory.light_distance)
-  assert distance[40] < distance[0]  # it moves toward the light
-  radius = float(distance[40:].max()) + 1e-9  # within it from step 40 on
-  first = int(np.flatnonzero(distance < radius)[0])
-  assert 0 < first <= 40
-  cut_config, cut = analysis.until_arrival(config, trajectory, radius)
-  assert cut_config.task.n_steps == first
-  assert all(len(field) == first for field in cut)
+  closest = config.task.light_distance - distance.min()
+  assert closest > 0  # it moves toward the light
+  cut_config, cut = analysis.while_travelling(config, trajectory, 0.5)
+  first = cut_config.task.n_steps
+  assert 0 < first < 60 and all(len(field) == first for field in cut)
+  assert config.task.light_distance - distance[:first].min() < 0.5 * closest
+  assert config.task.light_distance - distance[first] >= 0.5 * closest
   figures = analysis.measure(cut_config, float(score), cut)
   assert figures['n_steps'] == first
-  assert figures['final_distance_m'] == pytest.approx(distance[first - 1])
-  assert figures['final_distance_m'] >= radius
-  for never in (0.0, float(distance.min()) - 1e-6):
-    same_config, same = analysis.until_arrival(config, trajectory, never)
-    assert same_config == config and same is trajectory
+  assert figures['moved_toward_light_m'] < 0.5 * closest
+  nearest = int(np.argmin(distance))  # the first step at the minimum
+  assert nearest > first
+  to_closest, _ = analysis.while_travelling(config, trajectory, 1.0)
+  assert to_closest.task.n_steps == nearest
+  for bad in (0.0, 1.5):
+    with pytest.raises(ValueError, match='share'):
+      analysis.while_travelling(config, trajectory, bad)

@@ -414,7 +414,8 @@ def test_the_emergence_study_trains_and_tabulates(tmp_path, monkeypatch):
   assert row['meets_bar'] is emergence.meets_bar(row)
   figures = emergence.evaluate(emergence.run_dir(name, seed))
   assert figures['N50']['n_segments'] == 50
-  assert figures['own']['arrival_m'] == emergence.ARRIVAL_M
+  assert figures['own']['travel_share'] == emergence.TRAVEL_SHARE
+  assert 0 < figures['own']['travel_s'] <= figures['own']['duration_s'] + 1e-9
   emergence.write_results([row])
   table = (tmp_path / 'results.md').read_text()
   assert '| tiny | 1 |' in table and 'cost (min)' in table

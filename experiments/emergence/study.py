@@ -52,13 +52,15 @@ def _load_walking_study():
 walking = _load_walking_study()
 
 # (variant, seeds): each starts with two seeds; the promising go to five.
-# After stepping_network's feet slid (README): stepping_grip_network, on a
-# grippier floor, stopped after one seed whose feet still slid; then
-# stepping_frugal_network, four times the energy cost.
+# Tried after stepping_network's feet slid (README), each stopped after a
+# seed whose feet still slid: stepping_grip_network (a grippier floor),
+# stepping_frugal_network (four times the energy cost). Then
+# stepping_gentle_network: the search starts from small weights.
 STUDY = (
     ('crank_network', 2), ('crank_oscillator', 2),
     ('stepping_network', 2), ('stepping_oscillator', 2),
-    ('stepping_grip_network', 1), ('stepping_frugal_network', 2),
+    ('stepping_grip_network', 1), ('stepping_frugal_network', 1),
+    ('stepping_gentle_network', 2),
 )
 # The search, the same for every variant: evosax's separable natural
 # evolution strategy on twice the paper's population, 400 generations
@@ -72,13 +74,14 @@ COLUMNS = (
     'slip_fraction', 'strides_per_leg', 'dragging', 'wave_L', 'wave_R',
     'wave_consistency_L', 'wave_consistency_R', 'antiphase_fraction',
     'antiphase_fraction_motion', 'torso_floor_fraction', 'moved_m',
-    'arrived_s', 'cost_of_transport', 'moved_m_N50', 'arrived_s_N50',
+    'travel_s', 'cost_of_transport', 'moved_m_N50', 'travel_s_N50',
     'wave_L_N50', 'wave_R_N50', 'wall_s', 'meets_bar',
 )
-# The gait is measured until the head first comes this close to the light,
-# m: a creature that gets there early and stands would otherwise count its
-# standing as stance (stepping_grip_network seed 0 arrived at 3.8 s of 8.3).
-ARRIVAL_M = 0.25
+# The gait is measured while the head travels: until it has come this share
+# of the way to its closest approach to the light. A creature that gets near
+# the light early and stands would otherwise count its standing as stance
+# (stepping_grip_network seed 0 stood from 3.8 s of 8.3 on).
+TRAVEL_SHARE = 0.9
 # Issue 28's bar, per seed; a variant passes with BAR_SEEDS of >= 5 seeds.
 BAR_SEEDS, BAR_OF = 4, 5
 
@@ -139,18 +142,19 @@ def run_dir(name: str, seed: int) -> pathlib.Path:
 
 def evaluate(directory: pathlib.Path) -> dict[str, Any]:
   """``walking.replay_figures`` of the run's best genome (its body and 50
-  segments) until the head reaches ARRIVAL_M of the light, cached in
+  segments) while the head travels (TRAVEL_SHARE), cached in
   evaluation.json (recomputed for another version of the measures or
-  another ARRIVAL_M)."""
+  another TRAVEL_SHARE)."""
   import numpy as np
 
   from centipede import rundir
   cached = walking.cached_figures(directory / 'evaluation.json', 'own')
-  if cached is not None and cached['own'].get('arrival_m') == ARRIVAL_M:
+  if cached is not None and cached['own'].get('travel_share') == TRAVEL_SHARE:
     return cached
   config = rundir.read_config(directory)
   figures = walking.replay_figures(
-      config, np.load(directory / rundir.BEST_GENOME), arrival_m=ARRIVAL_M)
+      config, np.load(directory / rundir.BEST_GENOME),
+      travel_share=TRAVEL_SHARE)
   rundir.write_json(directory, 'evaluation.json', figures)
   return figures
 
@@ -218,9 +222,9 @@ def result_row(name: str, seed: int) -> dict[str, Any] | None:
           'wave_consistency_R', 'antiphase_fraction',
           'antiphase_fraction_motion', 'torso_floor_fraction', 'moved_m',
           'cost_of_transport')},
-      'arrived_s': figures['own']['arrived_s'],
+      'travel_s': figures['own']['travel_s'],
       'moved_m_N50': far['moved_m'],
-      'arrived_s_N50': figures['N50']['arrived_s'],
+      'travel_s_N50': figures['N50']['travel_s'],
       'wave_L_N50': far['wave_L'], 'wave_R_N50': far['wave_R'],
       'wall_s': summary['wall_s'],
   }
@@ -238,14 +242,14 @@ def write_results(rows: list[dict[str, Any]]) -> None:
   shown = ('variant', 'seed', 'optimiser', 'stance_duty_factor',
            'slip_fraction', 'dragging', 'wave_L', 'wave_R',
            'wave_consistency_L', 'wave_consistency_R', 'antiphase_fraction',
-           'torso_floor_fraction', 'moved_m', 'arrived_s',
-           'cost_of_transport', 'moved_m_N50', 'arrived_s_N50', 'wave_L_N50',
+           'torso_floor_fraction', 'moved_m', 'travel_s',
+           'cost_of_transport', 'moved_m_N50', 'travel_s_N50', 'wave_L_N50',
            'wave_R_N50', 'meets_bar')
   lines = ['# Emergence study: runs', '',
            f'Every run: {", ".join(SETTINGS)}; cost is its wall time. The '
-           f'gait is measured until the head first comes within {ARRIVAL_M} '
-           'm of the light (arrived_s; empty: it never did), moved_m up to '
-           'then.', '',
+           'gait is measured while the head travels: for travel_s seconds, '
+           f'until it has come {TRAVEL_SHARE:.0%} of the way to its closest '
+           'approach to the light (moved_m: up to then).', '',
            '| ' + ' | '.join((*shown, 'cost (min)')) + ' |',
            '| ' + ' | '.join('---' for _ in (*shown, 0)) + ' |']
   lines += ['| ' + ' | '.join(walking.cell(row[c]) for c in shown)

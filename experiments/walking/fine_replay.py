@@ -13,9 +13,9 @@ capsule); a compliant leg's foot is the sphere that slides on its spring,
 so a body with compliant legs keeps its collision shapes and only the step
 and the solver are refined. Writes ``fine_replay.json`` in each run
 directory and prints one line per run. A run whose figures were measured
-until its head reached the light (the emergence study's ``arrival_m``) has
-the fine trial cut the same way, and ``fine_replay.json`` also gives both
-arrival times and the whole trials' distances.
+while its head travelled (the emergence study's ``travel_share``) has the
+fine trial cut the same way, and ``fine_replay.json`` also gives both
+travel times and the whole trials' distances.
 """
 
 from __future__ import annotations
@@ -73,10 +73,10 @@ def replay_fine(run_dir: pathlib.Path) -> dict:
   trial = CReference(fine_config.body, fine_config.task,
                      fine_config.controller).run(genome)
   own = study.evaluate(run_dir)['own']
-  arrival_m = own.get('arrival_m')
+  share = own.get('travel_share')
   measured, trajectory = (
-      (fine_config, trial.trajectory) if arrival_m is None else
-      analysis.until_arrival(fine_config, trial.trajectory, arrival_m))
+      (fine_config, trial.trajectory) if share is None else
+      analysis.while_travelling(fine_config, trial.trajectory, share))
   fine = analysis.walking_row(
       analysis.measure(measured, trial.fitness, trajectory))
   mjx = analysis.walking_row(own)
@@ -84,12 +84,11 @@ def replay_fine(run_dir: pathlib.Path) -> dict:
             'engine': 'C MuJoCo, float64',
             'body': dataclasses.asdict(fine_config.body),
             'fine': fine, 'mjx': mjx, 'missed': still_walks(fine, mjx)}
-  if arrival_m is not None:
+  if share is not None:
     summary = json.loads((run_dir / rundir.SUMMARY).read_text())
-    result['until_arrival'] = {
-        'arrival_m': arrival_m, 'arrived_s': own.get('arrived_s'),
-        'fine_arrived_s': (measured.task.n_steps * fine_config.body.control_dt
-                           if measured is not fine_config else None),
+    result['while_travelling'] = {
+        'travel_share': share, 'travel_s': own['travel_s'],
+        'fine_travel_s': measured.task.n_steps * fine_config.body.control_dt,
         'whole_trial_moved_m': {
             'fine': float(fine_config.task.light_distance
                           - trial.trajectory.light_distance[-1]),

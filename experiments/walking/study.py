@@ -253,15 +253,14 @@ def control_trial(config, genome, control: str):
   raise ValueError(f'control must be one of {CONTROLS}, got {control!r}')
 
 
-def replay_figures(config, genome, arrival_m: float | None = None
+def replay_figures(config, genome, travel_share: float | None = None
                    ) -> dict[str, dict[str, Any]]:
   """{'own': ..., 'N50': ...}: ``analysis.measure`` of the genome f32[G]
   replayed in config's engine on its own body and on TRANSFER_SEGMENTS
-  segments; with arrival_m, of each trial until the head first comes
-  within arrival_m of the light (``analysis.until_arrival``; the figures
-  record arrival_m and arrived_s, when the head got there, s, or None; and
-  n_steps is the steps measured). A passive trunk of
-  50 segments is a kinematic tree 52 deep, a large MJX program to compile
+  segments; with travel_share, of the part of each trial in which the head
+  travels (``analysis.while_travelling``; the figures then record
+  travel_share and travel_s, the seconds measured). A passive trunk of 50
+  segments is a kinematic tree 52 deep, a large MJX program to compile
   level by level; that replay runs in C MuJoCo (engine 'reference')
   instead, with the same controller, start and fitness, and the figures
   say which engine ran."""
@@ -275,15 +274,13 @@ def replay_figures(config, genome, arrival_m: float | None = None
       trial = trial.replace('body.engine', 'reference')
     score, trajectory = replay_trial(genome, trial)
     measured, trajectory = (
-        (trial, trajectory) if arrival_m is None else
-        analysis.until_arrival(trial, trajectory, arrival_m))
+        (trial, trajectory) if travel_share is None else
+        analysis.while_travelling(trial, trajectory, travel_share))
     figures[label] = analysis.measure(measured, score, trajectory)
-    if arrival_m is not None:
-      arrived = measured.task.n_steps < trial.task.n_steps
+    if travel_share is not None:
       figures[label].update(
-          arrival_m=arrival_m,
-          arrived_s=(measured.task.n_steps * trial.body.control_dt
-                     if arrived else None))
+          travel_share=travel_share,
+          travel_s=measured.task.n_steps * trial.body.control_dt)
     figures[label]['engine'] = ('C MuJoCo' if trial.body.engine
                                 in ('c', 'reference') else 'MJX')
   return figures
