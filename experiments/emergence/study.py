@@ -52,15 +52,15 @@ def _load_walking_study():
 walking = _load_walking_study()
 
 # (variant, seeds): each starts with two seeds; the promising go to five.
-# Tried after stepping_network's feet slid (README), each stopped after a
-# seed whose feet still slid: stepping_grip_network (a grippier floor),
-# stepping_frugal_network (four times the energy cost). Then
-# stepping_gentle_network: the search starts from small weights.
+# Tried after stepping_network's feet slid (README), one change each, and
+# each stopped after a seed whose feet still slid: stepping_grip_network (a
+# grippier floor), stepping_frugal_network (four times the energy cost),
+# stepping_gentle_network (the search from small weights).
 STUDY = (
     ('crank_network', 2), ('crank_oscillator', 2),
     ('stepping_network', 2), ('stepping_oscillator', 2),
     ('stepping_grip_network', 1), ('stepping_frugal_network', 1),
-    ('stepping_gentle_network', 2),
+    ('stepping_gentle_network', 1),
 )
 # The search, the same for every variant: evosax's separable natural
 # evolution strategy on twice the paper's population, 400 generations
