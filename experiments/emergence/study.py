@@ -52,6 +52,7 @@ def _load_walking_study():
 walking = _load_walking_study()
 
 # (variant, seeds): each starts with two seeds; the promising go to five.
+# The crank variants stop at two: their feet stand 0.06-0.15 (README).
 # Tried after stepping_network's feet slid (README), one change each, and
 # each stopped after a seed whose feet still slid: stepping_grip_network (a
 # grippier floor), stepping_frugal_network (four times the energy cost),
