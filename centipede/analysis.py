@@ -3,8 +3,10 @@ and the gait, as figures and as a few lines for people.
 
 ``measure`` turns one trial's record (a ``Trajectory`` of NumPy arrays with
 leading axis T) into a JSON-ready dict: fitness, distance moved toward the
-light, mean speeds (also in body lengths per second), torso height (mean and
-std), leg turns and angular speed, the hips' positive work and the cost of
+light, mean speeds (also in body lengths per second), how fast a touching
+foot slides (the median over every foot's contact steps, m/s), torso height
+(mean and std), leg turns and angular speed, the hips' positive work and the
+cost of
 transport, the gait metrics of ``centipede.gait`` and how the legs step at
 that speed (``stepping``: stride frequency and length, stance and swing
 times, the wave's lag and speed). ``describe`` writes
@@ -28,7 +30,8 @@ from centipede.trial import Trajectory
 # evaluation written by another version is recomputed, never reused.
 # 2: slip-aware stance, the wave's pairs weighed by their consistency,
 # strides and dragging. (Figures added later without changing the others,
-# such as 'stepping' and the legs' motion cycles, keep the version.)
+# such as 'stepping', the legs' motion cycles and the median contact slip,
+# keep the version.)
 ANALYSIS_VERSION = 2
 
 
@@ -125,6 +128,7 @@ def measure(config: RunConfig, fitness: float,
   parts = kinematics(compiled, np.asarray(trajectory.qpos, float))
   heights = parts.torso_heights.mean(axis=1)
   slip = contact_slip(config, parts)
+  touching = np.asarray(trajectory.leg_contact, bool)
   body_length = config.body.n_segments * config.body.segment_spacing
   work = float(np.nansum(trajectory.hip_work))
   transport = work / (compiled.weight * moved) if moved > 0 else None
@@ -150,6 +154,8 @@ def measure(config: RunConfig, fitness: float,
       'hip_work_J': work,
       'cost_of_transport': transport,
       'mean_head_speed_m_s': float(path.sum() / duration),
+      'contact_slip_median_m_s': (float(np.median(slip[touching]))
+                                  if touching.any() else None),
       'body_height_m': {'mean': float(heights.mean()),
                         'std': float(heights.std())},
       'leg_turns': {'mean': float(turns.mean()),

@@ -66,6 +66,7 @@ def test_evaluation_json_holds_the_trial_figures(evaluated):
   assert gait['slip_threshold_m_s'] >= 0.005
   assert gait['dragging'] == (gait['strides_per_leg'] < 1)
   assert figures['leg_turns_per_s'] >= 0
+  assert figures['contact_slip_median_m_s'] >= 0
 
 
 def test_pictures_are_png_files(evaluated):

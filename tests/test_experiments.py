@@ -415,6 +415,11 @@ def test_the_emergence_study_trains_and_tabulates(tmp_path, monkeypatch):
   figures = emergence.evaluate(emergence.run_dir(name, seed))
   assert figures['N50']['n_segments'] == 50
   assert figures['own']['travel_share'] == emergence.TRAVEL_SHARE
+  assert row['slip_to_speed'] is None or row['slip_to_speed'] >= 0
+  assert emergence.slip_to_speed({'contact_slip_median_m_s': 0.1,
+                                  'mean_head_speed_m_s': 0.4}) == 0.25
+  assert emergence.slip_to_speed({'contact_slip_median_m_s': None,
+                                  'mean_head_speed_m_s': 0.4}) is None
   assert 0 < figures['own']['travel_s'] <= figures['own']['duration_s'] + 1e-9
   emergence.write_results([row])
   table = (tmp_path / 'results.md').read_text()

@@ -76,7 +76,7 @@ COLUMNS = (
     'wave_consistency_L', 'wave_consistency_R', 'antiphase_fraction',
     'antiphase_fraction_motion', 'torso_floor_fraction', 'moved_m',
     'travel_s', 'cost_of_transport', 'moved_m_N50', 'travel_s_N50',
-    'wave_L_N50', 'wave_R_N50', 'wall_s', 'meets_bar',
+    'wave_L_N50', 'wave_R_N50', 'slip_to_speed', 'wall_s', 'meets_bar',
 )
 # The gait is measured while the head travels: until it has come this share
 # of the way to its closest approach to the light. A creature that gets near
@@ -199,6 +199,16 @@ def closest_run(rows: list[dict[str, Any]]) -> dict[str, Any] | None:
              default=None)
 
 
+def slip_to_speed(figures: dict[str, Any]) -> float | None:
+  """How fast a touching foot slides against how fast the head moves: the
+  median contact slip over the mean head speed of ``analysis.measure``'s
+  figures (a standing foot's is near 0, a dragged one's near 1); None
+  without contact or motion."""
+  slip, speed = (figures.get('contact_slip_median_m_s'),
+                 figures['mean_head_speed_m_s'])
+  return slip / speed if slip is not None and speed > 0 else None
+
+
 def result_row(name: str, seed: int) -> dict[str, Any] | None:
   """The run's row of COLUMNS; None if it has not finished."""
   from centipede import analysis, rundir
@@ -227,6 +237,7 @@ def result_row(name: str, seed: int) -> dict[str, Any] | None:
       'moved_m_N50': far['moved_m'],
       'travel_s_N50': figures['N50']['travel_s'],
       'wave_L_N50': far['wave_L'], 'wave_R_N50': far['wave_R'],
+      'slip_to_speed': slip_to_speed(figures['own']),
       'wall_s': summary['wall_s'],
   }
   row['meets_bar'] = meets_bar(row)
@@ -244,8 +255,8 @@ def write_results(rows: list[dict[str, Any]]) -> None:
            'slip_fraction', 'dragging', 'wave_L', 'wave_R',
            'wave_consistency_L', 'wave_consistency_R', 'antiphase_fraction',
            'torso_floor_fraction', 'moved_m', 'travel_s',
-           'cost_of_transport', 'moved_m_N50', 'travel_s_N50', 'wave_L_N50',
-           'wave_R_N50', 'meets_bar')
+           'slip_to_speed', 'cost_of_transport', 'moved_m_N50',
+           'travel_s_N50', 'wave_L_N50', 'wave_R_N50', 'meets_bar')
   lines = ['# Emergence study: runs', '',
            f'Every run: {", ".join(SETTINGS)}; cost is its wall time. The '
            'gait is measured while the head travels: for travel_s seconds, '
