@@ -6,11 +6,10 @@ leading axis T) into a JSON-ready dict: fitness, distance moved toward the
 light, mean speeds (also in body lengths per second), how fast a touching
 foot slides (the median over every foot's contact steps, m/s), torso height
 (mean and std), leg turns and angular speed, the hips' positive work and the
-cost of
-transport, the gait metrics of ``centipede.gait`` and how the legs step at
-that speed (``stepping``: stride frequency and length, stance and swing
-times, the wave's lag and speed). ``describe`` writes
-it up; ``walking_row`` picks the figures that say whether it walks.
+cost of transport, the gait metrics of ``centipede.gait`` and how the legs
+step at that speed (``stepping``: stride frequency and length, stance and
+swing times, the wave's lag and speed). ``describe`` writes it up;
+``walking_row`` picks the figures that say whether it walks.
 """
 
 from __future__ import annotations
