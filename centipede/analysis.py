@@ -4,7 +4,8 @@ and the gait, as figures and as a few lines for people.
 ``measure`` turns one trial's record (a ``Trajectory`` of NumPy arrays with
 leading axis T) into a JSON-ready dict: fitness, distance moved toward the
 light, mean speeds (also in body lengths per second), how fast a touching
-foot slides (the median over every foot's contact steps, m/s), torso height
+foot slides (the median over every foot's contact steps, m/s) and which way
+(the share of its slides that go forward, dragged), torso height
 (mean and std), leg turns and angular speed, the hips' positive work and the
 cost of transport, the gait metrics of ``centipede.gait`` and how the legs
 step at that speed (``stepping``: stride frequency and length, stance and
@@ -29,8 +30,8 @@ from centipede.trial import Trajectory
 # evaluation written by another version is recomputed, never reused.
 # 2: slip-aware stance, the wave's pairs weighed by their consistency,
 # strides and dragging. (Figures added later without changing the others,
-# such as 'stepping', the legs' motion cycles and the median contact slip,
-# keep the version.)
+# such as 'stepping', the legs' motion cycles, the median contact slip and
+# the forward slides, keep the version.)
 ANALYSIS_VERSION = 2
 
 
@@ -91,6 +92,30 @@ def contact_slip(config: RunConfig, parts: Kinematics) -> np.ndarray:
   return gait.contact_point_slip(parts.foot_centres, parts.foot_rotations,
                                  config.body.leg_radius,
                                  config.body.control_dt)
+
+
+def forward_slide_fraction(config: RunConfig, trajectory: Trajectory,
+                           parts: Kinematics) -> float | None:
+  """The share of a trial's sliding contact steps (a touching foot whose
+  contact point moves at least ``slip_threshold``) in which the contact
+  point moves forward, along the head's net horizontal travel: a foot
+  dragged along by a body that outruns it, whose friction brakes the body,
+  rather than one slipping backward as it pushes. None if no foot slides or
+  the head has not moved."""
+  dt = config.body.control_dt
+  head = np.asarray(trajectory.head_position, float)[:, :2]
+  travel = head[-1] - head[0]
+  if not np.linalg.norm(travel) > 0:
+    return None
+  velocity = gait.contact_point_velocity(
+      parts.foot_centres, parts.foot_rotations, config.body.leg_radius, dt)
+  sliding = (np.asarray(trajectory.leg_contact, bool)
+             & (np.linalg.norm(velocity, axis=-1)
+                >= slip_threshold(trajectory, dt)))
+  if not sliding.any():
+    return None
+  forward = velocity @ (travel / np.linalg.norm(travel)) > 0
+  return float((forward & sliding).sum() / sliding.sum())
 
 
 def while_travelling(config: RunConfig, trajectory: Trajectory,
@@ -155,6 +180,8 @@ def measure(config: RunConfig, fitness: float,
       'mean_head_speed_m_s': float(path.sum() / duration),
       'contact_slip_median_m_s': (float(np.median(slip[touching]))
                                   if touching.any() else None),
+      'forward_slide_fraction': forward_slide_fraction(config, trajectory,
+                                                       parts),
       'body_height_m': {'mean': float(heights.mean()),
                         'std': float(heights.std())},
       'leg_turns': {'mean': float(turns.mean()),

@@ -139,10 +139,10 @@ def _in_antiphase(pair: dict[str, float] | None) -> bool:
   return pair is not None and abs(pair['phase'] - 0.5) <= ANTIPHASE_TOLERANCE
 
 
-def contact_point_slip(centres: np.ndarray, rotations: np.ndarray,
-                       radius: float, dt: float) -> np.ndarray:
-  """f[T, ...]: how fast each foot's contact point slides over the floor,
-  m/s, horizontally.
+def contact_point_velocity(centres: np.ndarray, rotations: np.ndarray,
+                           radius: float, dt: float) -> np.ndarray:
+  """f[T, ..., 2]: the horizontal velocity (x, y) over the floor of each
+  foot's contact point, m/s.
 
   Args:
     centres: f[T, ..., 3], each foot sphere's centre at each step, m.
@@ -152,11 +152,11 @@ def contact_point_slip(centres: np.ndarray, rotations: np.ndarray,
     dt: seconds per step.
 
   The contact point at step t is the foot's material point lowest on the
-  sphere (centre - radius * z, the floor taken as level); its speed is how
-  far that same material point moved horizontally from step t - 1 to t,
-  over dt (step 0 takes step 1's). A foot that rolls or pivots on the floor
-  without slipping keeps that point still; one dragged over the floor moves
-  it with the body.
+  sphere (centre - radius * z, the floor taken as level); its velocity is
+  how far that same material point moved horizontally from step t - 1 to
+  t, over dt (step 0 takes step 1's). A foot that rolls or pivots on the
+  floor without slipping keeps that point still; one dragged over the floor
+  moves it with the body.
   """
   centres = np.asarray(centres, float)
   rotations = np.asarray(rotations, float)
@@ -166,8 +166,18 @@ def contact_point_slip(centres: np.ndarray, rotations: np.ndarray,
   # ... and where that point was at step t - 1.
   before = centres[:-1] + np.einsum('...ij,...j->...i', rotations[:-1], local)
   now = centres[1:] + down
-  speed = np.linalg.norm((now - before)[..., :2], axis=-1) / dt
-  return np.concatenate([speed[:1], speed]) if speed.size else speed
+  velocity = (now - before)[..., :2] / dt
+  return (np.concatenate([velocity[:1], velocity]) if velocity.size
+          else velocity)
+
+
+def contact_point_slip(centres: np.ndarray, rotations: np.ndarray,
+                       radius: float, dt: float) -> np.ndarray:
+  """f[T, ...]: how fast each foot's contact point slides over the floor,
+  m/s, horizontally: the length of ``contact_point_velocity`` (the same
+  arguments)."""
+  return np.linalg.norm(
+      contact_point_velocity(centres, rotations, radius, dt), axis=-1)
 
 
 def bouts(contact: np.ndarray) -> list[tuple[int, int, bool]]:

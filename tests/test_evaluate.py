@@ -18,6 +18,7 @@ from centipede import render
 from centipede import rundir
 from centipede import view
 from centipede.config import BodySpec, RunConfig, TaskSpec
+from centipede.trial import Trajectory
 
 BASELINE = pathlib.Path(__file__).parents[1] / 'experiments' / 'paper_baseline'
 
@@ -67,6 +68,8 @@ def test_evaluation_json_holds_the_trial_figures(evaluated):
   assert gait['dragging'] == (gait['strides_per_leg'] < 1)
   assert figures['leg_turns_per_s'] >= 0
   assert figures['contact_slip_median_m_s'] >= 0
+  assert figures['forward_slide_fraction'] is None or (
+      0 <= figures['forward_slide_fraction'] <= 1)
 
 
 def test_pictures_are_png_files(evaluated):
@@ -230,3 +233,27 @@ def test_the_gait_is_measured_while_the_head_travels():
   for bad in (0.0, 1.5):
     with pytest.raises(ValueError, match='share'):
       analysis.while_travelling(config, trajectory, bad)
+
+
+def test_forward_slides_are_those_along_the_heads_travel():
+  """analysis.forward_slide_fraction: of the touching feet that slide, the
+  share whose contact point moves the way the head travelled; standing and
+  lifted feet do not count; None without a slide or without travel."""
+  steps, dt = 40, BodySpec().control_dt
+  head = np.zeros((steps, 3))
+  head[:, 1] = -0.3 * dt * np.arange(steps)  # the head travels along -y
+  centres = np.zeros((steps, 1, 2, 3))
+  centres[:, 0, 0, 1] = -0.2 * dt * np.arange(steps)  # slides with it
+  centres[:, 0, 1, 1] = 0.2 * dt * np.arange(steps)   # slides against it
+  rotations = np.broadcast_to(np.eye(3), (steps, 1, 2, 3, 3))
+  parts = analysis.Kinematics(np.zeros((steps, 1)), centres, rotations)
+  contact = np.ones((steps, 1, 2), bool)
+  contact[:10, 0, 1] = False  # in the air: its slides are not counted
+  trajectory = Trajectory(head, None, None, contact, None, None, None, None)
+  config = RunConfig(body=BodySpec(n_segments=1))
+  assert analysis.forward_slide_fraction(config, trajectory, parts) == (
+      pytest.approx(40 / 70))
+  standing = parts._replace(foot_centres=np.zeros_like(centres))
+  assert analysis.forward_slide_fraction(config, trajectory, standing) is None
+  still = trajectory._replace(head_position=np.zeros((steps, 3)))
+  assert analysis.forward_slide_fraction(config, still, parts) is None

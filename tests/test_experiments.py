@@ -355,6 +355,21 @@ def test_the_emergence_study_holds_no_gait_prior(tmp_path, monkeypatch):
     emergence.variant_config('built_in', 0)
 
 
+def test_an_emergence_variant_may_change_the_studys_search(tmp_path,
+                                                           monkeypatch):
+  """A variant's file is laid over the paper's defaults with SETTINGS: what
+  it sets of the search wins, the rest of SETTINGS holds."""
+  emergence = load('emergence/study')
+  (tmp_path / 'longer.json').write_text(json.dumps({
+      'ga': {'n_generations': 1200}, 'task': {'light_distance': 10.0}}))
+  monkeypatch.setattr(emergence, 'VARIANTS', tmp_path)
+  config = emergence.variant_config('longer', 3)
+  assert config.ga.n_generations == 1200 and config.seed == 3
+  assert config.task.light_distance == 10.0
+  assert config.ga.strategy == 'SNES' and config.ga.population_size == 40
+  assert config.body.engine == 'c'
+
+
 def test_the_emergence_bar_needs_every_criterion():
   emergence = load('emergence/study')
   walker = {
@@ -411,6 +426,9 @@ def test_the_emergence_study_trains_and_tabulates(tmp_path, monkeypatch):
   row = emergence.result_row(name, seed)
   assert set(row) == set(emergence.COLUMNS)
   assert row['optimiser'] == 'SNES' and row['legs'] == 'stepping'
+  assert row['light_m'] == 2.0
+  assert row['forward_slide_fraction'] is None or (
+      0 <= row['forward_slide_fraction'] <= 1)
   assert row['meets_bar'] is emergence.meets_bar(row)
   figures = emergence.evaluate(emergence.run_dir(name, seed))
   assert figures['N50']['n_segments'] == 50

@@ -267,6 +267,20 @@ def test_a_foot_sliding_on_the_floor_is_not_in_stance():
   assert result['slip_fraction'] == 1.0
 
 
+def test_the_contact_point_velocity_says_which_way_a_foot_slides():
+  forward, rotations = rolling(50, 0.1, slide=0.002)  # rolls, slides +x
+  np.testing.assert_allclose(
+      gait.contact_point_velocity(forward, rotations, RADIUS, DT),
+      np.tile([0.2, 0.0], (50, 1)), atol=1e-3)
+  backward = forward * np.array([-1.0, 1.0, 1.0])  # mirrored: along -x
+  mirrored = rotations * np.array([[1, 1, -1], [1, 1, 1], [-1, 1, 1]])
+  velocity = gait.contact_point_velocity(backward, mirrored, RADIUS, DT)
+  np.testing.assert_allclose(velocity, np.tile([-0.2, 0.0], (50, 1)),
+                             atol=1e-3)
+  np.testing.assert_allclose(
+      gait.contact_point_slip(backward, mirrored, RADIUS, DT), 0.2, atol=1e-3)
+
+
 def test_a_leg_that_pivots_on_its_planted_foot_is_in_stance():
   # The foot rolls under a leg turning at 15 rad/s, faster than any evolved
   # gait's legs here.

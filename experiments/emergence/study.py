@@ -4,14 +4,15 @@
     python experiments/emergence/study.py --only stepping_network --seeds 0
     python experiments/emergence/study.py --report    # table only
 
-Every variant (``variants/<name>.json`` over the paper's defaults, then
-SETTINGS) holds none of the gait's priors (``priors`` names them; a
-variant with one is refused): the oscillators' lag and its sign evolve
-freely, each leg has its own output, the network sees no reference
-trajectory, and the fitness pays for no support, double support, phase or
-duty factor. Allowed are the paper's remedies (the torso cost, the energy
-cost, the foot-contact input, free oscillators), any body option (the
-stepping legs, BodySpec.legs) and any optimiser. Runs live in
+Every variant (``variants/<name>.json`` over the paper's defaults with
+SETTINGS, the study's search) holds none of the gait's priors (``priors``
+names them; a variant with one is refused): the oscillators' lag and its
+sign evolve freely, each leg has its own output, the network sees no
+reference trajectory, and the fitness pays for no support, double support,
+phase or duty factor. Allowed are the paper's remedies (the torso cost,
+the energy cost, the foot-contact input, free oscillators), any body
+option (the stepping legs, BodySpec.legs), any task option (the light's
+distance) and any optimiser and budget. Runs live in
 ``runs/<name>/seed<k>/`` and resume like the walking study's (whose
 training, replay and caching code this study loads); runs go seed by seed.
 
@@ -57,26 +58,36 @@ walking = _load_walking_study()
 # each stopped after a seed whose feet still slid: stepping_grip_network (a
 # grippier floor), stepping_frugal_network (four times the energy cost),
 # stepping_gentle_network (the search from small weights).
+# Tried after every run reached the light 2 m ahead within 3-6 s of the
+# 8.3 s trial and stood by it: the light 10 m ahead, out of reach, so that
+# the fitness pays for speed over the whole trial (crank_far_network, the
+# closest run's variant; stepping_far_oscillator, the stepping variant
+# whose feet stood the most). Then on the far light, where the fitness
+# keeps paying for speed, three times the search: 1,200 generations
+# (stepping_far_long_oscillator, crank_far_long_network).
 STUDY = (
     ('crank_network', 2), ('crank_oscillator', 2),
     ('stepping_network', 2), ('stepping_oscillator', 2),
     ('stepping_grip_network', 1), ('stepping_frugal_network', 1),
     ('stepping_gentle_network', 1),
+    ('crank_far_network', 1), ('stepping_far_oscillator', 1),
+    ('stepping_far_long_oscillator', 1), ('crank_far_long_network', 1),
 )
-# The search, the same for every variant: evosax's separable natural
-# evolution strategy on twice the paper's population, 400 generations
-# (16,000 trials against the paper's 6,000), in the engine c.
+# The search, for every variant whose file does not change it: evosax's
+# separable natural evolution strategy on twice the paper's population, 400
+# generations (16,000 trials against the paper's 6,000), in the engine c.
 SETTINGS = ('body.engine=c', 'ga.strategy=SNES', 'ga.population_size=40',
             'ga.n_generations=400', 'ga.strategy_std=0.1',
             'ga.strategy_learning_rate=0.05')
 COLUMNS = (
     'variant', 'seed', 'optimiser', 'population', 'generations', 'legs',
-    'oscillator', 'best_fitness', 'stance_duty_factor', 'contact_duty_factor',
-    'slip_fraction', 'strides_per_leg', 'dragging', 'wave_L', 'wave_R',
-    'wave_consistency_L', 'wave_consistency_R', 'antiphase_fraction',
-    'antiphase_fraction_motion', 'torso_floor_fraction', 'moved_m',
-    'travel_s', 'cost_of_transport', 'moved_m_N50', 'travel_s_N50',
-    'wave_L_N50', 'wave_R_N50', 'slip_to_speed', 'wall_s', 'meets_bar',
+    'oscillator', 'light_m', 'best_fitness', 'stance_duty_factor',
+    'contact_duty_factor', 'slip_fraction', 'strides_per_leg', 'dragging',
+    'wave_L', 'wave_R', 'wave_consistency_L', 'wave_consistency_R',
+    'antiphase_fraction', 'antiphase_fraction_motion', 'torso_floor_fraction',
+    'moved_m', 'travel_s', 'cost_of_transport', 'moved_m_N50', 'travel_s_N50',
+    'wave_L_N50', 'wave_R_N50', 'slip_to_speed', 'forward_slide_fraction',
+    'wall_s', 'meets_bar',
 )
 # The gait is measured while the head travels: until it has come this share
 # of the way to its closest approach to the light. A creature that gets near
@@ -114,10 +125,11 @@ def priors(config) -> list[str]:
 
 
 def variant_config(name: str, seed: int):
-  """The variant's RunConfig for a seed, with SETTINGS; cli.UsageError if
-  it holds a prior."""
+  """The variant's RunConfig for a seed: its file over the paper's defaults
+  with SETTINGS; cli.UsageError if it holds a prior."""
   from centipede import cli
-  config = walking.variant_config(name, seed, SETTINGS, VARIANTS)
+  config = walking.variant_config(name, seed, variants=VARIANTS,
+                                  base_assignments=SETTINGS)
   found = priors(config)
   if found:
     raise cli.UsageError(f'variant {name} holds gait priors: {found}')
@@ -150,7 +162,10 @@ def evaluate(directory: pathlib.Path) -> dict[str, Any]:
 
   from centipede import rundir
   cached = walking.cached_figures(directory / 'evaluation.json', 'own')
-  if cached is not None and cached['own'].get('travel_share') == TRAVEL_SHARE:
+  own = cached['own'] if cached is not None else {}
+  # One written before the forward slides were measured is redone too.
+  if (own.get('travel_share') == TRAVEL_SHARE
+      and 'forward_slide_fraction' in own):
     return cached
   config = rundir.read_config(directory)
   figures = walking.replay_figures(
@@ -225,6 +240,7 @@ def result_row(name: str, seed: int) -> dict[str, Any] | None:
       'population': config.ga.population_size,
       'generations': config.ga.n_generations, 'legs': config.body.legs,
       'oscillator': config.controller.oscillator,
+      'light_m': config.task.light_distance,
       'best_fitness': summary['best_fitness'],
       'stance_duty_factor': own['duty_factor'],
       **{column: own[column] for column in (
@@ -238,6 +254,7 @@ def result_row(name: str, seed: int) -> dict[str, Any] | None:
       'travel_s_N50': figures['N50']['travel_s'],
       'wave_L_N50': far['wave_L'], 'wave_R_N50': far['wave_R'],
       'slip_to_speed': slip_to_speed(figures['own']),
+      'forward_slide_fraction': figures['own']['forward_slide_fraction'],
       'wall_s': summary['wall_s'],
   }
   row['meets_bar'] = meets_bar(row)
@@ -251,17 +268,22 @@ def write_results(rows: list[dict[str, Any]]) -> None:
     writer = csv.DictWriter(file, COLUMNS, lineterminator='\n')
     writer.writeheader()
     writer.writerows(rows)
-  shown = ('variant', 'seed', 'optimiser', 'stance_duty_factor',
+  shown = ('variant', 'seed', 'generations', 'light_m', 'stance_duty_factor',
            'slip_fraction', 'dragging', 'wave_L', 'wave_R',
            'wave_consistency_L', 'wave_consistency_R', 'antiphase_fraction',
            'torso_floor_fraction', 'moved_m', 'travel_s',
-           'slip_to_speed', 'cost_of_transport', 'moved_m_N50',
-           'travel_s_N50', 'wave_L_N50', 'wave_R_N50', 'meets_bar')
+           'slip_to_speed', 'forward_slide_fraction', 'cost_of_transport',
+           'moved_m_N50', 'travel_s_N50', 'wave_L_N50', 'wave_R_N50',
+           'meets_bar')
   lines = ['# Emergence study: runs', '',
-           f'Every run: {", ".join(SETTINGS)}; cost is its wall time. The '
+           f'Every run: {", ".join(SETTINGS)} unless its variant changes '
+           'it (generations); cost is its wall time. The '
            'gait is measured while the head travels: for travel_s seconds, '
            f'until it has come {TRAVEL_SHARE:.0%} of the way to its closest '
-           'approach to the light (moved_m: up to then).', '',
+           'approach to the light (moved_m: up to then); light_m is how '
+           'far ahead the light stood; forward_slide_fraction the share of '
+           'sliding contact steps in which the foot slides forward, dragged '
+           'by the body (its friction brakes).', '',
            '| ' + ' | '.join((*shown, 'cost (min)')) + ' |',
            '| ' + ' | '.join('---' for _ in (*shown, 0)) + ' |']
   lines += ['| ' + ' | '.join(walking.cell(row[c]) for c in shown)

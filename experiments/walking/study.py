@@ -111,15 +111,20 @@ def planned_runs(args: argparse.Namespace) -> list[tuple[str, int]]:
 
 
 def variant_config(name: str, seed: int, assignments: tuple[str, ...] = (),
-                   variants: pathlib.Path | None = None):
+                   variants: pathlib.Path | None = None,
+                   base_assignments: tuple[str, ...] = ()):
   """The variant's RunConfig for a seed, from ``<variants>/<name>.json``
-  (default VARIANTS), with each 'section.field=value' of assignments over
+  (default VARIANTS) over the paper's defaults with each
+  'section.field=value' of base_assignments, then each of assignments over
   it."""
   from centipede import cli
   from centipede.config import RunConfig
   try:
+    base = RunConfig()
+    for assignment in base_assignments:
+      base = base.with_assignment(assignment)
     data = json.loads(((variants or VARIANTS) / f'{name}.json').read_text())
-    config = RunConfig.from_dict(data, base=RunConfig()).replace('seed', seed)
+    config = RunConfig.from_dict(data, base=base).replace('seed', seed)
     for assignment in assignments:
       config = config.with_assignment(assignment)
     return config
