@@ -94,25 +94,26 @@ def contact_slip(config: RunConfig, parts: Kinematics) -> np.ndarray:
                                  config.body.control_dt)
 
 
-def forward_slide_fraction(config: RunConfig, trajectory: Trajectory,
-                           parts: Kinematics) -> float | None:
-  """The share of a trial's sliding contact steps (a touching foot whose
-  contact point moves at least ``slip_threshold``) in which the contact
-  point moves forward, along the head's net horizontal travel: a foot
-  dragged along by a body that outruns it, whose friction brakes the body,
-  rather than one slipping backward as it pushes. None if no foot slides or
-  the head has not moved."""
-  dt = config.body.control_dt
-  head = np.asarray(trajectory.head_position, float)[:, :2]
+def contact_velocity(config: RunConfig, parts: Kinematics) -> np.ndarray:
+  """f[T, N, 2, 2]: the horizontal velocity of each foot's contact point,
+  m/s (``gait.contact_point_velocity`` of the trial's kinematics)."""
+  return gait.contact_point_velocity(parts.foot_centres, parts.foot_rotations,
+                                     config.body.leg_radius,
+                                     config.body.control_dt)
+
+
+def forward_slide_fraction(head_position: np.ndarray, velocity: np.ndarray,
+                           sliding: np.ndarray) -> float | None:
+  """The share of a trial's sliding contact steps (sliding bool[T, N, 2],
+  ``gait.sliding_steps``) in which the contact point (velocity
+  f[T, N, 2, 2], ``contact_velocity``) moves forward, along the head's net
+  horizontal travel (head_position f[T, 3]): a foot dragged along by a body
+  that outruns it, whose friction brakes the body, rather than one slipping
+  backward as it pushes. None if no foot slides or the head has not
+  moved."""
+  head = np.asarray(head_position, float)[:, :2]
   travel = head[-1] - head[0]
-  if not np.linalg.norm(travel) > 0:
-    return None
-  velocity = gait.contact_point_velocity(
-      parts.foot_centres, parts.foot_rotations, config.body.leg_radius, dt)
-  sliding = (np.asarray(trajectory.leg_contact, bool)
-             & (np.linalg.norm(velocity, axis=-1)
-                >= slip_threshold(trajectory, dt)))
-  if not sliding.any():
+  if not np.linalg.norm(travel) > 0 or not sliding.any():
     return None
   forward = velocity @ (travel / np.linalg.norm(travel)) > 0
   return float((forward & sliding).sum() / sliding.sum())
@@ -151,7 +152,9 @@ def measure(config: RunConfig, fitness: float,
   compiled = compile_body(config.body, config.task)
   parts = kinematics(compiled, np.asarray(trajectory.qpos, float))
   heights = parts.torso_heights.mean(axis=1)
-  slip = contact_slip(config, parts)
+  velocity = contact_velocity(config, parts)
+  slip = np.linalg.norm(velocity, axis=-1)
+  threshold = slip_threshold(trajectory, dt)
   touching = np.asarray(trajectory.leg_contact, bool)
   body_length = config.body.n_segments * config.body.segment_spacing
   work = float(np.nansum(trajectory.hip_work))
@@ -160,8 +163,7 @@ def measure(config: RunConfig, fitness: float,
   speeds = np.abs(np.diff(trajectory.leg_angles, axis=0)) / dt
   gait_figures = gait.gait_metrics(
       trajectory.leg_contact, trajectory.torso_contact, dt, slip=slip,
-      slip_threshold=slip_threshold(trajectory, dt),
-      leg_angles=trajectory.leg_angles)
+      slip_threshold=threshold, leg_angles=trajectory.leg_angles)
   return {
       'analysis_version': ANALYSIS_VERSION,
       'n_segments': config.body.n_segments,
@@ -180,8 +182,9 @@ def measure(config: RunConfig, fitness: float,
       'mean_head_speed_m_s': float(path.sum() / duration),
       'contact_slip_median_m_s': (float(np.median(slip[touching]))
                                   if touching.any() else None),
-      'forward_slide_fraction': forward_slide_fraction(config, trajectory,
-                                                       parts),
+      'forward_slide_fraction': forward_slide_fraction(
+          trajectory.head_position, velocity,
+          gait.sliding_steps(touching, slip, threshold)),
       'body_height_m': {'mean': float(heights.mean()),
                         'std': float(heights.std())},
       'leg_turns': {'mean': float(turns.mean()),

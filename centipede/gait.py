@@ -337,11 +337,19 @@ def _check(leg_contact, torso_contact, dt, max_gap, slip, slip_threshold):
                        f'slip, got {slip_threshold!r}')
 
 
+def sliding_steps(leg_contact: np.ndarray, slip: np.ndarray,
+                  slip_threshold: float) -> np.ndarray:
+  """bool[T, N, 2]: the touching steps of leg_contact bool[T, N, 2] whose
+  contact point slides, at slip f[T, N, 2] (m/s) of at least
+  slip_threshold."""
+  return np.asarray(leg_contact, bool) & (slip >= slip_threshold)
+
+
 def _slip_figures(leg_contact, stance, slip, threshold, dt):
   """(share of contact steps that slide, mean slip distance per stance in
   m) of one trial, None where there is no contact or no stance."""
   touching = leg_contact.sum()
-  sliding = (leg_contact & (slip >= threshold)).sum()
+  sliding = sliding_steps(leg_contact, slip, threshold).sum()
   distances = []
   for i in range(stance.shape[1]):
     for side in (0, 1):

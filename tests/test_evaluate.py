@@ -239,6 +239,7 @@ def test_forward_slides_are_those_along_the_heads_travel():
   """analysis.forward_slide_fraction: of the touching feet that slide, the
   share whose contact point moves the way the head travelled; standing and
   lifted feet do not count; None without a slide or without travel."""
+  from centipede import gait
   steps, dt = 40, BodySpec().control_dt
   head = np.zeros((steps, 3))
   head[:, 1] = -0.3 * dt * np.arange(steps)  # the head travels along -y
@@ -246,14 +247,19 @@ def test_forward_slides_are_those_along_the_heads_travel():
   centres[:, 0, 0, 1] = -0.2 * dt * np.arange(steps)  # slides with it
   centres[:, 0, 1, 1] = 0.2 * dt * np.arange(steps)   # slides against it
   rotations = np.broadcast_to(np.eye(3), (steps, 1, 2, 3, 3))
-  parts = analysis.Kinematics(np.zeros((steps, 1)), centres, rotations)
   contact = np.ones((steps, 1, 2), bool)
   contact[:10, 0, 1] = False  # in the air: its slides are not counted
   trajectory = Trajectory(head, None, None, contact, None, None, None, None)
   config = RunConfig(body=BodySpec(n_segments=1))
-  assert analysis.forward_slide_fraction(config, trajectory, parts) == (
-      pytest.approx(40 / 70))
-  standing = parts._replace(foot_centres=np.zeros_like(centres))
-  assert analysis.forward_slide_fraction(config, trajectory, standing) is None
-  still = trajectory._replace(head_position=np.zeros((steps, 3)))
-  assert analysis.forward_slide_fraction(config, still, parts) is None
+  threshold = analysis.slip_threshold(trajectory, dt)
+
+  def fraction(centres, head):
+    parts = analysis.Kinematics(np.zeros((steps, 1)), centres, rotations)
+    velocity = analysis.contact_velocity(config, parts)
+    sliding = gait.sliding_steps(contact, np.linalg.norm(velocity, axis=-1),
+                                 threshold)
+    return analysis.forward_slide_fraction(head, velocity, sliding)
+
+  assert fraction(centres, head) == pytest.approx(40 / 70)
+  assert fraction(np.zeros_like(centres), head) is None  # feet standing
+  assert fraction(centres, np.zeros((steps, 3))) is None  # no travel
