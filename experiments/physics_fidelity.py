@@ -28,7 +28,8 @@ float32 rounding (such as another batch split).
 
 ``--legs stepping`` checks the stepping-legs body (BodySpec.legs), in the
 reference and in every candidate; ``--friction MU`` another floor friction
-(BodySpec.friction) likewise.
+(BodySpec.friction) likewise, and ``--body FIELD=VALUE ...`` any other
+body option (``--body torque_limit=0.1``).
 """
 
 from __future__ import annotations
@@ -50,6 +51,16 @@ from centipede.reference import CReference, run_trial_c
 REFERENCE = BodySpec(collision_proxies=False, substeps=40, solver='Newton',
                      solver_iterations=100, linesearch_iterations=50)
 RHO_REQUIRED = 0.9
+
+
+def body_options(assignments: list[str]) -> dict[str, object]:
+  """The BodySpec fields that 'field=value' assignments set, parsed by
+  their types: {field: value}; ValueError naming a bad assignment."""
+  config = RunConfig()
+  for text in assignments:
+    config = config.with_assignment(f'body.{text}')
+  return {path.removeprefix('body.'): config.get(path)
+          for path in config.differing_paths(RunConfig())}
 
 
 def random_genomes(seed: int, count: int, hinges: int = 1) -> np.ndarray:
@@ -173,6 +184,10 @@ def main() -> None:
                       metavar='MU',
                       help='the floor\'s sliding friction coefficient '
                       '(default %(default)s)')
+  parser.add_argument('--body', nargs='+', default=[],
+                      metavar='FIELD=VALUE',
+                      help='other body options, in the reference and every '
+                      'candidate (BodySpec fields, e.g. torque_limit=0.1)')
   parser.add_argument('--proxies', choices=['on', 'off', 'both'],
                       default='on' if BodySpec().collision_proxies else 'off',
                       help='collision proxies in the candidates')
@@ -182,17 +197,20 @@ def main() -> None:
   task = TaskSpec(terrain_amplitude=args.terrain,
                   terrain_seed=args.terrain_seed)
   try:
-    base = BodySpec(legs=args.legs, friction=args.friction)
+    options = {'legs': args.legs, 'friction': args.friction,
+               **body_options(args.body)}
+    base = dataclasses.replace(BodySpec(), **options)
+    reference_body = dataclasses.replace(REFERENCE, **options)
   except ValueError as error:
     parser.error(str(error))
-  reference_body = dataclasses.replace(REFERENCE, legs=args.legs,
-                                       friction=args.friction)
   sets = [random_genomes(seed, args.genomes, base.leg_hinges)
           for seed in args.seed]
   genomes = np.concatenate(sets)
   print(f'{args.genomes} random genomes for each seed {args.seed}, '
         f'{task.n_steps} steps, body of {base.n_segments} segments with '
         f'{base.legs} legs, friction {base.friction:g}, '
+        + ''.join(f'{text}, ' for text in args.body)
+        +
         + (f'terrain {task.terrain_amplitude} m (seed {task.terrain_seed})'
            if task.terrain_amplitude else 'flat floor'))
 

@@ -462,3 +462,14 @@ def test_a_study_stops_at_a_bad_run_with_one_line(tmp_path, capsys):
   assert capsys.readouterr().err.strip() == (
       'study.py: error: variant nope: no such file')
   assert study.train_all([], None, 'study.py') is None
+
+
+def test_the_physics_check_sets_any_body_option_by_name():
+  fidelity = load('physics_fidelity')
+  assert fidelity.body_options(['torque_limit=0.1', 'lift_stiffness=0']) == {
+      'torque_limit': 0.1, 'lift_stiffness': 0.0}
+  assert fidelity.body_options([]) == {}
+  with pytest.raises(ValueError, match='torque_limt'):
+    fidelity.body_options(['torque_limt=0.1'])
+  with pytest.raises(ValueError, match='torque_limit'):
+    fidelity.body_options(['torque_limit=-1'])

@@ -65,6 +65,11 @@ walking = _load_walking_study()
 # whose feet stood the most). Then on the far light, where the fitness
 # keeps paying for speed, three times the search: 1,200 generations
 # (stepping_far_long_oscillator, crank_far_long_network).
+# Tried after the stepping legs' feet slid because their hips could push a
+# loaded foot with twice the friction that holds it: weak hips (a third of
+# the torque, below the friction of a loaded foot) on the far light
+# (stepping_weak_far_oscillator), whose seed 0 met 6 of the bar's 8
+# criteria: taken to five seeds.
 STUDY = (
     ('crank_network', 2), ('crank_oscillator', 2),
     ('stepping_network', 2), ('stepping_oscillator', 2),
@@ -72,6 +77,7 @@ STUDY = (
     ('stepping_gentle_network', 1),
     ('crank_far_network', 1), ('stepping_far_oscillator', 1),
     ('stepping_far_long_oscillator', 1), ('crank_far_long_network', 1),
+    ('stepping_weak_far_oscillator', 5),
 )
 # The search, for every variant whose file does not change it: evosax's
 # separable natural evolution strategy on twice the paper's population, 400
