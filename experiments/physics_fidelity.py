@@ -210,7 +210,6 @@ def main() -> None:
         f'{task.n_steps} steps, body of {base.n_segments} segments with '
         f'{base.legs} legs, friction {base.friction:g}, '
         + ''.join(f'{text}, ' for text in args.body)
-        +
         + (f'terrain {task.terrain_amplitude} m (seed {task.terrain_seed})'
            if task.terrain_amplitude else 'flat floor'))
 
