@@ -78,6 +78,7 @@ STUDY = (
     ('crank_far_network', 1), ('stepping_far_oscillator', 1),
     ('stepping_far_long_oscillator', 1), ('crank_far_long_network', 1),
     ('stepping_weak_far_oscillator', 5),
+    ('stepping_weak_hip_lift_far_oscillator', 1),
 )
 # The search, for every variant whose file does not change it: evosax's
 # separable natural evolution strategy on twice the paper's population, 400
