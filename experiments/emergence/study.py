@@ -69,9 +69,13 @@ walking = _load_walking_study()
 # loaded foot with twice the friction that holds it: weak hips (a third of
 # the torque, below the friction of a loaded foot) on the far light
 # (stepping_weak_far_oscillator), whose seed 0 met 6 of the bar's 8
-# criteria: taken to five seeds (seed 4 stopped early once none of four
-# met the bar, README); and with weak lift motors too, which had carried
-# the body on a third of its feet (stepping_weak_hip_lift_far_oscillator).
+# criteria: taken to five seeds and stopped after four, none of which met
+# the bar; and with weak lift motors too, which had carried the body on a
+# third of its feet (stepping_weak_hip_lift_far_oscillator): taken to five
+# seeds and stopped after three, once two had missed the bar (4 of 5 are
+# needed). Then, since no run's feet stood half the time, a body too heavy
+# to carry on fewer than half of its feet at full lift torque: the weak
+# hips and lifts with twice the torso mass (stepping_weak_heavy_far_oscillator).
 STUDY = (
     ('crank_network', 2), ('crank_oscillator', 2),
     ('stepping_network', 2), ('stepping_oscillator', 2),
@@ -79,8 +83,9 @@ STUDY = (
     ('stepping_gentle_network', 1),
     ('crank_far_network', 1), ('stepping_far_oscillator', 1),
     ('stepping_far_long_oscillator', 1), ('crank_far_long_network', 1),
-    ('stepping_weak_far_oscillator', 5),
-    ('stepping_weak_hip_lift_far_oscillator', 5),
+    ('stepping_weak_far_oscillator', 4),
+    ('stepping_weak_hip_lift_far_oscillator', 3),
+    ('stepping_weak_heavy_far_oscillator', 2),
 )
 # The search, for every variant whose file does not change it: evosax's
 # separable natural evolution strategy on twice the paper's population, 400
