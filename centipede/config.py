@@ -779,3 +779,15 @@ class RunConfig:
     return config
 
 
+def body_options(assignments: list[str],
+                 base: BodySpec | None = None) -> dict[str, Any]:
+  """The BodySpec fields that 'field=value' assignments set over ``base``
+  (the default body if None), each value parsed by its field's type as
+  ``RunConfig.with_assignment`` does: {field: value} for the fields that
+  then differ from base's; ValueError naming a bad assignment."""
+  start = RunConfig(body=base or BodySpec())
+  config = start
+  for text in assignments:
+    config = config.with_assignment(f'body.{text}')
+  return {path.removeprefix('body.'): config.get(path)
+          for path in config.differing_paths(start)}

@@ -44,23 +44,13 @@ from scipy import stats
 
 import centipede
 from centipede.config import (LEGS, SOLVERS, TORSO_PROXIES, BodySpec,
-                              RunConfig, TaskSpec)
+                              RunConfig, TaskSpec, body_options)
 from centipede.replay import replay_trial
 from centipede.reference import CReference, run_trial_c
 
 REFERENCE = BodySpec(collision_proxies=False, substeps=40, solver='Newton',
                      solver_iterations=100, linesearch_iterations=50)
 RHO_REQUIRED = 0.9
-
-
-def body_options(assignments: list[str]) -> dict[str, object]:
-  """The BodySpec fields that 'field=value' assignments set, parsed by
-  their types: {field: value}; ValueError naming a bad assignment."""
-  config = RunConfig()
-  for text in assignments:
-    config = config.with_assignment(f'body.{text}')
-  return {path.removeprefix('body.'): config.get(path)
-          for path in config.differing_paths(RunConfig())}
 
 
 def random_genomes(seed: int, count: int, hinges: int = 1) -> np.ndarray:

@@ -8,7 +8,8 @@ import pathlib
 import numpy as np
 import pytest
 
-from centipede.config import SECTIONS, BodySpec, GASpec, RunConfig
+from centipede.config import (SECTIONS, BodySpec, GASpec, RunConfig,
+                              body_options)
 from centipede.config_text import ADDED_LATER
 
 DOCS = pathlib.Path(__file__).parents[1] / 'docs'
@@ -151,3 +152,17 @@ def test_every_committed_run_config_still_loads():
   assert len(stored) >= 4
   for data in stored:
     assert RunConfig.from_dict(data).body.n_segments >= 1
+
+
+def test_body_options_parse_each_field_by_its_type_and_name_a_bad_one():
+  assert body_options(['torque_limit=0.1', 'lift_stiffness=0',
+                       'legs=stepping']) == {
+      'torque_limit': 0.1, 'lift_stiffness': 0.0, 'legs': 'stepping'}
+  assert body_options([]) == {}
+  with pytest.raises(ValueError, match='torque_limt'):
+    body_options(['torque_limt=0.1'])
+  with pytest.raises(ValueError, match='torque_limit'):
+    body_options(['torque_limit=-1'])
+  stepping = BodySpec(legs='stepping')
+  assert body_options(['legs=crank', 'torso_mass=0.2'], stepping) == {
+      'legs': 'crank'}

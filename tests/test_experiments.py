@@ -464,12 +464,27 @@ def test_a_study_stops_at_a_bad_run_with_one_line(tmp_path, capsys):
   assert study.train_all([], None, 'study.py') is None
 
 
-def test_the_physics_check_sets_any_body_option_by_name():
-  fidelity = load('physics_fidelity')
-  assert fidelity.body_options(['torque_limit=0.1', 'lift_stiffness=0']) == {
-      'torque_limit': 0.1, 'lift_stiffness': 0.0}
-  assert fidelity.body_options([]) == {}
-  with pytest.raises(ValueError, match='torque_limt'):
-    fidelity.body_options(['torque_limt=0.1'])
-  with pytest.raises(ValueError, match='torque_limit'):
-    fidelity.body_options(['torque_limit=-1'])
+def test_the_standing_check_spreads_the_feet_and_finds_what_holds_a_body():
+  standing = load('standing')
+  alternating = standing.feet_down_set(4, 4)
+  assert alternating == {(0, 0), (1, 1), (2, 0), (3, 1)}
+  assert standing.feet_down_set(4, 2) == {(0, 0), (3, 1)}
+  assert len(standing.feet_down_set(4, 6)) == 6
+  assert alternating < standing.feet_down_set(4, 6)
+  assert standing.feet_down_set(4, 0) == set()
+
+  light = centipede.BodySpec(n_segments=2, legs='stepping')
+  heavy = centipede.BodySpec(n_segments=2, legs='stepping', torso_mass=0.4)
+  on_all, on_none = standing.stand(light, 4, 1.0), standing.stand(light, 0, 1.0)
+  assert not on_all.torso_touches and on_all.clearance_m > 0.01
+  assert on_none.torso_touches
+  assert standing.stand(heavy, 4, 1.0).clearance_m < on_all.clearance_m
+
+  stands = [standing.Stand(k, 0.01, touches) for k, touches in
+            ((4, False), (3, False), (2, True), (1, False), (0, True))]
+  assert standing.held_from(stands) == 3
+  assert standing.held_from([standing.Stand(4, 0.0, True)]) is None
+  with pytest.raises(ValueError, match='legs'):
+    standing.stand(centipede.BodySpec(n_segments=2), 2)
+  with pytest.raises(ValueError, match='feet_down=5'):
+    standing.stand(light, 5)
