@@ -74,8 +74,13 @@ walking = _load_walking_study()
 # third of its feet (stepping_weak_hip_lift_far_oscillator): taken to five
 # seeds and stopped after three, once two had missed the bar (4 of 5 are
 # needed). Then, since no run's feet stood half the time, a body too heavy
-# to carry on fewer than half of its feet at full lift torque: the weak
-# hips and lifts with twice the torso mass (stepping_weak_heavy_far_oscillator).
+# to carry on fewer than 10 of its 16 feet (experiments/standing.py): the
+# weak hips and lifts with twice the torso mass
+# (stepping_weak_heavy_far_oscillator), whose seed 0 met 7 of 8, its feet
+# sliding in 45 % of their contact steps in the training step and 14 % in
+# the fine reference; so the same body at 6 substeps
+# (stepping_weak_heavy_substeps6_far_oscillator), and on a grippier floor
+# (stepping_weak_heavy_grip_far_oscillator).
 STUDY = (
     ('crank_network', 2), ('crank_oscillator', 2),
     ('stepping_network', 2), ('stepping_oscillator', 2),
@@ -86,6 +91,8 @@ STUDY = (
     ('stepping_weak_far_oscillator', 4),
     ('stepping_weak_hip_lift_far_oscillator', 3),
     ('stepping_weak_heavy_far_oscillator', 2),
+    ('stepping_weak_heavy_substeps6_far_oscillator', 2),
+    ('stepping_weak_heavy_grip_far_oscillator', 2),
 )
 # The search, for every variant whose file does not change it: evosax's
 # separable natural evolution strategy on twice the paper's population, 400
