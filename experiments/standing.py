@@ -3,8 +3,9 @@
     python experiments/standing.py --body torque_limit=0.1 lift_torque_limit=0.4
     python experiments/standing.py --body lift_torque_limit=0.4 torso_mass=0.4
 
-A body-design check for the emergence study: a gait whose feet stand less
-than half the time needs a body that half of its feet can carry. For each
+A body-design check for the emergence study: a body that few of its feet
+can carry leaves a gait free to stand on few, one that needs most of them
+makes it stand on most (or put its torsos down). For each
 count k of feet down, the legs' lift motors press k feet down at full
 torque and hold the others up at full torque, the hips unpowered, in C
 MuJoCo at the body's own step; after ``--seconds`` the script prints the
