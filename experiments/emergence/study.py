@@ -80,7 +80,9 @@ walking = _load_walking_study()
 # sliding in 45 % of their contact steps in the training step and 14 % in
 # the fine reference; so the same body at 6 substeps
 # (stepping_weak_heavy_substeps6_far_oscillator), and on a grippier floor
-# (stepping_weak_heavy_grip_far_oscillator).
+# (stepping_weak_heavy_grip_far_oscillator). Both stuck near standing, as
+# the heavy body's seed 1 did, so the heavy body with a search distribution
+# three times as wide (stepping_weak_heavy_wide_far_oscillator).
 STUDY = (
     ('crank_network', 2), ('crank_oscillator', 2),
     ('stepping_network', 2), ('stepping_oscillator', 2),
@@ -93,6 +95,7 @@ STUDY = (
     ('stepping_weak_heavy_far_oscillator', 2),
     ('stepping_weak_heavy_substeps6_far_oscillator', 2),
     ('stepping_weak_heavy_grip_far_oscillator', 2),
+    ('stepping_weak_heavy_wide_far_oscillator', 2),
 )
 # The search, for every variant whose file does not change it: evosax's
 # separable natural evolution strategy on twice the paper's population, 400
