@@ -25,6 +25,7 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
+from centipede import trial
 from centipede.body import compile_body
 from centipede.config import BodySpec, body_options
 
@@ -89,13 +90,10 @@ def stand(spec: BodySpec, feet_down: int, seconds: float = 2.0) -> Stand:
       data.ctrl[lift_motors[i, side]] = sign * spec.lift_torque_limit
   for _ in range(round(seconds / model.opt.timestep)):
     mujoco.mj_step(model, data)
-  torsos = set(body.torso_geoms.ravel().tolist())
-  touches = any(
-      {int(contact.geom1), int(contact.geom2)} & torsos
-      and body.floor_geom in (contact.geom1, contact.geom2)
-      for contact in data.contact[:data.ncon])
+  _, torso_contact = trial.c_floor_contacts(body, data)
   lowest = float(np.min(data.xpos[body.torso_bodies, 2]))
-  return Stand(feet_down, lowest - spec.torso_height / 2, bool(touches))
+  return Stand(feet_down, lowest - spec.torso_height / 2,
+               bool(torso_contact.any()))
 
 
 def held_from(stands: list[Stand]) -> int | None:
