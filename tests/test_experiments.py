@@ -12,6 +12,7 @@ import pytest
 
 import centipede
 from centipede import analysis
+from centipede.replay import replay_trial
 
 EXPERIMENTS = pathlib.Path(__file__).parent.parent / 'experiments'
 
@@ -488,3 +489,49 @@ def test_the_standing_check_spreads_the_feet_and_finds_what_holds_a_body():
     standing.stand(centipede.BodySpec(n_segments=2), 2)
   with pytest.raises(ValueError, match='feet_down=5'):
     standing.stand(light, 5)
+
+
+def test_the_hip_speed_check_sorts_every_leg_step_and_reads_the_hips(
+    tmp_path):
+  hip_speed = load('hip_speed')
+  from centipede import rundir
+  body = centipede.BodySpec(n_segments=2, legs='stepping', engine='c')
+  config = centipede.RunConfig(body=body,
+                               task=centipede.TaskSpec(n_steps=60))
+  genome = np.asarray(jax.random.normal(
+      jax.random.key(3), (centipede.genome_size(config.controller,
+                                                body.leg_hinges),)),
+      np.float32)
+  _, trajectory = replay_trial(genome, config)
+
+  kinds = hip_speed.step_kinds(config, trajectory)
+  assert list(kinds) == list(hip_speed.KINDS)
+  assert (sum(k.astype(int) for k in kinds.values()) == 1).all()
+  assert (kinds['in the air'] == ~trajectory.leg_contact).all()
+
+  # Hips that turn at a known speed: every kind reads that speed.
+  ramp = np.broadcast_to(1.5 * body.control_dt * np.arange(60)[:, None, None],
+                         trajectory.leg_angles.shape)
+  rows = hip_speed.hip_speeds(config, trajectory._replace(leg_angles=ramp))
+  assert [row.kind for row in rows] == list(hip_speed.KINDS)
+  assert sum(row.steps for row in rows) == ramp.size
+  for row in rows:
+    if row.steps:
+      assert row.median_rad_s == pytest.approx(1.5)
+      assert row.of_free_speed == pytest.approx(
+          1.5 * body.hip_damping / body.torque_limit)
+  undamped = config.replace('body.hip_damping', 0.0)
+  assert all(row.of_free_speed is None
+             for row in hip_speed.hip_speeds(undamped, trajectory))
+  with pytest.raises(ValueError, match='1 steps'):
+    hip_speed.hip_speeds(config, trajectory._replace(
+        leg_angles=trajectory.leg_angles[:1]))
+
+  # From a run directory, with a field changed for the replay.
+  rundir.write_config(tmp_path, config)
+  np.save(tmp_path / rundir.BEST_GENOME, genome)
+  replayed, rows = hip_speed.run_hip_speeds(
+      tmp_path, ['body.hip_damping=0.06'], travel_share=1.0)
+  assert replayed.body.hip_damping == 0.06
+  assert 0 < replayed.task.n_steps <= 60
+  assert sum(row.steps for row in rows) == replayed.task.n_steps * 2 * 2
