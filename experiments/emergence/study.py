@@ -96,6 +96,7 @@ STUDY = (
     ('stepping_weak_heavy_substeps6_far_oscillator', 2),
     ('stepping_weak_heavy_grip_far_oscillator', 2),
     ('stepping_weak_heavy_wide_far_oscillator', 2),
+    ('stepping_weak_heavy_quick_far_oscillator', 2),
 )
 # The search, for every variant whose file does not change it: evosax's
 # separable natural evolution strategy on twice the paper's population, 400
