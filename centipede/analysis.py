@@ -102,20 +102,29 @@ def contact_velocity(config: RunConfig, parts: Kinematics) -> np.ndarray:
                                      config.body.control_dt)
 
 
-def forward_slide_fraction(head_position: np.ndarray, velocity: np.ndarray,
-                           sliding: np.ndarray) -> float | None:
-  """The share of a trial's sliding contact steps (sliding bool[T, N, 2],
-  ``gait.sliding_steps``) in which the contact point (velocity
+def moving_forward(head_position: np.ndarray, velocity: np.ndarray
+                   ) -> np.ndarray | None:
+  """bool[T, N, 2]: the steps in which each foot's contact point (velocity
   f[T, N, 2, 2], ``contact_velocity``) moves forward, along the head's net
-  horizontal travel (head_position f[T, 3]): a foot dragged along by a body
-  that outruns it, whose friction brakes the body, rather than one slipping
-  backward as it pushes. None if no foot slides or the head has not
+  horizontal travel (head_position f[T, 3]); None if the head has not
   moved."""
   head = np.asarray(head_position, float)[:, :2]
   travel = head[-1] - head[0]
-  if not np.linalg.norm(travel) > 0 or not sliding.any():
+  if not np.linalg.norm(travel) > 0:
     return None
-  forward = velocity @ (travel / np.linalg.norm(travel)) > 0
+  return velocity @ (travel / np.linalg.norm(travel)) > 0
+
+
+def forward_slide_fraction(head_position: np.ndarray, velocity: np.ndarray,
+                           sliding: np.ndarray) -> float | None:
+  """The share of a trial's sliding contact steps (sliding bool[T, N, 2],
+  ``gait.sliding_steps``) in which the contact point moves forward
+  (``moving_forward``): a foot dragged along by a body that outruns it,
+  whose friction brakes the body, rather than one slipping backward as it
+  pushes. None if no foot slides or the head has not moved."""
+  forward = moving_forward(head_position, velocity)
+  if forward is None or not sliding.any():
+    return None
   return float((forward & sliding).sum() / sliding.sum())
 
 

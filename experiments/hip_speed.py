@@ -58,17 +58,18 @@ class HipSpeed(NamedTuple):
 def step_kinds(config: RunConfig, trajectory: Trajectory
                ) -> dict[str, np.ndarray]:
   """{kind: bool[T, N, 2]} for KINDS, which partition the recorded trial's
-  leg steps (NumPy Trajectory, leading axis T)."""
+  leg steps (NumPy Trajectory, leading axis T); in a trial whose head ends
+  where it began, every slide counts as sliding backward."""
   dt = config.body.control_dt
   parts = analysis.kinematics(analysis.compile_body(config.body, config.task),
                               np.asarray(trajectory.qpos, float))
   contact = np.asarray(trajectory.leg_contact, bool)
   sliding = gait.sliding_steps(contact, analysis.contact_slip(config, parts),
                                analysis.slip_threshold(trajectory, dt))
-  head = np.asarray(trajectory.head_position, float)[:, :2]
-  travel = head[-1] - head[0]
-  direction = travel / max(float(np.linalg.norm(travel)), 1e-12)
-  forward = analysis.contact_velocity(config, parts) @ direction > 0
+  forward = analysis.moving_forward(trajectory.head_position,
+                                    analysis.contact_velocity(config, parts))
+  if forward is None:
+    forward = np.zeros_like(contact)
   return {'standing': contact & ~sliding,
           'sliding forward': sliding & forward,
           'sliding backward': sliding & ~forward,
@@ -128,7 +129,12 @@ def main() -> None:
   parser.add_argument('--set', nargs='+', default=[], metavar='FIELD=VALUE',
                       help='replay with config fields changed')
   args = parser.parse_args()
-  config, rows = run_hip_speeds(args.run, args.set)
+  if not (args.run / rundir.BEST_GENOME).exists():
+    parser.error(f'{args.run}: no {rundir.BEST_GENOME} (not a run directory?)')
+  try:
+    config, rows = run_hip_speeds(args.run, args.set)
+  except ValueError as error:
+    parser.error(str(error))
   body = config.body
   print(f'{args.run}: hips {body.torque_limit:g} N*m, damping '
         f'{body.hip_damping:g} N*m*s/rad, free speed '
