@@ -82,7 +82,12 @@ walking = _load_walking_study()
 # (stepping_weak_heavy_substeps6_far_oscillator), and on a grippier floor
 # (stepping_weak_heavy_grip_far_oscillator). Both stuck near standing, as
 # the heavy body's seed 1 did, so the heavy body with a search distribution
-# three times as wide (stepping_weak_heavy_wide_far_oscillator).
+# three times as wide (stepping_weak_heavy_wide_far_oscillator). Then,
+# since the weak hips swing at their free speed and stand at about as fast
+# a sweep (experiments/hip_speed.py), which holds a foot down for about half
+# of its stride at most, the heavy body on quicker hips: less hip damping,
+# a free speed of 5 rad/s instead of 3.3
+# (stepping_weak_heavy_quick_far_oscillator).
 STUDY = (
     ('crank_network', 2), ('crank_oscillator', 2),
     ('stepping_network', 2), ('stepping_oscillator', 2),
