@@ -219,15 +219,30 @@ def make_fitness(body: BodySpec = BodySpec(), task: TaskSpec = TaskSpec(),
   return lambda genomes: trial(genomes)[0]
 
 
+# Replays kept compiled, one per trial setting: a caller replaying many
+# genomes of one setting (a study's controls, a notebook) compiles once.
+REPLAY_CACHE_SIZE = 32
+
+
+@functools.lru_cache(maxsize=REPLAY_CACHE_SIZE)
+def _jitted_trial(body: BodySpec, task: TaskSpec,
+                  ctrl_spec: ControllerSpec) -> TrialFn:
+  """jit(make_trial(body, task, ctrl_spec)) for an MJX engine, built once
+  per setting (the specs are frozen, so hashable)."""
+  return jax.jit(make_trial(body, task, ctrl_spec),
+                 compiler_options=rollout.compiler_options(body))
+
+
 def replay(genome: jax.Array, body: BodySpec = BodySpec(),
            task: TaskSpec = TaskSpec(),
            ctrl_spec: ControllerSpec = ControllerSpec(),
            ) -> tuple[float, trial_lib.Trajectory]:
   """One genome's trial in an MJX engine, f32[G] -> (fitness, Trajectory
-  of NumPy arrays with leading axis T). Compiles a batch-of-one trial on
-  each call (for any engine: ``replay.replay_trial``)."""
-  trial = jax.jit(make_trial(body, task, ctrl_spec),
-                  compiler_options=rollout.compiler_options(body))
-  fitness, trajectory = trial(jnp.asarray(genome)[None])
+  of NumPy arrays with leading axis T). The batch-of-one trial is compiled
+  at the first replay of a (body, task, ctrl_spec) and reused after, for
+  the last REPLAY_CACHE_SIZE settings (for any engine:
+  ``replay.replay_trial``)."""
+  fitness, trajectory = _jitted_trial(body, task, ctrl_spec)(
+      jnp.asarray(genome)[None])
   return float(fitness[0]), jax.tree.map(lambda x: np.asarray(x)[0],
                                          trajectory)

@@ -16,7 +16,7 @@ from centipede.config import BodySpec, ControllerSpec, TaskSpec
 
 # Module fixtures that train or replay for real: every test built on one is
 # slow, however quick its own body.
-SLOW_FIXTURES = {'runs', 'finished', 'evaluated', 'shots'}
+SLOW_FIXTURES = {'runs', 'mjx_runs', 'c_runs', 'evaluated', 'shots'}
 
 
 def pytest_collection_modifyitems(items):
@@ -51,6 +51,27 @@ FULL_TASK = TaskSpec()
 def small_trial():
   """jit(make_trial) for SMALL_BODY and FULL_TASK: genomes -> (fit, traj)."""
   return jax.jit(centipede.make_trial(SMALL_BODY, FULL_TASK))
+
+
+# A 2-segment body over 20 steps, the smallest trial that moves: for the
+# tests of how the MJX fitness is called (eagerly, inside jit, vmap and
+# scan, in chunks), which share one compile on TINY_GENOMES's shape.
+TINY_BODY = BodySpec(n_segments=2)
+TINY_TASK = TaskSpec(n_steps=20)
+
+
+@pytest.fixture(scope='session')
+def tiny_fitness():
+  """(fitness, jit(fitness)) of TINY_BODY and TINY_TASK."""
+  fitness = centipede.make_fitness(TINY_BODY, TINY_TASK)
+  return fitness, jax.jit(fitness)
+
+
+@pytest.fixture(scope='session')
+def tiny_genomes():
+  """Five random individuals f32[5, 422], uniform in [-1, 1]."""
+  return jax.random.uniform(jax.random.key(3), (5, centipede.genome_size()),
+                            minval=-1.0, maxval=1.0)
 
 
 # Rows of the shared population.

@@ -1,4 +1,5 @@
-"""Running the real command and comparing its run directories.
+"""Running the real command, building run directories without it, and
+comparing run directories.
 
 Two rules, one for each kind of comparison (docs/performance.md,
 *Determinism*): on one machine a run is the same run bit for bit
@@ -14,9 +15,12 @@ import pathlib
 import sys
 import time
 
+import jax.numpy as jnp
 import numpy as np
 
+from centipede import evolution
 from centipede import rundir
+from centipede.config import RunConfig
 
 
 def without_wall_time(rows):
@@ -85,3 +89,28 @@ def signal_at_generation(targets, generation, timeout=900):
   if pending:
     raise TimeoutError(f'{[t[1] for t in pending]} never reached generation '
                        f'{generation}')
+
+
+def build_run(run_dir: pathlib.Path, config: RunConfig, generations: int,
+              n_devices: int | None = None) -> pathlib.Path:
+  """A run directory as ``train`` leaves it after ``generations``
+  generations, built without training: config.json, a log of made-up rows,
+  the seed's initial state as the checkpoint (its generation count set),
+  its first individual as the best genome and, if the run has finished,
+  summary.json. For the tests that only read a run directory or refuse
+  one; the directory is not locked, so a command may resume it."""
+  state = evolution.initial_state(config, rundir.Start(run_dir, None, []))
+  state = state.replace(generation=jnp.asarray(generations,
+                                               state.generation.dtype))
+  run_dir.mkdir(parents=True, exist_ok=True)
+  rundir.write_config(run_dir, config)
+  rundir.write_log(run_dir, [
+      {'generation': str(g), 'best': str(100.0 - g), 'mean': str(110.0 - g),
+       'worst': '120', 'unstable': '0', 'wall_s': f'{0.1 * g:.3f}'}
+      for g in range(generations)])
+  rundir.save_best_genome(run_dir, state.population[0])
+  rundir.save_checkpoint(run_dir, state, config, n_devices)
+  if generations == config.ga.n_generations:
+    rundir.write_json(run_dir, rundir.SUMMARY, {
+        'best_fitness': 100.0 - generations + 1, 'generations': generations})
+  return run_dir

@@ -2,11 +2,13 @@
 device each (Gloo collectives over 127.0.0.1) against 1 process with 2 CPU
 devices, on a tiny body.
 
-The ``runs`` fixture starts, all at once: the single process to 24
-generations; two processes to 24; and two processes to 24 whose writer
-(process 0) is killed with SIGKILL after a few generations, which the other
-must notice. That pair is then resumed by two processes. The module takes
-about a minute and a half.
+The ``runs`` fixture starts, at once: the single process to 24 generations,
+and two processes to 24 whose writer (process 0) is killed with SIGKILL
+after a few generations, which the other must notice. That pair is then
+resumed by two processes (their compiled step from the pair's compile
+cache), which must end bit-identical to the single process: the rows the
+killed pair wrote and those the resumed pair wrote are all the single
+process's.
 """
 
 import os
@@ -26,7 +28,8 @@ from centipede import distributed
 from centipede import parallel
 from centipede import rundir
 from centipede import train
-from run_files import assert_same_checkpoint, without_wall_time
+from centipede.config import BodySpec, GASpec, RunConfig, TaskSpec
+from run_files import assert_same_checkpoint, build_run, without_wall_time
 
 # Some tests call train.main() in this process (conftest.py).
 pytestmark = pytest.mark.usefixtures('keep_xla_flags')
@@ -66,14 +69,13 @@ def finish(processes, timeout=900):
 @pytest.fixture(scope='module')
 def runs(tmp_path_factory):
   base = tmp_path_factory.mktemp('distributed')
-  single, pair, killed = (base / name for name in ('single', 'pair', 'killed'))
+  single, killed = base / 'single', base / 'killed'
   env = {name: value for name, value in os.environ.items()
          if name not in (cli.CACHE_ENV, 'XLA_FLAGS')}
   env['XDG_CACHE_HOME'] = str(base / 'cache-home')
   single_run = subprocess.Popen(
       [sys.executable, '-m', 'centipede.train', *TINY, '--out', str(single)],
       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-  pair_run = start_processes(env, '--out', str(pair))
   killed_run = start_processes(env, '--out', str(killed))
 
   deadline = time.monotonic() + 900
@@ -90,10 +92,10 @@ def runs(tmp_path_factory):
   killed_run[0].wait()
 
   finish([single_run])
-  pair_outcomes = [err for _, err in finish(pair_run)]
-  resumed = finish(start_processes(env, '--resume', str(killed)))
-  return dict(single=single, pair=pair, killed=killed, survivor=survivor,
-              resumed=resumed, pair_outcomes=pair_outcomes)
+  resumed = [err for _, err in finish(
+      start_processes(env, '--resume', str(killed)))]
+  return dict(single=single, killed=killed, survivor=survivor,
+              resumed=resumed)
 
 
 def assert_same_run(first: pathlib.Path, second: pathlib.Path):
@@ -105,18 +107,12 @@ def assert_same_run(first: pathlib.Path, second: pathlib.Path):
   assert_same_checkpoint(first, second)
 
 
-def test_two_processes_log_bit_identical_rows_to_one_with_two_devices(runs):
-  assert_same_run(runs['single'], runs['pair'])
-  with np.load(runs['pair'] / rundir.CHECKPOINT) as saved:
-    assert int(saved[rundir.DEVICES]) == 2
-
-
 def test_only_process_0_reports_and_writes(runs):
-  writer_err, other_err = runs['pair_outcomes']
+  writer_err, other_err = runs['resumed']
   assert '2 cpu device(s) in 2 processes' in writer_err
   assert 'gen 24/24' in writer_err
   assert 'gen ' not in other_err
-  assert not list(runs['pair'].glob('.*.tmp'))
+  assert not list(runs['killed'].glob('.*.tmp'))
 
 
 def test_a_killed_process_stops_the_other_with_a_message(runs):
@@ -129,9 +125,11 @@ def test_a_killed_process_stops_the_other_with_a_message(runs):
   assert 3 <= survivor['saved'] < 24
 
 
-def test_the_killed_run_resumed_by_two_processes_ends_bit_identical(runs):
+def test_two_processes_killed_and_resumed_end_bit_identical_to_one(runs):
   assert_same_run(runs['single'], runs['killed'])
-  writer_err = runs['resumed'][0][1]
+  with np.load(runs['killed'] / rundir.CHECKPOINT) as saved:
+    assert int(saved[rundir.DEVICES]) == 2
+  writer_err = runs['resumed'][0]
   assert f'resuming at generation {runs["survivor"]["saved"]}' in writer_err
 
 
@@ -155,19 +153,27 @@ def test_bad_multi_process_flags_exit_with_one_line(argv, message, capsys):
   assert len(err.strip().splitlines()) == 1
 
 
-def test_a_resume_on_another_device_count_is_refused(runs, capsys):
-  before = {path.name: path.read_bytes() for path in runs['pair'].iterdir()}
-  assert train.main(['--resume', str(runs['pair']), '--generations', '30',
+@pytest.fixture
+def split_run(tmp_path):
+  """A finished run of the TINY config, split over 2 devices, built."""
+  config = RunConfig(body=BodySpec(n_segments=2), task=TaskSpec(n_steps=30),
+                     ga=GASpec(population_size=6, n_generations=24))
+  return build_run(tmp_path / 'run', config, 24, n_devices=2)
+
+
+def test_a_resume_on_another_device_count_is_refused(split_run, capsys):
+  before = {path.name: path.read_bytes() for path in split_run.iterdir()}
+  assert train.main(['--resume', str(split_run), '--generations', '30',
                      '--devices', '1']) == 2
   err = capsys.readouterr().err
   assert ('the run was split over 2 devices and must go on over as many '
           '(--devices 2), not 1') in err
   assert {path.name: path.read_bytes()
-          for path in runs['pair'].iterdir()} == before
+          for path in split_run.iterdir()} == before
 
 
-def test_a_resume_defaults_to_the_recorded_device_count(runs):
-  args = train.parse_args(['--resume', str(runs['pair'])])
+def test_a_resume_defaults_to_the_recorded_device_count(split_run):
+  args = train.parse_args(['--resume', str(split_run)])
   assert train._device_count(args) == 2
 
 
@@ -188,12 +194,12 @@ def test_on_one_process_the_collectives_are_the_identity():
   assert distributed.is_writer()
 
 
-def test_a_resume_on_fewer_devices_than_it_recorded_says_so(runs, capsys,
+def test_a_resume_on_fewer_devices_than_it_recorded_says_so(split_run, capsys,
                                                             monkeypatch):
   monkeypatch.setattr(rundir, 'checkpoint_devices', lambda run_dir: 64)
-  assert train.main(['--resume', str(runs['pair'])]) == 2
+  assert train.main(['--resume', str(split_run)]) == 2
   err = capsys.readouterr().err
-  assert (f'--resume {runs["pair"]}: the run was split over 64 devices and '
+  assert (f'--resume {split_run}: the run was split over 64 devices and '
           'must go on over as many, but JAX has') in err
 
 

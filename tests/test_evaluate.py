@@ -1,8 +1,10 @@
 """``python -m centipede.evaluate`` and ``centipede.view`` on a tiny run.
 
 The run directory is made by hand (2 segments, 60 steps, the paper
-baseline's genome, a short log) so that no training is needed; each
-evaluation compiles one batch-of-one trial.
+baseline's genome, a short log) so that no training is needed. Its body
+runs in the engine c, which starts at once: the command's flags, files and
+pictures are the subject here (an MJX replay's physics is held to C
+MuJoCo's in test_reference.py).
 """
 
 import json
@@ -26,7 +28,8 @@ BASELINE = pathlib.Path(__file__).parents[1] / 'experiments' / 'paper_baseline'
 @pytest.fixture(scope='module')
 def run_dir(tmp_path_factory):
   path = tmp_path_factory.mktemp('run')
-  rundir.write_config(path, RunConfig(body=BodySpec(n_segments=2),
+  rundir.write_config(path, RunConfig(body=BodySpec(n_segments=2,
+                                                    engine='c'),
                                       task=TaskSpec(n_steps=60)))
   rundir.save_best_genome(path, np.load(BASELINE / rundir.BEST_GENOME))
   rundir.write_log(path, [
@@ -82,7 +85,7 @@ def test_pictures_are_png_files(evaluated):
 def test_the_gait_diagram_draws_the_stance_the_figures_read(run_dir):
   from centipede import gait
   from centipede.replay import replay_trial
-  config = rundir.read_config(run_dir).replace('body.engine', 'c')
+  config = rundir.read_config(run_dir)
   score, trajectory = replay_trial(
       np.load(run_dir / rundir.BEST_GENOME), config)
   stance = analysis.stance(config, trajectory)

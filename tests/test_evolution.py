@@ -1,8 +1,7 @@
-"""The GA on the real fitness: a short evolution of a 2-segment body improves.
-
-The paper's GA settings, a 2-segment body and a 1 s trial (60 steps), 12
-generations: one compile of the generation step, then about 0.1 s per
-generation on one CPU core.
+"""The GA on the real fitness: a short evolution of a 2-segment body
+improves (the paper's GA settings, a 1 s trial of 60 steps, 12 generations,
+in the engine c); and a compiled MJX generation keeps no per-step
+trajectory in memory.
 """
 
 import jax
@@ -21,9 +20,9 @@ TASK = TaskSpec(n_steps=60)
 SPEC = GASpec()
 
 
-@pytest.mark.slow
 def test_a_short_evolution_improves_the_best_fitness():
-  step = ga.make_step(centipede.make_fitness(BODY, TASK), SPEC)
+  body = centipede.BodySpec(n_segments=2, engine='c')
+  step = ga.make_step(centipede.make_fitness(body, TASK, threads=1), SPEC)
   run_generation = jax.jit(lambda state: step(ga.generation_key(state), state))
   history = []
   state = evolution.evolve(

@@ -35,8 +35,10 @@ def this_python_kernel(tmp_path, monkeypatch) -> str:
 @pytest.mark.slow
 def test_the_replay_notebook_draws_the_gait_and_shows_the_video(
     tmp_path, monkeypatch):
-  # The committed headline run, on a trial of 60 control steps (1 s).
+  # The committed headline run, on a trial of 60 control steps (1 s), in
+  # the engine c: the notebook's cells are the subject, not MJX's compile.
   monkeypatch.setenv('CENTIPEDE_EXAMPLE_STEPS', '60')
+  monkeypatch.setenv('CENTIPEDE_EXAMPLE_ENGINE', 'c')
   monkeypatch.setenv('TMPDIR', str(tmp_path))  # the notebook's files
   notebook = nbformat.read(EXAMPLES / 'replay.ipynb', as_version=4)
   nbclient.NotebookClient(
@@ -45,7 +47,7 @@ def test_the_replay_notebook_draws_the_gait_and_shows_the_video(
       resources={'metadata': {'path': str(EXAMPLES)}}).execute()
   text = ''.join(output.get('text', '') for cell in notebook.cells
                  if cell.cell_type == 'code' for output in cell.outputs)
-  assert '8 segments, 60 steps, oscillator' in text  # the run's config
+  assert "8 segments, 60 steps, engine 'c', oscillator" in text  # config
   assert '8 segments, 60 steps: fitness' in text  # the replay's figures
   assert 'gait: duty factor' in text
   assert len(outputs(notebook, 'image/png')) == 1

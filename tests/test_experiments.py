@@ -25,11 +25,16 @@ def load(name):
   return module
 
 
-@pytest.mark.slow
+# The searches' plumbing runs on the engine c's fitness, a JAX function
+# like MJX's (inside jit, vmap and scan) that needs no compile of the
+# physics; that MJX's composes the same way is test_fitness.py's.
+TINY_C_BODY = centipede.BodySpec(n_segments=2, engine='c')
+
+
 def test_the_evolution_strategy_runs_the_fitness_inside_one_jit():
   es = load('evolution_strategy')
-  fitness = centipede.make_fitness(centipede.BodySpec(n_segments=2),
-                                   centipede.TaskSpec(n_steps=20))
+  fitness = centipede.make_fitness(TINY_C_BODY,
+                                   centipede.TaskSpec(n_steps=20), threads=1)
   search = jax.jit(es.make_search(fitness, centipede.genome_size(),
                                   n_iterations=3, n_pairs=2, sigma=0.1,
                                   learning_rate=0.1))
@@ -92,8 +97,10 @@ def test_the_walking_study_runs_resumes_and_tabulates(tmp_path, monkeypatch):
   study promises."""
   study = load('walking/study')
   (tmp_path / 'variants').mkdir()
+  # The engine c: the study's loop, caches and tables are the subject, not
+  # MJX (whose replays the other tests hold to C MuJoCo).
   (tmp_path / 'variants' / 'tiny.json').write_text(json.dumps({
-      'body': {'n_segments': 2}, 'task': {'n_steps': 20},
+      'body': {'n_segments': 2, 'engine': 'c'}, 'task': {'n_steps': 20},
       'controller': {'oscillator': 'clock'},
       'ga': {'population_size': 6, 'n_generations': 2, 'parent_pool': 3,
              'n_random': 1}}))
@@ -167,6 +174,7 @@ def test_the_walking_study_runs_resumes_and_tabulates(tmp_path, monkeypatch):
   assert rough['terrain_amplitude'] == 0.02
   assert rough['analysis_version'] == analysis.ANALYSIS_VERSION
   assert rough['terrain_seeds'] == [101]
+  assert rough['engine'] == 'C MuJoCo'  # the run's own engine
   [on_terrain] = rough['per_terrain']
   assert set(on_terrain) == set(result['mjx'])
   assert rough['mean']['moved_m'] == on_terrain['moved_m']
@@ -234,15 +242,13 @@ def test_the_fine_replay_keeps_the_sliding_foot_and_checks_the_bar():
 
 @pytest.fixture(scope='module')
 def tiny_fitness():
-  """The 2-segment, 20-step fitness, and the same jitted (compiled once for
-  the module's pairs of genomes)."""
-  fitness = centipede.make_fitness(centipede.BodySpec(n_segments=2),
-                                   centipede.TaskSpec(n_steps=20))
+  """The 2-segment, 20-step fitness (engine c), and the same jitted."""
+  fitness = centipede.make_fitness(TINY_C_BODY,
+                                   centipede.TaskSpec(n_steps=20), threads=1)
   return fitness, jax.jit(fitness)
 
 
 @pytest.mark.parametrize('name', ['Open_ES', 'SimpleGA'])
-@pytest.mark.slow
 def test_evosax_drives_the_fitness_inside_one_jit_and_beats_standing_still(
     name, tiny_fitness):
   search_lib = load('evosax_search')

@@ -144,35 +144,30 @@ def test_divergence_bound_gives_inf():
   np.testing.assert_allclose(held, np.broadcast_to(held[0], held.shape))
 
 
-@pytest.fixture(scope='module')
-def tiny():
-  """A 1-segment body over 10 steps, for the reuse and jit checks."""
-  return centipede.make_fitness(BodySpec(n_segments=1), TaskSpec(n_steps=10))
-
-
 @pytest.mark.slow
-def test_jit_equals_eager(tiny):
-  genomes = jax.random.uniform(jax.random.key(3), (2, 422), minval=-1,
-                               maxval=1)
-  np.testing.assert_allclose(tiny(genomes), jax.jit(tiny)(genomes),
+def test_jit_equals_eager(tiny_fitness, tiny_genomes):
+  fitness, jitted = tiny_fitness
+  np.testing.assert_allclose(fitness(tiny_genomes), jitted(tiny_genomes),
                              rtol=1e-5)
 
 
 @pytest.mark.slow
-def test_fitness_composes_with_user_jit_vmap_and_scan(tiny):
-  """Another optimiser can call the fitness inside its own compiled loop."""
-  genomes = jax.random.uniform(jax.random.key(4), (3, 2, 422), minval=-1,
-                               maxval=1)
+def test_fitness_composes_with_user_jit_vmap_and_scan(tiny_fitness,
+                                                      tiny_genomes):
+  """Another optimiser can call the fitness inside its own compiled loop:
+  a scan over batches, each batch vmapped as populations of one."""
+  fitness, jitted = tiny_fitness
+  batches = tiny_genomes[:4].reshape(2, 2, -1)
 
   @jax.jit
   def search(batches):
     def body(best, batch):
-      return jnp.minimum(best, tiny(batch).min()), None
-    best, _ = jax.lax.scan(body, jnp.inf, batches)
-    return best, jax.vmap(tiny)(batches)
+      scores = jax.vmap(fitness)(batch[:, None])[:, 0]
+      return jnp.minimum(best, scores.min()), scores
+    return jax.lax.scan(body, jnp.inf, batches)
 
-  best, table = search(genomes)
-  direct = jax.jit(tiny)(genomes.reshape(6, 422)).reshape(3, 2)
+  best, table = search(batches)
+  direct = jitted(tiny_genomes)[:4].reshape(2, 2)
   np.testing.assert_allclose(table, direct, rtol=1e-5)
   assert best == pytest.approx(float(direct.min()), rel=1e-5)
 
@@ -183,9 +178,10 @@ def test_fitness_composes_with_user_jit_vmap_and_scan(tiny):
     (jnp.zeros((4, 422), jnp.int32), 'floating point, got int32'),
     (jnp.zeros((2, 3, 422)), r'got \(2, 3, 422\)'),
 ])
-def test_bad_genomes_rejected(tiny, bad, message):
+def test_bad_genomes_rejected(tiny_fitness, bad, message):
+  fitness, _ = tiny_fitness
   with pytest.raises(ValueError, match=message):
-    tiny(bad)
+    fitness(bad)
 
 
 def test_score_gives_inf_only_for_unstable():

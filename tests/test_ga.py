@@ -118,9 +118,10 @@ def test_breed_keeps_population_size(spec):
 @pytest.mark.slow
 def test_children_take_each_gene_from_one_of_two_parents_at_two_cuts():
   children_seen = 0
+  breed = jax.jit(ga.breed, static_argnums=3)  # compiled once for 20 seeds
   for seed in range(20):
-    bred = ga.breed(jax.random.key(seed), labelled(), SHUFFLED_FITNESS,
-                    NO_MUTATION)
+    bred = breed(jax.random.key(seed), labelled(), SHUFFLED_FITNESS,
+                 NO_MUTATION)
     for child in np.asarray(bred[1:1 + PAPER.n_children]):
       sources = origin(child)
       # Same index: the gene equals the source parent's gene there exactly.

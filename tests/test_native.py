@@ -1,13 +1,11 @@
 """The engine 'c' (centipede.native): a population's trials in C MuJoCo's
 threaded batch, held bit for bit to the engine 'reference' (one MjData per
-trial, mj_step), wrapped for JAX (jit, vmap, shapes, refusals), and trained
-with: a killed run resumes bit-identical. Its physics does not depend on
-the kernels NumPy and XLA choose per CPU."""
+trial, mj_step), and wrapped for JAX (jit, vmap, shapes, refusals). Its
+physics does not depend on the kernels NumPy and XLA choose per CPU. (A
+killed run of it resumes bit-identical: test_reliability.py.)"""
 
 import dataclasses
-import json
 import os
-import signal
 import subprocess
 import sys
 
@@ -22,12 +20,9 @@ from centipede import fitness as fitness_lib
 from centipede import native
 from centipede import parallel
 from centipede import replay
-from centipede import rundir
 from centipede import train
 from centipede.config import BodySpec, ControllerSpec, RunConfig, TaskSpec
 from centipede.reference import NativePopulation
-from run_files import (assert_same_checkpoint, command, signal_at_generation,
-                       without_wall_time)
 
 pytestmark = pytest.mark.usefixtures('keep_xla_flags')
 
@@ -169,39 +164,6 @@ def test_train_refuses_devices_for_the_c_engine(tmp_path, capsys):
   assert ('--devices 2: the engine c runs the whole population on one '
           'device') in capsys.readouterr().err
   assert not out.exists()
-
-
-TINY = ['--segments', '2', '--population', '6', '--steps', '30',
-        '--set', 'body.engine=c', '--threads', '2']
-GENERATIONS = 60
-
-
-@pytest.mark.slow
-def test_a_killed_c_run_resumes_bit_identical(tmp_path):
-  straight, killed = tmp_path / 'straight', tmp_path / 'killed'
-  pipes = dict(stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-  straight_run = subprocess.Popen(command(
-      *TINY, '--generations', str(GENERATIONS), '--out', str(straight)),
-      **pipes)
-  killed_run = subprocess.Popen(command(
-      *TINY, '--generations', str(GENERATIONS), '--out', str(killed)),
-      **pipes)
-  signal_at_generation([(killed_run, killed, signal.SIGKILL)], 3)
-  killed_run.communicate(timeout=600)
-  killed_at = rundir.checkpoint_generation(killed)
-  assert straight_run.wait(timeout=900) == 0, straight_run.communicate()
-  resumed = subprocess.run(
-      command('--resume', str(killed), '--threads', '1'),
-      capture_output=True, text=True, timeout=900)
-  assert resumed.returncode == 0, resumed.stderr
-  assert 3 <= killed_at < GENERATIONS
-  assert 'engine c on 1 thread(s)' in resumed.stderr
-  assert_same_checkpoint(straight, killed)
-  assert without_wall_time(rundir.read_log(straight)) == without_wall_time(
-      rundir.read_log(killed))
-  summary = json.loads((straight / rundir.SUMMARY).read_text())
-  assert summary['replayed_fitness'] == pytest.approx(
-      summary['best_fitness'], rel=1e-6)
 
 
 # Kernels that NumPy and XLA choose per CPU kind, set to an older x86-64's.

@@ -87,16 +87,16 @@ def test_terrain_contacts_count_in_the_batch_size():
 
 
 @pytest.mark.slow
-def test_chunked_evaluation_scores_like_one_batch(monkeypatch):
+def test_chunked_evaluation_scores_like_one_batch(monkeypatch, tiny_fitness,
+                                                  tiny_genomes):
   import jax
   import centipede
-  from centipede.config import BodySpec, TaskSpec
-  body, task = BodySpec(n_segments=2), TaskSpec(n_steps=20)
-  genomes = jax.random.uniform(jax.random.key(2), (5, centipede.genome_size()),
-                               minval=-1, maxval=1)
-  whole = np.asarray(jax.jit(centipede.make_fitness(body, task))(genomes))
+  from conftest import TINY_BODY, TINY_TASK
+  _, jitted = tiny_fitness
+  whole = np.asarray(jitted(tiny_genomes))
   monkeypatch.setattr(parallel, 'CPU_BATCH_LIMIT_BYTES',
-                      2 * jacobian_bytes(body))
-  assert parallel.batch_size(jacobian_bytes(body), 5) == 2  # 2, 2 and 1
-  chunked = np.asarray(jax.jit(centipede.make_fitness(body, task))(genomes))
+                      2 * jacobian_bytes(TINY_BODY))
+  assert parallel.batch_size(jacobian_bytes(TINY_BODY), 5) == 2  # 2, 2, 1
+  chunked = np.asarray(jax.jit(centipede.make_fitness(TINY_BODY, TINY_TASK))(
+      tiny_genomes))
   np.testing.assert_allclose(chunked, whole, rtol=1e-5)

@@ -23,8 +23,9 @@ from centipede.config import SOLVERS, TORSO_PROXIES, BodySpec, GASpec
 SETTINGS = settings(max_examples=40, deadline=None, derandomize=True,
                     database=None,
                     suppress_health_check=[HealthCheck.too_slow])
-# Breeding and a whole generation trace many small ops per new shape.
-FEW = settings(SETTINGS, max_examples=15)
+# Breeding and a whole generation trace many small ops per new shape and
+# spec (about a second each).
+FEW = settings(SETTINGS, max_examples=10)
 
 
 def reals(low, high):

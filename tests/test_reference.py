@@ -35,11 +35,19 @@ ANGLE_TOLERANCE_RAD = 5e-4
 FITNESS_RTOL = 1e-5
 
 
+@pytest.fixture(scope='module')
+def converged_trial():
+  """jit(make_trial) of CONVERGED_BODY over COMPARED_STEPS: pairs of genomes
+  f32[2, G] -> (fitness, Trajectory), compiled once for the module."""
+  return jax.jit(centipede.make_trial(CONVERGED_BODY,
+                                      TaskSpec(n_steps=COMPARED_STEPS)))
+
+
 @pytest.mark.slow
-def test_mjx_matches_c_mujoco(genomes):
+def test_mjx_matches_c_mujoco(genomes, converged_trial):
   task = TaskSpec(n_steps=COMPARED_STEPS)
   pair = genomes[np.array([RANDOM_A, RANDOM_B])]
-  _, traj = jax.jit(centipede.make_trial(CONVERGED_BODY, task))(pair)
+  _, traj = converged_trial(pair)
   for row, i in enumerate((RANDOM_A, RANDOM_B)):
     c_trial = run_trial_c(np.asarray(genomes[i]), CONVERGED_BODY, task)
     heads = np.asarray(traj.head_position[row])
@@ -53,7 +61,7 @@ def test_mjx_matches_c_mujoco(genomes):
 
 
 @pytest.mark.slow
-def test_mjx_and_c_give_the_same_gait_figures():
+def test_mjx_and_c_give_the_same_gait_figures(converged_trial):
   """The slip-aware gait measures on the two engines' trials of the same
   genomes over the steps where the trials agree: the same stance and
   contact records but for a step here and there at the slip threshold.
@@ -65,7 +73,7 @@ def test_mjx_and_c_give_the_same_gait_figures():
   pair = np.stack([np.asarray(jax.random.uniform(
       jax.random.key(seed), (controller.genome_size(),), minval=-1,
       maxval=1)) for seed in (3, 4)])
-  fitness, traj = jax.jit(centipede.make_trial(CONVERGED_BODY, task))(pair)
+  fitness, traj = converged_trial(pair)
   one_leg_step = 1 / (COMPARED_STEPS * 2 * CONVERGED_BODY.n_segments)
   for row, genome in enumerate(pair):
     mjx_trial = jax.tree.map(lambda x, row=row: np.asarray(x[row]), traj)
@@ -98,15 +106,10 @@ def mjx_and_c_trials(spec: ControllerSpec, seed: int,
 
 
 @pytest.mark.slow
-def test_mjx_and_c_agree_with_coupled_oscillators():
-  mjx_trial, c_trial = mjx_and_c_trials(
-      ControllerSpec(oscillator='coupled', foot_contact=True), seed=4)
-  np.testing.assert_allclose(mjx_trial.leg_angles, c_trial.leg_angles,
-                             atol=1e-3)
-
-
-@pytest.mark.slow
-def test_mjx_and_c_agree_with_antiphase_sides_and_the_buehler_clock():
+def test_mjx_and_c_agree_with_coupled_oscillators_antiphase_and_buehler():
+  """The coupled oscillators with the options laid over them (the sides
+  in antiphase, the Buehler clock's phase input): one program holds them
+  all."""
   mjx_trial, c_trial = mjx_and_c_trials(
       ControllerSpec(oscillator='coupled', foot_contact=True,
                      sides='antiphase', phase_input='buehler'), seed=6)

@@ -1,13 +1,14 @@
 """Faults and bad input lose nothing: kills, Ctrl-C, damaged or foreign
 checkpoints, occupied or unwritable directories, unstable physics.
 
-The ``runs`` fixture runs the real command on a tiny body (2 segments,
-population 6, 30 steps) in three processes at once: straight to 24
-generations; to 20, killed with SIGKILL after a few generations, then
-resumed to 24; and to 24, stopped with SIGINT after a few. The three
-compile the same step at once, into the commands' compile cache in its
-default place; the resume loads it from there. The module takes a little
-over a minute.
+A stopped run resumes bit for bit: in process through ``evolution.run``'s
+stop, for the paper's GA and an evosax algorithm (engine c); and for real,
+one ``kill -9`` of the command per kind of engine, MJX (``mjx_runs``: a
+straight run and a killed one at once, the resume loading the compiled
+step from the compile cache) and the host engine c (``c_runs``: straight,
+killed and Ctrl-C'd at once, an evosax algorithm, the resume on another
+thread count). The refusals read a run directory built without training
+(``run_files.build_run``).
 """
 
 import dataclasses
@@ -15,7 +16,6 @@ import itertools
 import json
 import os
 import pathlib
-import shutil
 import signal
 import subprocess
 
@@ -24,67 +24,109 @@ import numpy as np
 import pytest
 
 from centipede import cli
+from centipede import evolution
 from centipede import ga
+from centipede import parallel
 from centipede import rundir
 from centipede import train
-from centipede.config import BodySpec, ControllerSpec, GASpec, RunConfig
+from centipede.config import (BodySpec, ControllerSpec, GASpec, RunConfig,
+                              TaskSpec)
 from centipede.controller import genome_size
-from run_files import (assert_same_checkpoint, command, signal_at_generation,
-                       without_wall_time)
+from run_files import (assert_same_checkpoint, build_run, command,
+                       signal_at_generation, without_wall_time)
 
 # Some tests call train.main() in this process (conftest.py).
 pytestmark = pytest.mark.usefixtures('keep_xla_flags')
 
 TINY = ['--segments', '2', '--population', '6', '--steps', '30']
 GENERATIONS = 24
+# The command's config for TINY and GENERATIONS.
+TINY_CONFIG = RunConfig(body=BodySpec(n_segments=2),
+                        task=TaskSpec(n_steps=30),
+                        ga=GASpec(population_size=6,
+                                  n_generations=GENERATIONS))
 
 
-@pytest.fixture(scope='module')
-def runs(tmp_path_factory):
-  """(straight, killed-then-resumed, interrupted) run directories, the
-  generation each interrupted run had saved, and the SIGINT'd process."""
-  base = tmp_path_factory.mktemp('runs')
-  straight, killed, interrupted = (base / name for name in
-                                   ('straight', 'killed', 'interrupted'))
+# ------------------------------------------------- resumes, in process
+
+
+@pytest.mark.parametrize('strategy', ['paper', 'SNES'])
+def test_a_stopped_run_resumes_bit_identical(tmp_path, strategy):
+  """evolution.run stopped after a few generations and resumed from its
+  files ends as the run that never stopped, to the bit: the paper's GA and
+  an evosax algorithm (its state in the checkpoint), in the engine c."""
+  config = TINY_CONFIG.replace('body.engine', 'c').replace(
+      'ga.strategy', strategy).replace('ga.n_generations', 8)
+  mesh = parallel.population_mesh(1)
+  straight, stopped = tmp_path / 'straight', tmp_path / 'stopped'
+  assert evolution.run(config, rundir.create(straight, config), mesh,
+                       threads=1) is not None
+  seen = []
+  assert evolution.run(
+      config, rundir.create(stopped, config), mesh,
+      on_generation=lambda state, metrics, seconds: seen.append(
+          int(state.generation)),
+      stop=lambda: seen[-1] >= 3, threads=1) is None
+  assert rundir.checkpoint_generation(stopped) == 3
+  assert not (stopped / rundir.SUMMARY).exists()
+  summary = evolution.run(config, rundir.resume(stopped, config), mesh,
+                          threads=2)  # the engine c's trials at any count
+  assert summary['generations'] == 8
+  assert_same_checkpoint(straight, stopped)
+  np.testing.assert_array_equal(np.load(straight / rundir.BEST_GENOME),
+                                np.load(stopped / rundir.BEST_GENOME))
+  assert without_wall_time(rundir.read_log(straight)) == without_wall_time(
+      rundir.read_log(stopped))
+  with np.load(stopped / rundir.CHECKPOINT) as saved:
+    holds_strategy = any(name.startswith(rundir.STRATEGY)
+                         for name in saved.files)
+  assert holds_strategy == (strategy != 'paper')
+
+
+# ----------------------------------------- kill -9 of the real command
+
+
+def start_runs(base: pathlib.Path, flags: list[str], interrupt: bool):
+  """Starts the command at once to GENERATIONS in 'straight', 'killed'
+  (SIGKILL once it has saved 3 generations) and, if ``interrupt``,
+  'interrupted' (SIGINT then), each with ``flags``, all under one cache
+  home of their own (at once: tracing MJX, which no cache keeps, takes
+  as long as compiling it); waits for all. Returns (env, run directories,
+  the generation the killed run had saved, the interrupted process's
+  (status, out, err))."""
+  dirs = {name: base / name for name in ('straight', 'killed', 'interrupted')}
   # The commands' own compile cache, in its default place under this home.
   env = {name: value for name, value in os.environ.items()
          if name != cli.CACHE_ENV}
   env['XDG_CACHE_HOME'] = str(base / 'cache-home')
   pipes = dict(stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                env=env)
-  straight_run = subprocess.Popen(
-      command(*TINY, '--generations', str(GENERATIONS), '--out',
-              str(straight)), **pipes)
-  killed_run = subprocess.Popen(
-      command(*TINY, '--generations', '20', '--out', str(killed)), **pipes)
-  interrupted_run = subprocess.Popen(
-      command(*TINY, '--generations', str(GENERATIONS), '--out',
-              str(interrupted)), **pipes)
+  names = ('straight', 'killed', 'interrupted') if interrupt else (
+      'straight', 'killed')
+  processes = {name: subprocess.Popen(command(
+      *flags, '--generations', str(GENERATIONS), '--out', str(dirs[name])),
+      **pipes) for name in names}
+  targets = [(processes['killed'], dirs['killed'], signal.SIGKILL)]
+  if interrupt:
+    targets.append((processes['interrupted'], dirs['interrupted'],
+                    signal.SIGINT))
+  signal_at_generation(targets, 3)
+  processes['killed'].communicate(timeout=600)
+  killed_at = rundir.checkpoint_generation(dirs['killed'])
+  interrupted = None
+  if interrupt:
+    out, err = processes['interrupted'].communicate(timeout=600)
+    interrupted = (processes['interrupted'].returncode, out, err)
+  straight = processes['straight']
+  assert straight.wait(timeout=900) == 0, straight.communicate()
+  return env, dirs, killed_at, interrupted
 
-  signal_at_generation([(killed_run, killed, signal.SIGKILL),
-                        (interrupted_run, interrupted, signal.SIGINT)], 3)
-  killed_run.communicate(timeout=600)
-  killed_at = rundir.checkpoint_generation(killed)
-  interrupted_out, interrupted_err = interrupted_run.communicate(timeout=600)
 
-  assert straight_run.wait(timeout=900) == 0, straight_run.communicate()
-  cached = sorted(path.name.split('-')[0] for path in
-                  cli.default_cache_dir(env).glob('*-cache'))
-  # JAX_LOG_COMPILES makes JAX say which programs came from the cache.
-  resumed = subprocess.run(
-      command('--resume', str(killed), '--generations', str(GENERATIONS)),
-      capture_output=True, text=True, timeout=900,
-      env={**env, 'JAX_LOG_COMPILES': '1'})
+def assert_resumed_bit_identical(straight: pathlib.Path, killed: pathlib.Path,
+                                 killed_at: int, resumed) -> None:
   assert resumed.returncode == 0, resumed.stderr
-  return dict(straight=straight, killed=killed, killed_at=killed_at,
-              cached=cached, resumed=resumed, interrupted=interrupted,
-              interrupted_process=(interrupted_run.returncode,
-                                   interrupted_out, interrupted_err))
-
-
-def test_a_killed_run_resumes_bit_identical_to_an_uninterrupted_one(runs):
-  straight, killed = runs['straight'], runs['killed']
-  assert 3 <= runs['killed_at'] < 20  # it died mid-run
+  assert 3 <= killed_at < GENERATIONS  # it died mid-run
+  assert f'resuming at generation {killed_at}' in resumed.stderr
   assert_same_checkpoint(straight, killed)
   with np.load(straight / rundir.CHECKPOINT) as saved:
     assert int(saved['generation']) == GENERATIONS
@@ -96,48 +138,50 @@ def test_a_killed_run_resumes_bit_identical_to_an_uninterrupted_one(runs):
   assert without_wall_time(straight_log) == without_wall_time(
       rundir.read_log(killed))
   assert rundir.read_config(straight) == rundir.read_config(killed)
-  assert (f'resuming at generation {runs["killed_at"]}'
-          in runs['resumed'].stderr)
   assert not list(killed.glob('.*.tmp'))  # a kill mid-write leaves none
 
 
-def test_the_resumed_run_loaded_its_compiled_step_from_the_cache(runs):
+@pytest.fixture(scope='module')
+def mjx_runs(tmp_path_factory):
+  """The MJX command (the paper's GA) run straight and killed at once, the
+  killed one then resumed; the straight one compiled the generation step
+  and the summary's replay into the default cache, which the resume
+  reads."""
+  env, dirs, killed_at, _ = start_runs(tmp_path_factory.mktemp('mjx'), TINY,
+                                       interrupt=False)
+  cached = sorted(path.name.split('-')[0] for path in
+                  cli.default_cache_dir(env).glob('*-cache'))
+  # JAX_LOG_COMPILES makes JAX say which programs came from the cache.
+  resumed = subprocess.run(
+      command('--resume', str(dirs['killed']), '--generations',
+              str(GENERATIONS)),
+      capture_output=True, text=True, timeout=900,
+      env={**env, 'JAX_LOG_COMPILES': '1'})
+  return dict(dirs, killed_at=killed_at, cached=cached, resumed=resumed)
+
+
+def test_a_killed_run_resumes_bit_identical_to_an_uninterrupted_one(mjx_runs):
+  assert_resumed_bit_identical(mjx_runs['straight'], mjx_runs['killed'],
+                               mjx_runs['killed_at'], mjx_runs['resumed'])
+
+
+def test_the_resumed_run_loaded_its_compiled_step_from_the_cache(mjx_runs):
   # The first runs compiled the generation step and the summary's replay
   # into the default cache; the resume loaded both instead of compiling
   # them, and still ended bit-identical to the straight run (test above).
   # Whatever else the cache holds depends on compile times: JAX keeps only
   # programs that took over a second to compile, which small ones do on a
   # busy machine.
-  err = runs['resumed'].stderr
+  err = mjx_runs['resumed'].stderr
   for program in ('jit_run_generation', 'jit_trial'):
-    assert program in runs['cached']
+    assert program in mjx_runs['cached']
     assert f"Persistent compilation cache hit for '{program}'" in err
 
 
-def test_ctrl_c_keeps_the_checkpoint_and_says_how_to_resume(runs):
-  status, _, err = runs['interrupted_process']
-  interrupted = runs['interrupted']
-  assert status == 130
-  done = rundir.checkpoint_generation(interrupted)
-  assert 3 <= done < GENERATIONS
-  assert (f'interrupted with {done} of {GENERATIONS} generations saved in '
-          f'{interrupted}; continue with: python -m centipede.train '
-          f'--resume {interrupted}') in err
-  assert 'Traceback' not in err
-  log = rundir.read_log(interrupted)
-  assert without_wall_time(log) == without_wall_time(
-      rundir.read_log(runs['straight']))[:done]
-  assert not (interrupted / rundir.SUMMARY).exists()
-  config = rundir.read_config(interrupted)
-  state = rundir.load_checkpoint(interrupted, config)
-  assert int(state.generation) == done
-
-
-def test_run_files_hold_the_config_log_and_summary(runs):
-  straight = runs['straight']
+def test_run_files_hold_the_config_log_and_summary(mjx_runs):
+  straight = mjx_runs['straight']
   config = rundir.read_config(straight)
-  assert (config.body.n_segments, config.ga.population_size,
-          config.ga.n_generations, config.task.n_steps) == (2, 6, 24, 30)
+  assert config == TINY_CONFIG
   best = [float(row['best']) for row in rundir.read_log(straight)]
   assert all(later <= earlier for earlier, later in itertools.pairwise(best))
   for row in rundir.read_log(straight):
@@ -147,7 +191,57 @@ def test_run_files_hold_the_config_log_and_summary(runs):
   assert summary['replayed_fitness'] == pytest.approx(best[-1], rel=1e-5)
   assert summary['moved_toward_light_m'] == pytest.approx(
       2.0 - summary['final_distance_m'])
-  assert 'toward the light' in runs['resumed'].stdout
+  assert 'toward the light' in mjx_runs['resumed'].stdout
+
+
+# The engine c (the host's threads) with an evosax algorithm.
+C_FLAGS = [*TINY, '--set', 'body.engine=c', '--set', 'ga.strategy=SNES',
+           '--threads', '2']
+
+
+@pytest.fixture(scope='module')
+def c_runs(tmp_path_factory):
+  """The engine c's command run straight, killed and Ctrl-C'd at once, the
+  killed one then resumed on another thread count."""
+  _, dirs, killed_at, interrupted = start_runs(
+      tmp_path_factory.mktemp('c'), C_FLAGS, interrupt=True)
+  resumed = subprocess.run(
+      command('--resume', str(dirs['killed']), '--threads', '1'),
+      capture_output=True, text=True, timeout=900)
+  return dict(dirs, killed_at=killed_at, interrupted_process=interrupted,
+              resumed=resumed)
+
+
+def test_a_killed_c_run_resumes_bit_identical_on_other_threads(c_runs):
+  assert_resumed_bit_identical(c_runs['straight'], c_runs['killed'],
+                               c_runs['killed_at'], c_runs['resumed'])
+  assert 'engine c on 1 thread(s)' in c_runs['resumed'].stderr
+  assert 'evosax SNES' in c_runs['resumed'].stderr
+  summary = json.loads((c_runs['straight'] / rundir.SUMMARY).read_text())
+  assert summary['replayed_fitness'] == pytest.approx(
+      summary['best_fitness'], rel=1e-6)
+  with np.load(c_runs['killed'] / rundir.CHECKPOINT) as saved:
+    assert any(name.startswith(rundir.STRATEGY) for name in saved.files)
+
+
+def test_ctrl_c_keeps_the_checkpoint_and_says_how_to_resume(c_runs):
+  status, _, err = c_runs['interrupted_process']
+  interrupted = c_runs['interrupted']
+  assert status == 130
+  done = rundir.checkpoint_generation(interrupted)
+  assert 3 <= done < GENERATIONS
+  assert (f'interrupted with {done} of {GENERATIONS} generations saved in '
+          f'{interrupted}; continue with: python -m centipede.train '
+          f'--resume {interrupted}') in err
+  assert 'Traceback' not in err
+  log = rundir.read_log(interrupted)
+  assert without_wall_time(log) == without_wall_time(
+      rundir.read_log(c_runs['straight']))[:done]
+  assert not (interrupted / rundir.SUMMARY).exists()
+  config = rundir.read_config(interrupted)
+  template = evolution.initial_state(config, rundir.Start(None, None, []))
+  state = rundir.load_checkpoint(interrupted, config, template)
+  assert int(state.generation) == done
 
 
 # ------------------------------------------------------------- refusals
@@ -158,11 +252,9 @@ def snapshot(directory: pathlib.Path) -> dict[str, bytes]:
 
 
 @pytest.fixture
-def finished(runs, tmp_path):
-  """A copy of the straight run's directory to spoil."""
-  copy = tmp_path / 'run'
-  shutil.copytree(runs['straight'], copy)
-  return copy
+def finished(tmp_path):
+  """A finished run of the TINY command's config, built, to spoil."""
+  return build_run(tmp_path / 'run', TINY_CONFIG, GENERATIONS)
 
 
 def refusal(capsys, argv) -> str:

@@ -157,7 +157,14 @@ def test_mjx_matches_c_mujoco_on_stepping_legs():
   genome = np.asarray(jax.random.uniform(
       jax.random.key(2), (controller.genome_size(spec, 2),), minval=-1,
       maxval=1))
+  centipede.fitness._jitted_trial.cache_clear()
   _, mjx_trial = centipede.fitness.replay(genome, body, task, spec)
+  # A second replay of the same setting reuses the compiled trial.
+  other, _ = centipede.fitness.replay(-genome, body, task, spec)
+  cache = centipede.fitness._jitted_trial.cache_info()
+  assert (cache.misses, cache.hits) == (1, 1)
+  assert centipede.fitness._jitted_trial(body, task, spec)._cache_size() == 1
+  assert other != centipede.fitness.score(mjx_trial, task, body.control_dt)
   c_trial = run_trial_c(genome, body, task, spec).trajectory
   hinges = c_trial.qpos[:, body_lib.compile_body(body).joint_qpos]
   assert np.abs(hinges - hinges[0]).max() > 0.2  # the hinges moved

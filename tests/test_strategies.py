@@ -1,11 +1,9 @@
 """evosax's algorithms as a run's optimiser (centipede.strategies): they
-search, rank NaN worst, checkpoint and resume bit for bit (a killed
-training command included), and say which extra to install without evosax.
-"""
+search, rank NaN worst, checkpoint and resume bit for bit, and say which
+extra to install without evosax. (A stopped run and a killed training
+command of one resume bit-identical: test_reliability.py.)"""
 
 import json
-import signal
-import subprocess
 import sys
 
 import jax
@@ -18,8 +16,6 @@ from centipede import rundir
 from centipede import strategies
 from centipede import train
 from centipede.config import GASpec, RunConfig
-from run_files import (assert_same_checkpoint, command, signal_at_generation,
-                       without_wall_time)
 
 pytestmark = pytest.mark.usefixtures('keep_xla_flags')
 
@@ -152,31 +148,3 @@ def test_without_evosax_train_names_the_extra(tmp_path, monkeypatch, capsys):
   assert len(error) == 1
   assert "needs evosax: pip install -e '.[evosax]'" in error[0]
   assert not out.exists()  # nothing written before the refusal
-
-
-TINY = ['--segments', '2', '--population', '6', '--steps', '30',
-        '--set', 'ga.strategy=SNES', '--set', 'body.engine=c',
-        '--threads', '1']
-
-
-@pytest.mark.slow
-def test_a_killed_evosax_run_resumes_bit_identical(tmp_path):
-  straight, killed = tmp_path / 'straight', tmp_path / 'killed'
-  pipes = dict(stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-  straight_run = subprocess.Popen(
-      command(*TINY, '--generations', '12', '--out', str(straight)), **pipes)
-  killed_run = subprocess.Popen(
-      command(*TINY, '--generations', '12', '--out', str(killed)), **pipes)
-  signal_at_generation([(killed_run, killed, signal.SIGKILL)], 3)
-  killed_run.communicate(timeout=600)
-  killed_at = rundir.checkpoint_generation(killed)
-  assert straight_run.wait(timeout=600) == 0, straight_run.communicate()
-  resumed = subprocess.run(command('--resume', str(killed)),
-                           capture_output=True, text=True, timeout=600)
-  assert resumed.returncode == 0, resumed.stderr
-  assert 3 <= killed_at < 12
-  assert_same_checkpoint(straight, killed)
-  assert (without_wall_time(rundir.read_log(straight))
-          == without_wall_time(rundir.read_log(killed)))
-  with np.load(killed / rundir.CHECKPOINT) as saved:
-    assert any(name.startswith(rundir.STRATEGY) for name in saved.files)

@@ -5,6 +5,7 @@ test_reliability.py."""
 import json
 import os
 import pathlib
+import signal
 import subprocess
 import sys
 
@@ -15,7 +16,7 @@ from centipede import cli
 from centipede import rundir
 from centipede import train
 from centipede.config import ControllerSpec, GASpec, RunConfig
-from run_files import assert_follows_reference, without_wall_time
+from run_files import assert_follows_reference, signal_at_generation
 
 BASELINE = pathlib.Path(__file__).parents[1] / 'experiments' / 'paper_baseline'
 
@@ -24,10 +25,11 @@ def run_cli(*args, timeout=300):
                         capture_output=True, text=True, timeout=timeout)
 
 
-def test_help_shows_the_paper_defaults():
-  done = run_cli('--help')
-  assert done.returncode == 0
-  text = ' '.join(done.stdout.split())
+def test_help_shows_the_paper_defaults(capsys):
+  with pytest.raises(SystemExit) as done:
+    train.main(['--help'])
+  assert done.value.code == 0
+  text = ' '.join(capsys.readouterr().out.split())
   for default in ('segments (default 8)', 'generation (default 20)',
                   'evaluate (default 300)', 'trial (default 500)',
                   'seed (default 0)'):
@@ -240,20 +242,21 @@ def test_a_resume_takes_a_config_file_that_only_extends_the_run(tmp_path,
 
 
 @pytest.mark.slow
-def test_the_paper_default_follows_the_committed_log_and_resumes_bit_for_bit(
-    tmp_path):
-  """Three generations of the paper's run (``train`` with no setting but
-  the generations) against the committed baseline, which another CPU made:
-  a reference to a tolerance, not bit for bit. On this machine the same run
-  stopped after 2 generations and resumed gives the same 3 rows bit for bit.
-  The population is split over 2 devices, as in the baseline: a different
-  split is a different program."""
-  straight, stopped = tmp_path / 'straight', tmp_path / 'stopped'
-  for args in (['--generations', '3', '--out', straight],
-               ['--generations', '2', '--out', stopped],
-               ['--generations', '3', '--resume', stopped]):
-    done = run_cli('--devices', '2', *map(str, args), timeout=1200)
-    assert done.returncode == 0, done.stderr
-  rows = rundir.read_log(straight)
+def test_the_paper_default_follows_the_committed_log(tmp_path):
+  """The paper's run (``train`` with no setting), stopped with Ctrl-C once
+  it has saved its first generation, against the committed baseline, which
+  another CPU made: a reference to a tolerance, not bit for bit. The
+  population is split over 2 devices, as in the baseline: a different split
+  is a different program. (That a stopped or killed run resumes bit for bit
+  is test_reliability.py's.)"""
+  out = tmp_path / 'paper'
+  process = subprocess.Popen(
+      [sys.executable, '-m', 'centipede.train', '--devices', '2', '--out',
+       str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+  signal_at_generation([(process, out, signal.SIGINT)], 1, timeout=1200)
+  _, err = process.communicate(timeout=600)
+  assert process.returncode == 130, err
+  rows = rundir.read_log(out)
+  assert len(rows) >= 1
   assert_follows_reference(rows, rundir.read_log(BASELINE))
-  assert without_wall_time(rundir.read_log(stopped)) == without_wall_time(rows)
+  assert rundir.read_config(out) == RunConfig()  # the paper's

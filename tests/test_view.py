@@ -74,11 +74,12 @@ def screen(tmp_path_factory):
 @pytest.fixture(scope='module')
 def shots(screen, tmp_path_factory):
   """Two screenshots, a second apart, of the viewer playing a 2-segment
-  run of the paper baseline's genome (which wheels forward)."""
+  run of the paper baseline's genome (which wheels forward), replayed in
+  the engine c: the window is the subject, not MJX's compile."""
   display, framebuffer = screen
   run_dir = tmp_path_factory.mktemp('run')
-  rundir.write_config(run_dir, RunConfig(body=BodySpec(n_segments=2),
-                                         task=TaskSpec(n_steps=300)))
+  rundir.write_config(run_dir, RunConfig(
+      body=BodySpec(n_segments=2, engine='c'), task=TaskSpec(n_steps=300)))
   rundir.save_best_genome(run_dir, np.load(BASELINE / rundir.BEST_GENOME))
   env = {**os.environ, 'DISPLAY': display}
   env.pop('MUJOCO_GL', None)  # the viewer's own GLFW, on the X screen
@@ -86,8 +87,8 @@ def shots(screen, tmp_path_factory):
       [sys.executable, '-m', 'centipede.view', str(run_dir), '--loops', '20'],
       env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
   try:
-    # The replay compiles first (seconds, minutes on a busy machine); the
-    # window shows the creature once it plays.
+    # The replay runs first (seconds on a busy machine); the window shows
+    # the creature once it plays.
     deadline = time.monotonic() + 600
     while torso_pixels(read_xwd(framebuffer)) == 0:
       assert viewer.poll() is None, viewer.communicate()

@@ -286,23 +286,27 @@ def replay_figures(config, genome, travel_share: float | None = None
       figures[label].update(
           travel_share=travel_share,
           travel_s=measured.task.n_steps * trial.body.control_dt)
-    figures[label]['engine'] = ('C MuJoCo' if trial.body.engine
-                                in ('c', 'reference') else 'MJX')
+    figures[label]['engine'] = engine_label(trial.body)
   return figures
 
 
 def unseen_terrain_figures(config, genome) -> list[dict[str, Any]]:
-  """The genome (f32[G]) replayed in MJX on each of UNSEEN_TERRAINS with
-  config's body, controller and terrain amplitude and feature size: one
-  ``analysis.measure`` dict per terrain seed."""
-  from centipede import analysis, fitness
+  """The genome (f32[G]) replayed in config's engine on each of
+  UNSEEN_TERRAINS with config's body, controller and terrain amplitude and
+  feature size: one ``analysis.measure`` dict per terrain seed."""
+  from centipede import analysis
+  from centipede.replay import replay_trial
   figures = []
   for terrain_seed in UNSEEN_TERRAINS:
     trial = config.replace('task.terrain_seed', terrain_seed)
-    score, trajectory = fitness.replay(genome, trial.body, trial.task,
-                                       trial.controller)
+    score, trajectory = replay_trial(genome, trial)
     figures.append(analysis.measure(trial, score, trajectory))
   return figures
+
+
+def engine_label(body) -> str:
+  """How the figures name the physics that replayed them."""
+  return 'C MuJoCo' if body.engine in ('c', 'reference') else 'MJX'
 
 
 def body_label(config) -> str:

@@ -4,7 +4,7 @@ ground: what training on rough terrain adds.
     python experiments/walking/terrain_transfer.py \
         runs/combo_coupled_compliant_buehler/seed0 [...]
 
-Replays each run's best genome in MJX on the terrain of a rough-terrain
+Replays each run's best genome in its engine on the terrain of a rough-terrain
 variant (``--terrain-from``, by default the study's
 ``combo_coupled_compliant_buehler_rough``: its amplitude and feature size)
 on the study's 3 unseen terrain seeds. These are the trials of a
@@ -58,7 +58,8 @@ def transfer(run_dir: pathlib.Path, terrain_variant: str) -> dict:
           for figures in study.unseen_terrain_figures(config, genome)]
   return {
       'analysis_version': analysis.ANALYSIS_VERSION,
-      'engine': 'MJX', 'terrain_from': terrain_variant,
+      'engine': study.engine_label(config.body),
+      'terrain_from': terrain_variant,
       'terrain_amplitude': ground.terrain_amplitude,
       'terrain_feature_size': ground.terrain_feature_size,
       'terrain_seeds': list(study.UNSEEN_TERRAINS), 'per_terrain': rows,
