@@ -28,6 +28,11 @@ def sphere(genomes):
   return 1.0 + jnp.sum(genomes ** 2, axis=1)
 
 
+# ga.breed compiled once per spec and shape, for the tests that breed many
+# seeds (test_breed_is_the_same_jitted_and_not holds it to the eager one).
+BREED = jax.jit(ga.breed, static_argnums=3)
+
+
 def labelled(size=PAPER.population_size, n_genes=N_GENES):
   """f32[size, n_genes]: gene j of individual i is i + 0.5 j / n_genes."""
   return (jnp.arange(size, dtype=jnp.float32)[:, None]
@@ -118,9 +123,8 @@ def test_breed_keeps_population_size(spec):
 @pytest.mark.slow
 def test_children_take_each_gene_from_one_of_two_parents_at_two_cuts():
   children_seen = 0
-  breed = jax.jit(ga.breed, static_argnums=3)  # compiled once for 20 seeds
   for seed in range(20):
-    bred = breed(jax.random.key(seed), labelled(), SHUFFLED_FITNESS,
+    bred = BREED(jax.random.key(seed), labelled(), SHUFFLED_FITNESS,
                  NO_MUTATION)
     for child in np.asarray(bred[1:1 + PAPER.n_children]):
       sources = origin(child)
@@ -190,8 +194,8 @@ def test_roulette_never_picks_unusable_fitness_unless_all_are():
 
 def test_new_individuals_lie_in_the_initial_range():
   for seed in range(10):
-    bred = np.asarray(ga.breed(jax.random.key(seed), labelled() + 5,
-                               SHUFFLED_FITNESS, NO_MUTATION))
+    bred = np.asarray(BREED(jax.random.key(seed), labelled() + 5,
+                            SHUFFLED_FITNESS, NO_MUTATION))
     newcomers = bred[-PAPER.n_random:]
     assert np.all((newcomers >= -1) & (newcomers <= 1))
     assert np.all(origin(bred[:-PAPER.n_random]) >= 5)  # the others are bred

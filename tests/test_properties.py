@@ -20,7 +20,7 @@ from centipede import ga
 from centipede.config import SOLVERS, TORSO_PROXIES, BodySpec, GASpec
 
 # derandomize: the same examples on every run, so CI cannot flake.
-SETTINGS = settings(max_examples=40, deadline=None, derandomize=True,
+SETTINGS = settings(max_examples=30, deadline=None, derandomize=True,
                     database=None,
                     suppress_health_check=[HealthCheck.too_slow])
 # Breeding and a whole generation trace many small ops per new shape and

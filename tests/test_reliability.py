@@ -32,6 +32,7 @@ from centipede import train
 from centipede.config import (BodySpec, ControllerSpec, GASpec, RunConfig,
                               TaskSpec)
 from centipede.controller import genome_size
+from centipede.fitness import make_fitness
 from run_files import (assert_same_checkpoint, build_run, command,
                        signal_at_generation, without_wall_time)
 
@@ -396,11 +397,16 @@ def test_refuses_an_out_directory_that_cannot_be_written(tmp_path, capsys):
 # --------------------------------------------------------- unstable physics
 
 
-def test_unstable_individuals_are_counted_never_nan(small_trial, genomes):
-  """The shared population holds a NaN genome (its trial is unstable) and a
-  genome of huge weights: the GA stores +inf, the log row counts them."""
+def test_unstable_individuals_are_counted_never_nan(genomes):
+  """The shared population holds genomes of huge weights and of full
+  torque, whose trials pass a low speed bound (they diverge), and one of
+  NaN genes: the GA stores +inf, never NaN, and the log row counts the
+  unstable (in the engine c, whose divergence rule is MJX's:
+  test_native.py)."""
   spec = GASpec(population_size=genomes.shape[0])
-  step = ga.make_step(lambda population: small_trial(population)[0], spec)
+  fitness = make_fitness(BodySpec(n_segments=2, engine='c'),
+                         TaskSpec(n_steps=60, max_speed=0.5), threads=1)
+  step = jax.jit(ga.make_step(fitness, spec))
   state = ga.init(jax.random.key(0), genomes.shape[1], spec).replace(
       population=genomes)
   state, metrics = step(ga.generation_key(state), state)
