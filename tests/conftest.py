@@ -14,9 +14,10 @@ from centipede import controller
 from centipede.config import BodySpec, ControllerSpec, TaskSpec
 
 
-# Module fixtures that train or replay for real: every test built on one is
-# slow, however quick its own body.
-SLOW_FIXTURES = {'runs', 'mjx_runs', 'c_runs', 'evaluated', 'shots'}
+# Fixtures that train, replay or compile an MJX trial for real: every test
+# built on one is slow, however quick its own body.
+SLOW_FIXTURES = {'runs', 'mjx_runs', 'c_runs', 'evaluated', 'shots',
+                 'small_trial', 'small_result'}
 
 
 def pytest_collection_modifyitems(items):

@@ -241,7 +241,7 @@ def test_the_fine_replay_keeps_the_sliding_foot_and_checks_the_bar():
 
 
 @pytest.fixture(scope='module')
-def tiny_fitness():
+def tiny_c_fitness():
   """The 2-segment, 20-step fitness (engine c), and the same jitted."""
   fitness = centipede.make_fitness(TINY_C_BODY,
                                    centipede.TaskSpec(n_steps=20), threads=1)
@@ -250,9 +250,9 @@ def tiny_fitness():
 
 @pytest.mark.parametrize('name', ['Open_ES', 'SimpleGA'])
 def test_evosax_drives_the_fitness_inside_one_jit_and_beats_standing_still(
-    name, tiny_fitness):
+    name, tiny_c_fitness):
   search_lib = load('evosax_search')
-  fitness, jitted = tiny_fitness
+  fitness, jitted = tiny_c_fitness
   n_genes = centipede.genome_size()
   # A search std as wide as the initial genes': 32 trials close to one
   # random genome would all barely move in 20 steps.

@@ -51,6 +51,7 @@ TINY_CONFIG = RunConfig(body=BodySpec(n_segments=2),
 # ------------------------------------------------- resumes, in process
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('strategy', ['paper', 'SNES'])
 def test_a_stopped_run_resumes_bit_identical(tmp_path, strategy):
   """evolution.run stopped after a few generations and resumed from its
