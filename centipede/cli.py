@@ -99,6 +99,16 @@ def apply_config_flags(args: argparse.Namespace, base: RunConfig,
   return config
 
 
+def print_whole(text: str) -> None:
+  """Prints text to stdout. A reader that stops early (``| head``) ends the
+  output quietly instead of with a BrokenPipeError traceback."""
+  try:
+    print(text, flush=True)
+  except BrokenPipeError:
+    # Python would hit the broken pipe again flushing stdout at exit.
+    os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+
+
 def usage_error(command: str, error) -> int:
   """Prints ``<command>: error: <error>`` to stderr; returns the status 2."""
   print(f'{command}: error: {error}', file=sys.stderr)

@@ -1,7 +1,8 @@
-"""The optional libraries, imported on demand with one install hint that
-points at the checkout, since the package is installed from it, not from the
-package index: the ``viz`` extra (pictures and video) and the ``warp`` extra
-(MJX's Warp implementation, the engine 'warp')."""
+"""The optional libraries, imported on demand with one install hint: the
+``viz`` extra (pictures and video), the ``warp`` extra (MJX's Warp
+implementation, the engine 'warp') and the ``evosax`` extra (evosax's
+algorithms). The hint names the extra both ways the package is installed:
+from a checkout, and as the distribution ``centipede-evo`` (a wheel)."""
 
 from __future__ import annotations
 
@@ -9,9 +10,13 @@ import importlib
 import types
 
 
+DISTRIBUTION = 'centipede-evo'
+
+
 def install_hint(extra: str) -> str:
-  """The command that installs an extra of this checkout."""
-  return f"pip install -e '.[{extra}]'"
+  """The commands that install an extra, from a checkout or a wheel."""
+  return (f"pip install -e '.[{extra}]' in the centipede checkout, or pip "
+          f"install '{DISTRIBUTION}[{extra}]'")
 
 
 def require(module: str, what: str, extra: str = 'viz') -> types.ModuleType:
@@ -21,5 +26,5 @@ def require(module: str, what: str, extra: str = 'viz') -> types.ModuleType:
     return importlib.import_module(module)
   except ImportError:
     top = module.split('.')[0]
-    raise ImportError(f'{what} needs {top}: {install_hint(extra)} (in the '
-                      'centipede checkout)') from None
+    raise ImportError(f'{what} needs {top}: {install_hint(extra)}'
+                      ) from None

@@ -308,13 +308,29 @@ def create(run_dir: pathlib.Path, config: RunConfig) -> Start:
   Raises:
     RunExists: if the directory already holds any run file; nothing is
       changed.
-    RunDirError: if the directory cannot be written.
+    RunDirError: if it holds other files, or cannot be written.
   """
   present = [name for name in RUN_FILES if (run_dir / name).exists()]
   if present:
     raise RunExists(f'already holds a run ({present[0]})')
+  others = _other_files(run_dir)
+  if others:
+    raise RunDirError(
+        f'holds {len(others)} file(s) of no run ({others[0]}, ...): choose '
+        'a new or empty directory, so that the run files land among none '
+        'of yours')
   _write_config_there(run_dir, config)
   return Start(run_dir, None, [])
+
+
+def _other_files(run_dir: pathlib.Path) -> list[str]:
+  """The names in run_dir (if it is a directory) that no run wrote: all but
+  the temporary files of a run killed while writing its first file."""
+  if not run_dir.is_dir():
+    return []
+  ours = {f'.{name}.tmp' for name in RUN_FILES}
+  return sorted(path.name for path in run_dir.iterdir()
+                if path.name not in ours)
 
 
 def resume(run_dir: pathlib.Path, config: RunConfig,

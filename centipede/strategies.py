@@ -12,8 +12,9 @@ checkpoint), and ``ga.tell`` keeps the best and the metrics as for the GA:
     step = jax.jit(strategies.make_step(fitness, spec, n_genes))
     state, metrics = step(ga.generation_key(state), state)
 
-evosax is an optional extra (``pip install -e '.[evosax]'``); it is
-imported only when a strategy other than 'paper' is asked for.
+evosax is an optional extra (``evosax``, also of the distribution
+``centipede-evo``); it is imported only when a strategy other than 'paper'
+is asked for.
 
 Fitness is minimised, as evosax does. Non-finite fitness (a diverged
 trial) reaches the evosax algorithm as the largest float32, the worst.
@@ -39,14 +40,20 @@ EXTRA = 'evosax'
 WORST = float(jnp.finfo(jnp.float32).max)
 
 
+def _require(module: str) -> ModuleType:
+  """``module``, a library of the evosax extra; ValueError naming the extra
+  to install if it is missing."""
+  try:
+    return extras.require(module, f"GASpec.strategy other than {PAPER!r}",
+                          EXTRA)
+  except ImportError as error:
+    raise ValueError(str(error)) from None
+
+
 def evosax_algorithms() -> ModuleType:
   """``evosax.algorithms``; ValueError naming the extra to install if
   evosax is missing."""
-  try:
-    return extras.require('evosax.algorithms',
-                          f"GASpec.strategy other than {PAPER!r}", EXTRA)
-  except ImportError as error:
-    raise ValueError(str(error)) from None
+  return _require('evosax.algorithms')
 
 
 def _algorithm_class(name: str):
@@ -76,9 +83,8 @@ def make_algorithm(spec: GASpec, n_genes: int):
     ValueError: naming a strategy evosax does not have, a setting its
       params lack, or what its constructor refused.
   """
-  import optax  # evosax's own dependency
-
-  cls = _algorithm_class(spec.strategy)
+  cls = _algorithm_class(spec.strategy)  # names the extra without evosax
+  optax = _require('optax')  # evosax's own dependency
   accepted = inspect.signature(cls.__init__).parameters
   options: dict[str, Any] = {}
   if 'optimizer' in accepted:

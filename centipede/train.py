@@ -36,6 +36,7 @@ import jax
 from centipede import cli
 from centipede import distributed
 from centipede import evolution
+from centipede import extras
 from centipede import fitness
 from centipede import native
 from centipede import parallel
@@ -176,6 +177,34 @@ def open_run_dir(args: argparse.Namespace, config: RunConfig,
     raise cli.UsageError(f'--out {run_dir}: {error}') from None
 
 
+def check_engine(config: RunConfig) -> None:
+  """UsageError in one line if the run's engine needs a library that is not
+  installed (the engine warp: mujoco-warp), before any file is written."""
+  if config.body.engine == 'warp':
+    try:
+      extras.require('mujoco_warp', "BodySpec.engine 'warp'", extra='warp')
+    except ImportError as error:
+      raise cli.UsageError(str(error)) from None
+
+
+def setting_warnings(args: argparse.Namespace, config: RunConfig,
+                     n_devices: int, n_cores: int) -> list[str]:
+  """One line for each flag that will not do what it may seem to: --threads
+  for an engine that runs no threads, and more CPU devices than cores
+  (each device a thread of its own: slower, and another split of the
+  population is another program, so another course)."""
+  lines = []
+  if args.threads is not None and not fitness.on_host(config.body):
+    lines.append(f'--threads {args.threads}: only the engine c runs '
+                 f'threads; the engine {config.body.engine} ignores it')
+  if jax.default_backend() == 'cpu' and n_devices > n_cores:
+    lines.append(f'--devices {n_devices}: more CPU devices than the '
+                 f'{n_cores} cores here, so their trials wait on each other '
+                 '(slower); another device count is another program, and '
+                 'the run takes another course')
+  return lines
+
+
 def check_optimiser(config: RunConfig) -> None:
   """UsageError in one line if the run's optimiser (GASpec.strategy) cannot
   be built: evosax missing (it names the extra), an unknown algorithm or
@@ -245,6 +274,9 @@ def open_single(args: argparse.Namespace):
       ) from None
     raise cli.UsageError(f'--devices {args.devices}: {error}') from None
   check_optimiser(config)
+  check_engine(config)
+  for line in setting_warnings(args, config, mesh.size, os.cpu_count() or 1):
+    print(f'{PROG}: warning: {line}', file=sys.stderr)
   return config, open_run_dir(args, config, mesh.size), mesh
 
 
@@ -277,6 +309,7 @@ def open_multi(args: argparse.Namespace):
             'the engine c runs in one process, over threads: a '
             "multi-process run needs 'mjx' or 'warp'")
       check_optimiser(config)
+      check_engine(config)
       start = open_run_dir(args, config, mesh.size)
     except cli.UsageError as error:
       refusal = str(error)
@@ -294,7 +327,7 @@ def main(argv: list[str] | None = None) -> int:
   try:
     args = parse_args(argv)
     if args.print_config:
-      print(json.dumps(resolve_config(args).to_dict(), indent=2))
+      cli.print_whole(json.dumps(resolve_config(args).to_dict(), indent=2))
       return 0
     if args.cluster is None:
       config, start, mesh = open_single(args)

@@ -386,6 +386,17 @@ def test_refuses_an_out_directory_that_holds_a_run(finished, capsys, name):
   assert snapshot(finished) == before
 
 
+def test_refuses_an_out_directory_of_other_files(tmp_path, capsys):
+  mine = tmp_path / 'mine'
+  mine.mkdir()
+  (mine / 'notes.txt').write_text('my notes')
+  err = refusal(capsys, ['--out', str(mine)])
+  assert err == (f'centipede.train: error: --out {mine}: holds 1 file(s) of '
+                 'no run (notes.txt, ...): choose a new or empty directory, '
+                 'so that the run files land among none of yours\n')
+  assert snapshot(mine) == {'notes.txt': b'my notes'}
+
+
 def test_refuses_an_out_directory_that_cannot_be_written(tmp_path, capsys):
   blocker = tmp_path / 'a-file'
   blocker.write_text('not a directory')

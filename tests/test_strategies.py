@@ -138,7 +138,9 @@ def test_strategy_settings_reach_the_algorithm():
 def test_without_evosax_train_names_the_extra(tmp_path, monkeypatch, capsys):
   for name in [m for m in sys.modules if m.split('.')[0] == 'evosax']:
     monkeypatch.delitem(sys.modules, name)
-  monkeypatch.setitem(sys.modules, 'evosax', None)  # import raises
+  # Without the extra neither evosax nor its optax is there: import raises.
+  monkeypatch.setitem(sys.modules, 'evosax', None)
+  monkeypatch.setitem(sys.modules, 'optax', None)
   out = tmp_path / 'run'
   status = train.main(['--segments', '2', '--steps', '10', '--population',
                        '6', '--generations', '2', '--out', str(out),
@@ -146,5 +148,8 @@ def test_without_evosax_train_names_the_extra(tmp_path, monkeypatch, capsys):
   error = capsys.readouterr().err.strip().splitlines()
   assert status == 2
   assert len(error) == 1
-  assert "needs evosax: pip install -e '.[evosax]'" in error[0]
+  assert ("needs evosax: pip install -e '.[evosax]' in the centipede "
+          "checkout, or pip install 'centipede-evo[evosax]'" in error[0])
+  with pytest.raises(ValueError, match=r'needs evosax: .*centipede-evo'):
+    strategies.make_step(sphere, GASpec(strategy='SNES'), N_GENES)
   assert not out.exists()  # nothing written before the refusal

@@ -260,3 +260,43 @@ def test_the_paper_default_follows_the_committed_log(tmp_path):
   assert len(rows) >= 1
   assert_follows_reference(rows, rundir.read_log(BASELINE))
   assert rundir.read_config(out) == RunConfig()  # the paper's
+
+
+def test_print_config_into_a_reader_that_stops_early_has_no_traceback():
+  # The reader is gone before the command prints (it imports JAX first),
+  # as with ``--print-config | head -1``.
+  process = subprocess.Popen(
+      [sys.executable, '-m', 'centipede.train', '--print-config'],
+      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+  process.stdout.close()
+  err = process.stderr.read()
+  assert process.wait(timeout=300) == 0, err
+  assert 'Traceback' not in err and 'BrokenPipe' not in err
+
+
+def test_the_warp_engine_without_mujoco_warp_names_the_extra(
+    tmp_path, capsys, monkeypatch):
+  monkeypatch.setitem(sys.modules, 'mujoco_warp', None)  # import raises
+  out = tmp_path / 'run'
+  assert train.main(['--segments', '2', '--set', 'body.engine=warp',
+                     '--out', str(out)]) == 2
+  assert capsys.readouterr().err == (
+      "centipede.train: error: BodySpec.engine 'warp' needs mujoco_warp: "
+      "pip install -e '.[warp]' in the centipede checkout, or pip install "
+      "'centipede-evo[warp]'\n")
+  assert not out.exists()  # nothing written: the same command may run later
+
+
+def test_flags_that_would_do_nothing_or_slow_the_run_are_warned_of():
+  def warnings(argv, n_devices, engine='mjx'):
+    args = train.parse_args(argv)
+    config = train.resolve_config(args).replace('body.engine', engine)
+    return train.setting_warnings(args, config, n_devices, n_cores=2)
+
+  assert warnings([], 2) == []
+  assert warnings(['--threads', '2'], 1, engine='c') == []
+  assert warnings(['--threads', '2'], 2) == [
+      '--threads 2: only the engine c runs threads; the engine mjx ignores '
+      'it']
+  [line] = warnings(['--devices', '5'], 5)
+  assert line.startswith('--devices 5: more CPU devices than the 2 cores')
