@@ -56,7 +56,7 @@ def small_trial():
 
 # A 2-segment body over 20 steps, the smallest trial that moves: for the
 # tests of how the MJX fitness is called (eagerly, inside jit, vmap and
-# scan, in chunks), which share one compile on TINY_GENOMES's shape.
+# scan, in chunks), which share one compile on tiny_genomes' shape.
 TINY_BODY = BodySpec(n_segments=2)
 TINY_TASK = TaskSpec(n_steps=20)
 

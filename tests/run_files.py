@@ -20,7 +20,15 @@ import numpy as np
 
 from centipede import evolution
 from centipede import rundir
-from centipede.config import RunConfig
+from centipede.config import BodySpec, GASpec, RunConfig, TaskSpec
+
+# The tiny run the commands' tests train: its flags and the config they
+# make, to GENERATIONS.
+TINY = ['--segments', '2', '--population', '6', '--steps', '30']
+GENERATIONS = 24
+TINY_CONFIG = RunConfig(body=BodySpec(n_segments=2), task=TaskSpec(n_steps=30),
+                        ga=GASpec(population_size=6,
+                                  n_generations=GENERATIONS))
 
 
 def without_wall_time(rows):
@@ -67,6 +75,12 @@ def assert_follows_reference(rows, reference_rows):
 
 def command(*args):
   return [sys.executable, '-m', 'centipede.train', *args]
+
+
+def holds_strategy(run_dir: pathlib.Path) -> bool:
+  """Whether the run's checkpoint holds an evosax algorithm's arrays."""
+  with np.load(run_dir / rundir.CHECKPOINT) as saved:
+    return any(name.startswith(rundir.STRATEGY) for name in saved.files)
 
 
 def signal_at_generation(targets, generation, timeout=900):

@@ -28,14 +28,14 @@ from centipede import distributed
 from centipede import parallel
 from centipede import rundir
 from centipede import train
-from centipede.config import BodySpec, GASpec, RunConfig, TaskSpec
+import run_files
 from run_files import assert_same_checkpoint, build_run, without_wall_time
 
 # Some tests call train.main() in this process (conftest.py).
 pytestmark = pytest.mark.usefixtures('keep_xla_flags')
 
-TINY = ['--segments', '2', '--population', '6', '--steps', '30',
-        '--generations', '24', '--devices', '2']
+TINY = [*run_files.TINY, '--generations', str(run_files.GENERATIONS),
+        '--devices', '2']
 # How long the survivor of a killed process may take to stop: a dead peer
 # breaks its next collective at once (measured: well under a second); the
 # bound only keeps a hung run from hanging the suite.
@@ -156,9 +156,8 @@ def test_bad_multi_process_flags_exit_with_one_line(argv, message, capsys):
 @pytest.fixture
 def split_run(tmp_path):
   """A finished run of the TINY config, split over 2 devices, built."""
-  config = RunConfig(body=BodySpec(n_segments=2), task=TaskSpec(n_steps=30),
-                     ga=GASpec(population_size=6, n_generations=24))
-  return build_run(tmp_path / 'run', config, 24, n_devices=2)
+  return build_run(tmp_path / 'run', run_files.TINY_CONFIG,
+                   run_files.GENERATIONS, n_devices=2)
 
 
 def test_a_resume_on_another_device_count_is_refused(split_run, capsys):

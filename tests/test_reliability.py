@@ -33,19 +33,13 @@ from centipede.config import (BodySpec, ControllerSpec, GASpec, RunConfig,
                               TaskSpec)
 from centipede.controller import genome_size
 from centipede.fitness import make_fitness
-from run_files import (assert_same_checkpoint, build_run, command,
+from run_files import (GENERATIONS, TINY, TINY_CONFIG, assert_same_checkpoint,
+                       build_run, command, holds_strategy,
                        signal_at_generation, without_wall_time)
 
 # Some tests call train.main() in this process (conftest.py).
 pytestmark = pytest.mark.usefixtures('keep_xla_flags')
 
-TINY = ['--segments', '2', '--population', '6', '--steps', '30']
-GENERATIONS = 24
-# The command's config for TINY and GENERATIONS.
-TINY_CONFIG = RunConfig(body=BodySpec(n_segments=2),
-                        task=TaskSpec(n_steps=30),
-                        ga=GASpec(population_size=6,
-                                  n_generations=GENERATIONS))
 
 
 # ------------------------------------------------- resumes, in process
@@ -79,10 +73,7 @@ def test_a_stopped_run_resumes_bit_identical(tmp_path, strategy):
                                 np.load(stopped / rundir.BEST_GENOME))
   assert without_wall_time(rundir.read_log(straight)) == without_wall_time(
       rundir.read_log(stopped))
-  with np.load(stopped / rundir.CHECKPOINT) as saved:
-    holds_strategy = any(name.startswith(rundir.STRATEGY)
-                         for name in saved.files)
-  assert holds_strategy == (strategy != 'paper')
+  assert holds_strategy(stopped) == (strategy != 'paper')
 
 
 # ----------------------------------------- kill -9 of the real command
@@ -222,8 +213,7 @@ def test_a_killed_c_run_resumes_bit_identical_on_other_threads(c_runs):
   summary = json.loads((c_runs['straight'] / rundir.SUMMARY).read_text())
   assert summary['replayed_fitness'] == pytest.approx(
       summary['best_fitness'], rel=1e-6)
-  with np.load(c_runs['killed'] / rundir.CHECKPOINT) as saved:
-    assert any(name.startswith(rundir.STRATEGY) for name in saved.files)
+  assert holds_strategy(c_runs['killed'])
 
 
 def test_ctrl_c_keeps_the_checkpoint_and_says_how_to_resume(c_runs):

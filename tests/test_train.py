@@ -16,7 +16,7 @@ from centipede import cli
 from centipede import rundir
 from centipede import train
 from centipede.config import ControllerSpec, GASpec, RunConfig
-from run_files import assert_follows_reference, signal_at_generation
+from run_files import assert_follows_reference, command, signal_at_generation
 
 BASELINE = pathlib.Path(__file__).parents[1] / 'experiments' / 'paper_baseline'
 
@@ -250,9 +250,9 @@ def test_the_paper_default_follows_the_committed_log(tmp_path):
   is a different program. (That a stopped or killed run resumes bit for bit
   is test_reliability.py's.)"""
   out = tmp_path / 'paper'
-  process = subprocess.Popen(
-      [sys.executable, '-m', 'centipede.train', '--devices', '2', '--out',
-       str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+  process = subprocess.Popen(command('--devices', '2', '--out', str(out)),
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True)
   signal_at_generation([(process, out, signal.SIGINT)], 1, timeout=1200)
   _, err = process.communicate(timeout=600)
   assert process.returncode == 130, err
@@ -265,9 +265,9 @@ def test_the_paper_default_follows_the_committed_log(tmp_path):
 def test_print_config_into_a_reader_that_stops_early_has_no_traceback():
   # The reader is gone before the command prints (it imports JAX first),
   # as with ``--print-config | head -1``.
-  process = subprocess.Popen(
-      [sys.executable, '-m', 'centipede.train', '--print-config'],
-      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+  process = subprocess.Popen(command('--print-config'),
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True)
   process.stdout.close()
   err = process.stderr.read()
   assert process.wait(timeout=300) == 0, err
