@@ -35,7 +35,10 @@ from centipede.config import TaskSpec
 from centipede.controller import genome_size
 from centipede.fitness import make_fitness
 from centipede.fitness import make_trial
+from centipede.provenance import version as _version
 from centipede.trial import Trajectory
+
+__version__ = _version()
 
 __all__ = [
     'BodySpec',

@@ -277,7 +277,7 @@ def walking_row(figures: dict[str, Any]) -> dict[str, Any]:
   mean over legs), contact_duty_factor, slip_fraction, strides_per_leg,
   dragging, wave_L / wave_R (retrograde, direct or none) and their
   consistency, antiphase_fraction (from the steps),
-  antiphase_fraction_motion (from the hips' motion), torso_floor_fraction,
+  antiphase_fraction_motion (from the hips' motion), torso_contact_fraction,
   hip_work_J, cost_of_transport."""
   g = figures['gait']
   period = stride_period(g)
@@ -297,7 +297,7 @@ def walking_row(figures: dict[str, Any]) -> dict[str, Any]:
       'wave_consistency_R': g['R']['wave']['consistency'],
       'antiphase_fraction': g['antiphase_fraction'],
       'antiphase_fraction_motion': g.get('antiphase_fraction_motion'),
-      'torso_floor_fraction': g['torso_contact_fraction'],
+      'torso_contact_fraction': g['torso_contact_fraction'],
       'hip_work_J': figures['hip_work_J'],
       'cost_of_transport': figures['cost_of_transport'],
   }

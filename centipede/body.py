@@ -31,6 +31,7 @@ import math
 import mujoco
 import numpy as np
 
+from centipede import legs
 from centipede import terrain
 from centipede.config import BodySpec, TaskSpec
 
@@ -63,7 +64,7 @@ def _leg_xml(spec: BodySpec, i: int, side: str, indent: str) -> str:
   leg_contact = _NO_CONTACT if spec.collision_proxies else _CREATURE_CONTACT
   lines = [
       f'<body name="leg_{side}{i}" pos="{_fmt(0, attach_y, 0)}">',
-      *_hinges_xml(spec, i, side),
+      *legs.KINDS[spec.legs].hinges_xml(spec, i, side),
       f'  <geom name="leg_{side}{i}" type="capsule"'
       f' fromto="{_fmt(0, 0, 0, *tip)}" size="{spec.leg_radius:.9g}"'
       f' mass="{spec.leg_mass:.9g}" material="leg" {leg_contact}/>',
@@ -81,29 +82,6 @@ def _leg_xml(spec: BodySpec, i: int, side: str, indent: str) -> str:
         f'  <site name="tip_{side}{i}" pos="{_fmt(*tip)}" size="0.005"/>')
   lines.append('</body>')
   return '\n'.join(indent + line for line in lines)
-
-
-def _hinges_xml(spec: BodySpec, i: int, side: str) -> list[str]:
-  """A leg's hinges: the crank leg's hip about the lateral axis; the
-  stepping leg's hip about the vertical axis, then its lift hinge about the
-  body axis (turned with the hip), their axes mirrored on the right so that
-  positive angles swing either leg backward and raise either foot."""
-  motor = (f' damping="{spec.hip_damping:.9g}"'
-           f' armature="{spec.hip_armature:.9g}"/>')
-  if not spec.stepping_legs:
-    return [f'  <joint name="hip_{side}{i}" type="hinge" axis="0 1 0"{motor}']
-  sign = 1 if side == 'L' else -1
-  swing = math.radians(spec.swing_range_deg)
-  lift = (-math.radians(spec.lift_down_deg), math.radians(spec.lift_up_deg))
-  return [
-      f'  <joint name="hip_{side}{i}" type="hinge" axis="0 0 {sign}"'
-      f' range="{_fmt(-swing, swing)}"{motor}',
-      f'  <joint name="lift_{side}{i}" type="hinge" axis="{sign} 0 0"'
-      f' range="{_fmt(*lift)}"'
-      f' stiffness="{spec.lift_stiffness:.9g}"'
-      f' damping="{spec.lift_damping:.9g}"'
-      f' armature="{spec.hip_armature:.9g}"/>',
-  ]
 
 
 def _compliant_foot_xml(spec: BodySpec, i: int, side: str,
@@ -219,7 +197,7 @@ def centipede_mjcf(spec: BodySpec = BodySpec(),
       model data, set by ``compile_body``.
     contact_sensors: if True, a contact sensor touch_<geom> on each
       floor-contact geom (legs first, then torsos), for engines that read
-      contacts through sensors (centipede.native); sensors change nothing
+      contacts through sensors (centipede.engine_c); sensors change nothing
       in the physics.
 
   Returns:
@@ -282,10 +260,8 @@ def centipede_mjcf(spec: BodySpec = BodySpec(),
 def _motors(spec: BodySpec) -> list[tuple[str, str, float]]:
   """(motor name, joint name, torque limit) of each kind of a leg's
   motors, in the order of the controller's commands."""
-  motors = [('motor', 'hip', spec.torque_limit)]
-  if spec.stepping_legs:
-    motors.append(('lift_motor', 'lift', spec.lift_torque_limit))
-  return motors
+  return [(motor, joint, getattr(spec, limit))
+          for motor, joint, limit in legs.KINDS[spec.legs].motors]
 
 
 @dataclasses.dataclass(frozen=True)

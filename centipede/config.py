@@ -22,6 +22,9 @@ import math
 from typing import Any
 
 from centipede import config_text
+from centipede import legs as legs_lib
+from centipede.engines import NAMES as ENGINES
+from centipede.legs import NAMES as LEGS
 
 
 def _require(spec: Any, field: str, ok: bool, requirement: str) -> None:
@@ -70,17 +73,15 @@ def _check_nonnegative_reals(spec: Any, *fields: str) -> None:
 
 
 TORSO_PROXIES = ('capsule', 'ellipsoid')
-OSCILLATORS = ('none', 'clock', 'coupled')
+OSCILLATORS = ('none', 'clock', 'coupled', 'per_leg')
 WAVES = ('free', 'retrograde')
 SIDES = ('independent', 'antiphase')
 PHASE_INPUTS = ('absolute', 'relative', 'buehler')
 LAWS = ('network', 'tracking')
 TRUNKS = ('rigid', 'passive')
-LEGS = ('crank', 'stepping')
 # sqrt(k / m) * dt of a foot spring must stay below this (explicit Euler).
 SPRING_STABILITY = 1.5
 SOLVERS = ('Newton', 'CG')
-ENGINES = ('mjx', 'warp', 'c', 'reference')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -313,8 +314,9 @@ class BodySpec:
 
   @property
   def leg_hinges(self) -> int:
-    """Driven hinges per leg: 1 (crank legs) or 2 (stepping legs)."""
-    return 2 if self.stepping_legs else 1
+    """Driven hinges per leg (``legs.KINDS``): 1 for crank legs, 2 for
+    stepping legs."""
+    return legs_lib.KINDS[self.legs].hinges
 
   @property
   def compliant_legs(self) -> bool:
@@ -336,11 +338,16 @@ class ControllerSpec:
     The options below are described, with their genes and equations, in
     docs/spec.md §6 (one place); each is a table entry in controller.py.
     oscillator: 'none' (the paper), 'clock' (a phase per segment from two
-      genes, frequency and lag) or 'coupled' (phase oscillators with
-      Kuramoto coupling and contact reset, two genes more).
+      genes, frequency and lag), 'coupled' (phase oscillators with
+      Kuramoto coupling and contact reset, two genes more) or 'per_leg'
+      (a phase per leg, coupled to no other, pulled only by its own
+      foot's contact: frequency and feedback genes). 'per_leg' needs
+      sides 'independent', phase_input 'absolute' and law 'network'.
     clock_max_hz: the oscillators' largest frequency, Hz.
     coupling_max: the coupled oscillators' largest coupling strength, rad/s.
     reset_max: their largest contact reset strength, rad/s.
+    feedback_max: the per-leg oscillators' largest feedback gain sigma,
+      rad/s per unit load.
     foot_contact: whether the network also sees its own feet's contact.
     wave: 'free' or 'retrograde' (the lag kept head to tail). Needs an
       oscillator.
@@ -363,6 +370,7 @@ class ControllerSpec:
   foot_contact: bool = False
   coupling_max: float = 10.0
   reset_max: float = 10.0
+  feedback_max: float = 20.0
   wave: str = 'free'
   sides: str = 'independent'
   phase_input: str = 'absolute'
@@ -372,7 +380,8 @@ class ControllerSpec:
   def __post_init__(self):
     _check_positive_ints(self, 'n_hidden')
     _check_positive_reals(self, 'velocity_scale', 'clock_max_hz',
-                          'coupling_max', 'reset_max', 'tracking_gain')
+                          'coupling_max', 'reset_max', 'feedback_max',
+                          'tracking_gain')
     _require(self, 'oscillator', self.oscillator in OSCILLATORS,
              f'one of {OSCILLATORS}')
     _require(self, 'foot_contact', isinstance(self.foot_contact, bool),
@@ -394,6 +403,15 @@ class ControllerSpec:
     _require(self, 'law', self.law == 'network' or self.oscillator != 'none',
              "'network' without an oscillator (the tracking law follows the "
              "oscillator's phase)")
+    if self.oscillator == 'per_leg':
+      for field, alone in (('sides', 'independent'),
+                           ('phase_input', 'absolute'), ('law', 'network')):
+        _require(self, field, getattr(self, field) == alone,
+                 f"{alone!r} with oscillator 'per_leg' (each leg has its "
+                 'own phase: no segment phase to offset, reference or '
+                 'track)')
+      _require(self, 'wave', self.wave == 'free',
+               "'free' with oscillator 'per_leg' (it has no lag)")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -494,16 +512,15 @@ def check_legs(body: BodySpec, controller: ControllerSpec) -> None:
   the body's legs step: the half cycle between the sides, the tracking law
   and the relative and Buehler phase inputs all read a leg's angle as the
   phase of a full turn."""
-  if not body.stepping_legs:
+  if legs_lib.KINDS[body.legs].turns_round:
     return
-  for field, paper in (('sides', 'independent'), ('law', 'network'),
-                       ('phase_input', 'absolute')):
+  for field, paper in legs_lib.PHASE_READERS:
     value = getattr(controller, field)
     if value != paper:
       raise ValueError(
-          f"ControllerSpec.{field} must be {paper!r} with stepping legs "
-          f"(BodySpec.legs 'stepping': a leg's angle is no phase of a full "
-          f'turn), got {value!r}')
+          f'ControllerSpec.{field} must be {paper!r} with {body.legs} legs '
+          f"(BodySpec.legs {body.legs!r}: a leg's angle is no phase of a "
+          f'full turn), got {value!r}')
 
 
 def _is_json_object_or_empty(text: str) -> bool:

@@ -72,6 +72,7 @@ ADDED_LATER = {
     'task.double_support_cost': 0.0, 'task.target_speed': None,
     'task.speed_cost': 20.0, 'task.speed_window': 1.0,
     'controller.coupling_max': 10.0, 'controller.reset_max': 10.0,
+    'controller.feedback_max': 20.0,
     'controller.wave': 'free', 'controller.sides': 'independent',
     'controller.phase_input': 'absolute', 'controller.law': 'network',
     'controller.tracking_gain': 3.0,

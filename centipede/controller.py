@@ -98,7 +98,8 @@ class State(NamedTuple):
 
   Attributes:
     phases: (..., N) the coupled oscillators' phases at the last control
-      step, rad; (..., 0) for the other oscillators, which have no state.
+      step, rad, or (..., N, 2) the per-leg oscillators' (left, right);
+      (..., 0) for the other oscillators, which have no state.
   """
 
   phases: Any
@@ -125,14 +126,17 @@ class Oscillator:
     phase_inputs: whether the network may see a phase (then the phase input
       adds its inputs).
     initial: (genes, spec, n_segments) -> State.phases at the start.
-    phases: (genes, spec, state, observation) -> (phase (..., N) or None,
-      State.phases after this step).
+    phases: (genes, spec, state, observation) -> (phase (..., N), or
+      (..., N, 2) with per_leg, or None; State.phases after this step).
+    per_leg: whether each leg has a phase of its own (the network then sees
+      both of its segment's).
   """
 
   genes: tuple[str, ...]
   phase_inputs: bool
   initial: Callable[..., Any]
   phases: Callable[..., tuple[Any, Any]]
+  per_leg: bool = False
 
 
 def _no_phases(genes: Genes, spec: ControllerSpec, n_segments: int):
@@ -163,12 +167,29 @@ def _coupled_now(genes: Genes, spec: ControllerSpec, state: State,
   return phases, phases
 
 
+def _per_leg_initial(genes: Genes, spec: ControllerSpec, n_segments: int):
+  # Every phase starts at 0: no lag from segment to segment, no offset
+  # between the sides; whatever order the legs find is their own.
+  return _xp(genes).zeros((*_lead(genes), n_segments, N_SIDES), np.float32)
+
+
+def _per_leg_now(genes: Genes, spec: ControllerSpec, state: State,
+                 observation: Observation):
+  xp = array_namespace(state.phases, observation.contact)
+  advanced = advance_leg_phases(genes, spec, state.phases,
+                                observation.contact, observation.dt)
+  phases = xp.where(observation.time > 0, advanced, state.phases)
+  return phases, phases
+
+
 OSCILLATORS: dict[str, Oscillator] = {
     'none': Oscillator((), False, _no_phases,
                        lambda genes, spec, state, obs: (None, state.phases)),
     'clock': Oscillator(('frequency', 'lag'), True, _no_phases, _clock_now),
     'coupled': Oscillator(('frequency', 'lag', 'coupling', 'reset'), True,
                           _coupled_initial, _coupled_now),
+    'per_leg': Oscillator(('frequency', 'feedback'), True, _per_leg_initial,
+                          _per_leg_now, per_leg=True),
 }
 
 
@@ -335,8 +356,10 @@ def n_inputs(spec: ControllerSpec = ControllerSpec(), hinges: int = 1) -> int:
   what the options add (``PHASE_INPUTS``' n_inputs when there is an
   oscillator, ``FOOT_CONTACT``'s)."""
   _check_hinges(hinges)
+  oscillator = OSCILLATORS[spec.oscillator]
   phase = (PHASE_INPUTS[spec.phase_input].n_inputs
-           if OSCILLATORS[spec.oscillator].phase_inputs else 0)
+           * (N_SIDES if oscillator.per_leg else 1)
+           if oscillator.phase_inputs else 0)
   return N_INPUTS * hinges + phase + FOOT_CONTACT[spec.foot_contact]
 
 
@@ -441,6 +464,16 @@ def coupling_parameters(genes: Genes, spec: ControllerSpec):
           spec.reset_max * (1 + xp.tanh(genes['reset'])) / 2)
 
 
+def feedback_parameters(genes: Genes, spec: ControllerSpec):
+  """(frequency in Hz, feedback gain sigma in rad/s), each (...,), of the
+  per-leg oscillators' genes 'frequency' (g_f) and 'feedback' (g_s):
+  clock_max_hz * (1 + tanh(g_f)) / 2 and feedback_max * (1 + tanh(g_s)) / 2,
+  sigma >= 0."""
+  xp = _xp(genes)
+  return (spec.clock_max_hz * (1 + xp.tanh(genes['frequency'])) / 2,
+          spec.feedback_max * (1 + xp.tanh(genes['feedback'])) / 2)
+
+
 def buehler_parameters(genes: Genes):
   """(stance share of the cycle, stance half-arc in rad) of the genes
   'stance_share' (g_d) and 'half_arc' (g_a): 0.5 + 0.45 * tanh(g_d), in
@@ -465,6 +498,15 @@ def coupling(genome, spec: ControllerSpec, hinges: int = 1):
     raise ValueError(f'the oscillator is {spec.oscillator!r}: no coupling '
                      'genes')
   return coupling_parameters(split_genes(genome, spec, hinges), spec)
+
+
+def feedback(genome, spec: ControllerSpec, hinges: int = 1):
+  """``feedback_parameters`` of a genome; ValueError if its oscillator is
+  not 'per_leg'."""
+  if 'feedback' not in OSCILLATORS[spec.oscillator].genes:
+    raise ValueError(f'the oscillator is {spec.oscillator!r}: no feedback '
+                     'gene')
+  return feedback_parameters(split_genes(genome, spec, hinges), spec)
 
 
 def buehler(genome, spec: ControllerSpec):
@@ -519,6 +561,28 @@ def advance_phases(genes: Genes, spec: ControllerSpec, phases, contact,
   contact = xp.asarray(contact, phases.dtype)
   push = (contact[..., 0] - contact[..., 1]) * xp.sin(phases)
   rate = 2 * np.pi * frequency + strength * pull - reset * push
+  advanced = phases + dt * rate
+  return xp.arctan2(xp.sin(advanced), xp.cos(advanced))
+
+
+def advance_leg_phases(genes: Genes, spec: ControllerSpec, phases, contact,
+                       dt: float):
+  """The per-leg oscillators' phases (..., N, 2) one explicit Euler step of
+  dt seconds later, with contact (..., N, 2) each foot on the floor:
+
+    dphi_l/dt = 2 pi f - sigma N_l cos(phi_l)
+
+  for every leg l, N_l its own foot's load. The load is the foot's contact,
+  1 while it touches the floor and 0 while it is in the air (a proxy for
+  the normal force that every engine reads alike): the term holds a
+  loaded leg's phase near 3 pi / 2 (Owaki et al. 2013's local load
+  feedback) and nothing couples one leg's phase to another's. Phases are
+  kept in (-pi, pi]."""
+  xp = array_namespace(phases, contact)
+  frequency, sigma = feedback_parameters(genes, spec)
+  frequency, sigma = frequency[..., None, None], sigma[..., None, None]
+  load = xp.asarray(contact, phases.dtype)
+  rate = 2 * np.pi * frequency - sigma * load * xp.cos(phases)
   advanced = phases + dt * rate
   return xp.arctan2(xp.sin(advanced), xp.cos(advanced))
 
@@ -587,12 +651,15 @@ def _input_builder(genes: Genes, spec: ControllerSpec):
   the paper's observations, then the phase input's (none if phase is None),
   then the contact's."""
   phase_input = PHASE_INPUTS[spec.phase_input]
+  per_leg = OSCILLATORS[spec.oscillator].per_leg
 
   def inputs(angles, velocities, phase, contact):
     paper = observations(angles, velocities, spec)
     xp = array_namespace(paper)
     extra = []
-    if phase is not None:
+    if per_leg:  # (..., N, 2): sin L, sin R, cos L, cos R
+      extra += [xp.sin(phase), xp.cos(phase)]
+    elif phase is not None:
       references = phase_input.references(genes, spec, phase)
       if references is None:
         extra += [xp.sin(phase)[..., None], xp.cos(phase)[..., None]]

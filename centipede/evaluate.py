@@ -43,6 +43,7 @@ from centipede import analysis
 from centipede import cli
 from centipede import extras
 from centipede import gait
+from centipede import provenance
 from centipede import rundir
 from centipede.config import RunConfig
 from centipede.controller import genome_size
@@ -235,6 +236,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"(the training log scored this genome "
           f"{figures['training_fitness']:.2f}; see the module docstring for "
           'why a replay differs slightly)')
+  for entry in provenance.read(args.run_dir):
+    print(f'run {provenance.describe(entry)}')
   print(f'files in {out}')
   return 0
 

@@ -8,13 +8,12 @@
 (``evolve``), writing the run files (``centipede.rundir``) after every
 generation and calling the caller's ``on_generation`` callback; a
 ``StopRequest`` (or any ``stop`` callable) ends it cleanly after the
-generation in progress. ``Progress`` is the progress bar the command shows.
+generation in progress. ``progress.Progress`` is the bar the command shows.
 """
 
 from __future__ import annotations
 
 import signal
-import sys
 import threading
 import time
 from typing import Any
@@ -24,10 +23,13 @@ import jax
 import numpy as np
 
 from centipede import controller
+from centipede import engine_mjx
+from centipede import engines
 from centipede import fitness as fitness_lib
 from centipede import ga
 from centipede import parallel
-from centipede import rollout
+from centipede import progress
+from centipede import provenance
 from centipede import rundir
 from centipede import strategies
 from centipede.config import RunConfig
@@ -45,11 +47,12 @@ def compile_generation(config: RunConfig, mesh, threads: int | None = None):
   and the mesh must be one device)."""
   fitness = fitness_lib.make_fitness(config.body, config.task,
                                      config.controller, threads)
-  if not fitness_lib.on_host(config.body):
+  if not engines.runs_on_host(config.body):
     fitness = parallel.shard_population(fitness, mesh)
   elif mesh.size != 1:
     raise ValueError(
-        f"BodySpec.engine 'c' runs the whole population on the host's "
+        f'BodySpec.engine {config.body.engine!r} runs the whole population '
+        "on the host's "
         f'threads: its mesh must be one device, not {mesh.size}')
   step = strategies.make_step(fitness, config.ga, n_genes(config))
   state_sharding = parallel.replicated(mesh)
@@ -59,7 +62,7 @@ def compile_generation(config: RunConfig, mesh, threads: int | None = None):
 
   return jax.jit(run_generation, in_shardings=state_sharding,
                  out_shardings=state_sharding,
-                 compiler_options=rollout.compiler_options(config.body))
+                 compiler_options=engine_mjx.compiler_options(config.body))
 
 
 def evolve(run_generation, state: ga.GAState, n_generations: int,
@@ -97,7 +100,8 @@ def initial_state(config: RunConfig, start: rundir.Start) -> ga.GAState:
 def run(config: RunConfig, start: rundir.Start, mesh,
         on_generation: GenerationCallback | None = None,
         stop: Callable[[], bool] | None = None,
-        threads: int | None = None) -> dict[str, Any] | None:
+        threads: int | None = None,
+        record: GenerationCallback | None = None) -> dict[str, Any] | None:
   """Runs (or continues) the evolution in start.run_dir.
 
   Args:
@@ -108,6 +112,13 @@ def run(config: RunConfig, start: rundir.Start, mesh,
     on_generation: called after each generation, once its files are written.
     stop: asked after each generation; True ends the run there.
     threads: the engine 'c''s threads (None: one per core).
+    record: called after each generation's log row and before its
+      checkpoint, for a record of every generation that a kill must not
+      lose (a generation recorded but not checkpointed is run, and
+      recorded, again on resume).
+
+  Each start and resume adds its software and machine to the run's
+  provenance.jsonl (``centipede.provenance``).
 
   Returns:
     The summary (also written to summary.json), or None if stopped early.
@@ -116,6 +127,11 @@ def run(config: RunConfig, start: rundir.Start, mesh,
   """
   session_start = time.perf_counter()
   run_dir, rows = start.run_dir, list(start.log_rows)
+  if start.writes:
+    resumed = (start.checkpoint is not None
+               or (run_dir / provenance.FILE).exists())
+    provenance.append(run_dir, provenance.record(
+        'resume' if resumed else 'start', config))
   run_generation = compile_generation(config, mesh, threads)
   state = parallel.put_replicated(initial_state(config, start), mesh)
   wall_offset = float(rows[-1]['wall_s']) if rows else 0.0
@@ -126,6 +142,8 @@ def run(config: RunConfig, start: rundir.Start, mesh,
           metrics, wall_offset + time.perf_counter() - session_start))
       rundir.write_log(run_dir, rows)
       rundir.save_best_genome(run_dir, state.best_genome)
+      if record is not None:
+        record(state, metrics, seconds)
       rundir.save_checkpoint(run_dir, state, config, mesh.size)
     if on_generation is not None:
       on_generation(state, metrics, seconds)
@@ -190,46 +208,5 @@ class StopRequest:
     if self.requested:
       raise KeyboardInterrupt
     self.requested = True
-    print(f'\n{self.name}: stopping after the generation in progress '
-          '(Ctrl-C again to stop at once)', file=sys.stderr, flush=True)
-
-
-class Progress:
-  """A one-line progress bar on a stream (a line per ~5 % when it is not a
-  tty); an ``on_generation`` callback."""
-
-  def __init__(self, n_generations: int, stream=sys.stderr):
-    self.n_generations = n_generations
-    self.stream = stream
-    self.is_tty = stream.isatty()
-    self.times: list[float] = []
-
-  def __call__(self, state, metrics, seconds: float) -> None:
-    self.update(metrics, seconds)
-
-  def update(self, metrics: ga.Metrics, seconds: float) -> None:
-    done = int(metrics.generation) + 1
-    self.times.append(seconds)
-    recent = self.times[1:]  # the first generation's time includes compile
-    if recent:
-      left = (self.n_generations - done) * sum(recent) / len(recent)
-      eta = f'{duration(left)} left'
-    else:
-      eta = '(includes the compile)'
-    filled = 20 * done // self.n_generations
-    line = (f'gen {done:>{len(str(self.n_generations))}}/{self.n_generations} '
-            f'[{"#" * filled}{"-" * (20 - filled)}] '
-            f'best {float(metrics.best):.2f}  mean {float(metrics.mean):.2f}  '
-            f'unstable {int(metrics.n_unstable)}  {seconds:.2f} s/gen  {eta}')
-    if self.is_tty:
-      end = '\n' if done == self.n_generations else ''
-      print(f'\r{line}', end=end, file=self.stream, flush=True)
-    elif (done % max(1, self.n_generations // 20) == 0
-          or done in (1, self.n_generations)):
-      print(line, file=self.stream, flush=True)
-
-
-def duration(seconds: float) -> str:
-  """'3 min 07 s' or '42 s'."""
-  minutes, seconds = divmod(round(seconds), 60)
-  return f'{minutes} min {seconds:02d} s' if minutes else f'{seconds} s'
+    progress.message(f'{self.name}: stopping after the generation in '
+                     'progress (Ctrl-C again to stop at once)')

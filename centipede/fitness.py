@@ -12,23 +12,20 @@ lower is better. A trial whose physics diverges scores +inf, never NaN.
 another ``jit``, ``vmap`` or ``lax.scan``.
 
 With BodySpec.engine 'c' the trials run in C MuJoCo on the CPU's threads
-(centipede.native) behind ``jax.pure_callback``: the same contract (inside
+(centipede.engine_c) behind ``jax.pure_callback``: the same contract (inside
 ``jit``; under ``vmap`` the batch of populations runs as one population of
 their rows), no derivatives, and the CPU backend only.
 """
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Callable
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 from centipede import controller
-from centipede import native
-from centipede import rollout
+from centipede import engines
 from centipede import trial as trial_lib
 from centipede.config import BodySpec, ControllerSpec, TaskSpec
 
@@ -99,7 +96,7 @@ def speed_misses(light_distance, task: TaskSpec, control_dt: float | None):
                 - task.target_speed)
 
 
-def _checked_genomes(genomes: jax.Array, n_genes: int) -> jax.Array:
+def checked_genomes(genomes: jax.Array, n_genes: int) -> jax.Array:
   """genomes as f32[P, n_genes], or ValueError naming what is wrong."""
   genomes = jnp.asarray(genomes)
   if genomes.ndim != 2 or genomes.shape[1] != n_genes:
@@ -110,91 +107,19 @@ def _checked_genomes(genomes: jax.Array, n_genes: int) -> jax.Array:
   return genomes.astype(jnp.float32)
 
 
-def on_host(body: BodySpec) -> bool:
-  """Whether body.engine's trials run on the host's threads, outside the
-  JAX devices (one device must then carry the whole population)."""
-  return body.engine == 'c'
-
-
 def make_trial(body: BodySpec = BodySpec(), task: TaskSpec = TaskSpec(),
                ctrl_spec: ControllerSpec = ControllerSpec(),
                threads: int | None = None) -> TrialFn:
   """Builds ``trial(genomes f32[P, G]) -> (fitness f32[P], Trajectory)``.
 
   The Trajectory's fields have leading axes (P, task.n_steps); see
-  ``trial.Trajectory``. The physics is ``body.engine``'s, 'mjx', 'warp' or
-  'c' (threads: the engine 'c''s thread pool, None for one per core; the
-  engine 'reference' runs outside JAX: ``reference.CReference``). Building
-  compiles the MuJoCo model (milliseconds); JAX compiles on the first call.
+  ``trial.Trajectory``. The physics is ``body.engine``'s
+  (``centipede.engines``): 'mjx', 'warp' or 'c' (threads: the engine
+  'c''s thread pool, None for one per core); the engine 'reference' runs
+  outside JAX (``engine_reference.CReference``). Building compiles the
+  MuJoCo model (milliseconds); JAX compiles on the first call.
   """
-  if body.engine == 'c':
-    return _host_trial(body, task, ctrl_spec, threads)
-  if body.engine not in rollout.MJX_ENGINES:
-    raise ValueError(f'BodySpec.engine {body.engine!r} runs outside JAX: '
-                     f'make_trial and make_fitness need one of '
-                     f"{(*rollout.MJX_ENGINES, 'c')} (for one trial in C "
-                     'MuJoCo, centipede.reference.CReference)')
-  setup = trial_lib.build_setup(body, task)
-  n_genes = controller.genome_size(ctrl_spec, body.leg_hinges)
-  if body.engine == 'warp':
-    # Its capacity depends on P: one engine per P, built at the first call
-    # as constants, even inside a caller's jit.
-    @functools.cache
-    def engine_for(n_trials: int) -> rollout.MjxEngine:
-      with jax.ensure_compile_time_eval():
-        return rollout.WarpEngine(setup, n_trials)
-  else:
-    engine = rollout.MjxEngine(setup)
-
-    def engine_for(n_trials: int) -> rollout.MjxEngine:
-      return engine
-
-  def trial(genomes: jax.Array) -> tuple[jax.Array, trial_lib.Trajectory]:
-    genomes = _checked_genomes(genomes, n_genes)
-    trajectory = rollout.run_population(
-        setup, engine_for(genomes.shape[0]), ctrl_spec, genomes)
-    return score(trajectory, task, body.control_dt), trajectory
-
-  return trial
-
-
-def _host_trial(body: BodySpec, task: TaskSpec, ctrl_spec: ControllerSpec,
-                threads: int | None) -> TrialFn:
-  """``make_trial`` in the engine 'c': native.Trials behind
-  ``jax.pure_callback``, the record cast to JAX's dtypes (float32, bool)
-  after scoring it in float64."""
-  if jax.default_backend() != 'cpu':
-    raise ValueError(
-        f"BodySpec.engine 'c' runs C MuJoCo on the CPU, but JAX's backend "
-        f"is {jax.default_backend()!r}: use 'mjx' (or 'warp') there")
-  trials = native.Trials(body, task, ctrl_spec, threads)
-  n_genes = controller.genome_size(ctrl_spec, body.leg_hinges)
-
-  def run_on_host(genomes: np.ndarray):
-    lead = genomes.shape[:-1]  # (P,), or (B, P) under vmap
-    record = trials.run(genomes.reshape(-1, n_genes))
-    result = (score(record, task, body.control_dt), record)
-    return jax.tree.map(
-        lambda x: x.astype(np.float32 if x.dtype == np.float64 else x.dtype
-                           ).reshape(lead + x.shape[1:]), result)
-
-  @jax.custom_jvp
-  def trial(genomes: jax.Array) -> tuple[jax.Array, trial_lib.Trajectory]:
-    genomes = _checked_genomes(genomes, n_genes)
-    lead = genomes.shape[:-1]
-    shapes = (jax.ShapeDtypeStruct(lead, jnp.float32),
-              trial_lib.trajectory_struct(trials.setup, lead))
-    # expand_dims: a vmapped call passes its batch axis to the host, which
-    # runs the batch's populations as one.
-    return jax.pure_callback(run_on_host, shapes, genomes,
-                             vmap_method='expand_dims')
-
-  @trial.defjvp
-  def _no_derivatives(primals, tangents):
-    raise ValueError("BodySpec.engine 'c' runs outside JAX and has no "
-                     "derivatives: differentiate with 'mjx'")
-
-  return trial
+  return engines.get(body.engine).make_trial(body, task, ctrl_spec, threads)
 
 
 def make_fitness(body: BodySpec = BodySpec(), task: TaskSpec = TaskSpec(),
@@ -212,37 +137,8 @@ def make_fitness(body: BodySpec = BodySpec(), task: TaskSpec = TaskSpec(),
 
   Returns:
     A pure function; unstable trials score +inf. Jit it with
-    ``compiler_options=rollout.compiler_options(body)``: for a passive
+    ``compiler_options=engine_mjx.compiler_options(body)``: for a passive
     trunk XLA's defaults make a program exponentially slow in N.
   """
   trial = make_trial(body, task, ctrl_spec, threads)
   return lambda genomes: trial(genomes)[0]
-
-
-# Replays kept compiled, one per trial setting: a caller replaying many
-# genomes of one setting (a study's controls, a notebook) compiles once.
-REPLAY_CACHE_SIZE = 32
-
-
-@functools.lru_cache(maxsize=REPLAY_CACHE_SIZE)
-def _jitted_trial(body: BodySpec, task: TaskSpec,
-                  ctrl_spec: ControllerSpec) -> TrialFn:
-  """jit(make_trial(body, task, ctrl_spec)) for an MJX engine, built once
-  per setting (the specs are frozen, so hashable)."""
-  return jax.jit(make_trial(body, task, ctrl_spec),
-                 compiler_options=rollout.compiler_options(body))
-
-
-def replay(genome: jax.Array, body: BodySpec = BodySpec(),
-           task: TaskSpec = TaskSpec(),
-           ctrl_spec: ControllerSpec = ControllerSpec(),
-           ) -> tuple[float, trial_lib.Trajectory]:
-  """One genome's trial in an MJX engine, f32[G] -> (fitness, Trajectory
-  of NumPy arrays with leading axis T). The batch-of-one trial is compiled
-  at the first replay of a (body, task, ctrl_spec) and reused after, for
-  the last REPLAY_CACHE_SIZE settings (for any engine:
-  ``replay.replay_trial``)."""
-  fitness, trajectory = _jitted_trial(body, task, ctrl_spec)(
-      jnp.asarray(genome)[None])
-  return float(fitness[0]), jax.tree.map(lambda x: np.asarray(x)[0],
-                                         trajectory)

@@ -81,7 +81,7 @@ def shard_population(fitness_fn: Callable[[jax.Array], jax.Array],
   individual, whose scores are dropped. Meant to be called inside ``jit``.
   """
   # Each device runs fitness_fn on its own share (shard_map), so that the
-  # fitness may split its batch into chunks (rollout.run_population) without
+  # fitness may split its batch into chunks (engine_mjx.run_population) without
   # the chunking crossing devices.
   local = jax.shard_map(fitness_fn, mesh=mesh, in_specs=PartitionSpec(AXIS),
                         out_specs=PartitionSpec(AXIS), check_vma=False)

@@ -10,6 +10,8 @@ A run directory holds:
                       evosax algorithm's state as strategy0, strategy1,
                       ...), and the config it was made with
     summary.json      the final figures, once the run has finished
+    provenance.jsonl  the software and machine of each start and resume
+                      (``centipede.provenance``; never read back)
 
 Every file is written to a temporary name and renamed into place, so a run
 killed at any moment leaves the previous version of each file whole.

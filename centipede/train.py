@@ -35,13 +35,14 @@ import jax
 
 from centipede import cli
 from centipede import distributed
+from centipede import engine_c
+from centipede import engines
 from centipede import evolution
-from centipede import extras
-from centipede import fitness
-from centipede import native
 from centipede import parallel
+from centipede import progress
 from centipede import rundir
 from centipede import strategies
+from centipede import tensorboard
 from centipede.config import RunConfig
 
 PAPER = RunConfig()
@@ -86,6 +87,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
            '(default all, at most one per individual; on a CPU, one per '
            'core; a resume, as many as the run had; the engine c runs on '
            'one)')
+  add('--tensorboard', action='store_true',
+      help='also write each generation\'s figures for TensorBoard, in '
+           'RUN_DIR/tensorboard (the tensorboard extra)')
   add('--threads', type=cli.at_least(1), metavar='T',
       help="threads of the engine c (--set body.engine=c; default one per "
            'core); its trials are the same at any count')
@@ -180,11 +184,10 @@ def open_run_dir(args: argparse.Namespace, config: RunConfig,
 def check_engine(config: RunConfig) -> None:
   """UsageError in one line if the run's engine needs a library that is not
   installed (the engine warp: mujoco-warp), before any file is written."""
-  if config.body.engine == 'warp':
-    try:
-      extras.require('mujoco_warp', "BodySpec.engine 'warp'", extra='warp')
-    except ImportError as error:
-      raise cli.UsageError(str(error)) from None
+  try:
+    engines.get(config.body.engine).check_installed()
+  except ImportError as error:
+    raise cli.UsageError(str(error)) from None
 
 
 def setting_warnings(args: argparse.Namespace, config: RunConfig,
@@ -194,7 +197,7 @@ def setting_warnings(args: argparse.Namespace, config: RunConfig,
   (each device a thread of its own: slower, and another split of the
   population is another program, so another course)."""
   lines = []
-  if args.threads is not None and not fitness.on_host(config.body):
+  if args.threads is not None and not engines.runs_on_host(config.body):
     lines.append(f'--threads {args.threads}: only the engine c runs '
                  f'threads; the engine {config.body.engine} ignores it')
   if jax.default_backend() == 'cpu' and n_devices > n_cores:
@@ -203,6 +206,16 @@ def setting_warnings(args: argparse.Namespace, config: RunConfig,
                  '(slower); another device count is another program, and '
                  'the run takes another course')
   return lines
+
+
+def check_outputs(args: argparse.Namespace) -> None:
+  """UsageError in one line if an output the flags ask for needs a library
+  that is not installed (--tensorboard: tensorboardX)."""
+  if args.tensorboard:
+    try:
+      tensorboard.require()
+    except ImportError as error:
+      raise cli.UsageError(str(error)) from None
 
 
 def check_optimiser(config: RunConfig) -> None:
@@ -226,7 +239,7 @@ def _announce(config: RunConfig, start: rundir.Start, mesh,
   where = f'{mesh.size} {jax.default_backend()} device(s)'
   if jax.process_count() > 1:
     where += f' in {jax.process_count()} processes'
-  if fitness.on_host(config.body):
+  if engines.runs_on_host(config.body):
     where = f'engine c on {threads} thread(s)'
   optimiser = ('' if config.ga.strategy == strategies.PAPER
                else f'evosax {config.ga.strategy}, ')
@@ -253,7 +266,7 @@ def open_single(args: argparse.Namespace):
   if args.resume is not None:  # what is wrong with the run, before devices
     open_run_dir(args, config, write=False)
   n_devices = _device_count(args)
-  if fitness.on_host(config.body):
+  if engines.runs_on_host(config.body):
     if n_devices not in (None, 1):
       raise cli.UsageError(
           f'--devices {n_devices}: the engine c runs the whole population '
@@ -275,6 +288,7 @@ def open_single(args: argparse.Namespace):
     raise cli.UsageError(f'--devices {args.devices}: {error}') from None
   check_optimiser(config)
   check_engine(config)
+  check_outputs(args)
   for line in setting_warnings(args, config, mesh.size, os.cpu_count() or 1):
     print(f'{PROG}: warning: {line}', file=sys.stderr)
   return config, open_run_dir(args, config, mesh.size), mesh
@@ -304,12 +318,13 @@ def open_multi(args: argparse.Namespace):
             f'--devices {args.devices}: the processes have {mesh.size} '
             'devices, and a multi-process run uses all of them')
       config = resolve_config(args)
-      if fitness.on_host(config.body):
+      if engines.runs_on_host(config.body):
         raise cli.UsageError(
             'the engine c runs in one process, over threads: a '
             "multi-process run needs 'mjx' or 'warp'")
       check_optimiser(config)
       check_engine(config)
+      check_outputs(args)
       start = open_run_dir(args, config, mesh.size)
     except cli.UsageError as error:
       refusal = str(error)
@@ -336,22 +351,28 @@ def main(argv: list[str] | None = None) -> int:
   except cli.UsageError as error:
     return cli.usage_error(PROG, error)
   cli.use_compile_cache()
-  threads = native.check_threads(args.threads)
+  threads = engine_c.check_threads(args.threads)
   if start.writes:
     _announce(config, start, mesh, threads)
-  progress = evolution.Progress(config.ga.n_generations) if start.writes \
-      else None
+  on_generation = board = None
+  if start.writes:
+    if args.tensorboard:
+      board = tensorboard.TensorBoardLog(start.run_dir)
+    on_generation = progress.Progress(config.ga.n_generations)
   try:
     with evolution.StopRequest(PROG) as stop:
-      summary = evolution.run(config, start, mesh, progress,
+      summary = evolution.run(config, start, mesh, on_generation,
                               lambda: distributed.any_process(stop()),
-                              threads=threads)
+                              threads=threads, record=board)
   except KeyboardInterrupt:
     summary = None
   except Exception as error:  # any failure, in a multi-process run
     if jax.process_count() == 1:
       raise
     _lost_process(start, error)
+  progress.end_line()
+  if board is not None:
+    board.close()
   if summary is None:
     if start.writes:
       done = rundir.checkpoint_generation(start.run_dir) or 0
@@ -366,7 +387,7 @@ def main(argv: list[str] | None = None) -> int:
           f'{summary["moved_toward_light_m"]:.3f} m toward the light '
           f'({summary["start_distance_m"]:.2f} m away at the start, '
           f'{summary["final_distance_m"]:.3f} m at the end); wall time '
-          f'{evolution.duration(summary["wall_s"])}; files in '
+          f'{progress.duration(summary["wall_s"])}; files in '
           f'{start.run_dir}')
   return 0
 

@@ -6,9 +6,10 @@ the settled start and the light), the order of a control step
 divergence, read the contacts, record), the contact and divergence rules and
 the ``Trajectory`` it records. An engine (``Engine``) supplies only the
 physics: its form of the start, "advance n physics steps", "read the state"
-and "hold the start where diverged". The engines are MJX's JAX and Warp
-implementations (centipede.rollout) and C MuJoCo (centipede.reference);
-``engine`` in BodySpec chooses one.
+and "hold the start where diverged". The engines (``centipede.engines``)
+are MJX's JAX and Warp implementations (centipede.engine_mjx) and C MuJoCo
+(centipede.engine_c, centipede.engine_reference); ``engine`` in BodySpec
+chooses one.
 
 A trial runs through ``jax.lax.scan`` with an engine whose arrays are JAX's
 and through a Python loop with one whose arrays are NumPy's; arrays may

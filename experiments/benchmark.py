@@ -9,17 +9,16 @@ On the same body, the same genomes and the same physics settings, measures:
       apart (tracing, XLA, and loading it from JAX's persistent cache, as a
       rerun does);
   (b) native MuJoCo as a user would write it for this job:
-      ``centipede.reference.NativePopulation``, the population's MjData
-      stepped in lockstep with ``mujoco.mj_step`` and the same controller
-      computed for all of it in one NumPy call per control step, one
-      process;
+      ``NativePopulation``, the population's MjData stepped in lockstep
+      with ``mujoco.mj_step`` and the same controller computed for all of
+      it in one NumPy call per control step, one process;
   (c) (b) spread over processes, one per core, each a share of the
       population;
   (r) the float64 reference that exists for checking
-      (``centipede.reference.CReference``): one individual after another,
-      one process;
+      (``centipede.engine_reference.CReference``): one individual after
+      another, one process;
   (e) the GA generation in the engine 'c' (``BodySpec.engine='c'``,
-      centipede.native: the population's physics in MuJoCo's threaded
+      centipede.engine_c: the population's physics in MuJoCo's threaded
       batch, the controller in one NumPy call per control step, behind
       ``jax.pure_callback``), on one device and --threads threads, with
       where its time goes: MuJoCo's physics steps, the rest of the trial
@@ -31,14 +30,14 @@ substeps / seconds), the ratios a/b, a/c and e/a, the projected wall time of
 the paper's run (300 generations), and with --tables how MJX and native cost
 grow with population (20, 64, 256) and segments (8, 16, 50).
 
-    python experiments/benchmark.py              # the paper's setting
-    python experiments/benchmark.py --tables     # + scaling (~8 min)
-    python experiments/benchmark.py --torso ellipsoid --iterations 3
-    python experiments/benchmark.py --substeps 2
-    python experiments/benchmark.py --engine warp    # the warp extra; GPUs
-    python experiments/benchmark.py --sweep --quick   # populations of hundreds
-    python experiments/benchmark.py --sweep           # up to 16,384 (a GPU)
-    python experiments/benchmark.py --sweep --engine c    # the engine c
+    python -m experiments.benchmark              # the paper's setting
+    python -m experiments.benchmark --tables     # + scaling (~8 min)
+    python -m experiments.benchmark --torso ellipsoid --iterations 3
+    python -m experiments.benchmark --substeps 2
+    python -m experiments.benchmark --engine warp    # the warp extra; GPUs
+    python -m experiments.benchmark --sweep --quick   # populations of hundreds
+    python -m experiments.benchmark --sweep           # up to 16,384 (a GPU)
+    python -m experiments.benchmark --sweep --engine c    # the engine c
 
 --sweep measures one engine alone over large populations instead: compile time,
 seconds per generation, physics steps/s, XLA's memory figure for the
@@ -49,6 +48,7 @@ reports it) and the process's peak RSS.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import multiprocessing
 import os
@@ -60,7 +60,7 @@ from typing import NamedTuple
 import numpy as np
 
 from centipede.config import TORSO_PROXIES, BodySpec
-from centipede.reference import CReference, NativePopulation
+from centipede.engine_reference import CEngine, CReference
 
 PAPER_GENERATIONS = 300
 SWEEP_POPULATIONS = (256, 1024, 4096, 16384)
@@ -95,6 +95,10 @@ def parse_args() -> argparse.Namespace:
   add('--threads', type=int, default=os.cpu_count(),
       help="threads of the engine c, (e) (default: one per core)")
   add('--tables', action='store_true', help='also the scaling tables')
+  add('--c-engine', action='store_true',
+      help='instead: the engine c against bare batch stepping of its model, '
+           'on the paper\'s body and the weak-hip stepping body, on 1 and '
+           '--threads threads, its generation split into parts')
   add('--sweep', action='store_true',
       help='instead: MJX alone over large populations (SWEEP_POPULATIONS at '
            '8 and 50 segments): steps/s, memory, compile time')
@@ -114,6 +118,28 @@ def parse_args() -> argparse.Namespace:
 
 
 # ------------------------------------------------------- native C MuJoCo
+
+
+class NativePopulation:
+  """(b): a population's trials in C MuJoCo, stepped in lockstep: each
+  control step computes every individual's controller in one NumPy call,
+  then steps each MjData. ``run(genomes f32[P, G])`` -> (fitness (P,),
+  Trajectory with leading axes (P, T))."""
+
+  def __init__(self, body: BodySpec = BodySpec(), task=None, ctrl_spec=None):
+    from centipede import trial
+    from centipede.config import ControllerSpec, TaskSpec
+    self.task = task or TaskSpec()
+    self.ctrl_spec = ctrl_spec or ControllerSpec()
+    self.setup = trial.build_setup(body, self.task)
+
+  def run(self, genomes: np.ndarray):
+    from centipede import fitness, trial
+    genomes = np.asarray(genomes, np.float32)
+    engine = CEngine(self.setup, n_worlds=genomes.shape[0])
+    record = trial.run(self.setup, engine, self.ctrl_spec, genomes)
+    return fitness.score(record, self.task,
+                         self.setup.body.control_dt), record
 
 
 _WORKER: list[NativePopulation] = []  # each pool process's own, built once
@@ -177,13 +203,16 @@ class MJXTiming(NamedTuple):
   """One MJX generation measured: its Compile, the first call's seconds, the
   median of the later calls, the initial population f32[P, G] and its
   fitness f32[P] (NumPy), and XLA's own figure for the compiled program's
-  memory (arguments, outputs and scratch, bytes)."""
+  memory (arguments, outputs and scratch, bytes); the compiled generation
+  and the state after the timed calls, to go on from."""
   compile: Compile
   first_s: float
   generation_s: float
   population: object
   fitness: object
   program_bytes: int
+  compiled: object = None
+  state: object = None
 
 
 def time_mjx_generation(config, mesh, n_timed: int, reload: bool = True,
@@ -195,9 +224,9 @@ def time_mjx_generation(config, mesh, n_timed: int, reload: bool = True,
   temporary directory)."""
   import jax
   import numpy as np
-  from centipede import controller, evolution, ga, parallel
-  state = ga.init(jax.random.key(config.seed),
-                  controller.genome_size(config.controller), config.ga)
+  from centipede import evolution, ga, parallel
+  state = ga.init(jax.random.key(config.seed), evolution.n_genes(config),
+                  config.ga)
   state = parallel.put_replicated(state, mesh)
   run_generation = evolution.compile_generation(config, mesh, threads)
   start = time.perf_counter()
@@ -231,62 +260,168 @@ def time_mjx_generation(config, mesh, n_timed: int, reload: bool = True,
     times.append(time.perf_counter() - start)
   return MJXTiming(compile_s, first_s,
                    statistics.median(times) if times else first_s,
-                   population, first_fitness, program_bytes)
+                   population, first_fitness, program_bytes, compiled, state)
 
 
 class CTiming(NamedTuple):
-  """The engine c measured, in seconds: the GA generation's median
-  (``time_mjx_generation``), and on one population, medians of n calls:
-  the jitted fitness (``make_fitness``, through ``jax.pure_callback``), the
-  same trials called directly and scored (no JAX), and of those MuJoCo's
-  batch steps alone; the population f32[P, G] and the fitness f32[P] of
-  the generation's first call."""
+  """The engine c's GA generation measured over n calls: the median
+  call's seconds, and the mean call split into parts that add up to it
+  (``mean_s``): MuJoCo's batch steps, the rest of the trials in Python and
+  NumPy (controller, readings, record) and the rest of the call (the GA,
+  JAX's dispatch, the callback's transfers and the scoring); the
+  population f32[P, G] and fitness f32[P] of the first call."""
   generation_s: float
-  fitness_s: float
-  trials_s: float
+  mean_s: float
   physics_s: float
+  trials_python_s: float
+  rest_s: float
   population: np.ndarray
   fitness: np.ndarray
 
+  def parts(self) -> dict[str, float]:
+    return {'MuJoCo physics': self.physics_s,
+            "the trials' Python and NumPy (controller, readings, record)":
+                self.trials_python_s,
+            'the GA, JAX and the callback': self.rest_s}
+
+
+@contextlib.contextmanager
+def timed_calls(*methods: tuple[type, str]):
+  """While active, each (class, method name) of methods is wrapped to add
+  its calls' wall seconds to the yielded dict, by method name."""
+  spent = dict.fromkeys((name for _, name in methods), 0.0)
+  originals = [(cls, name, getattr(cls, name)) for cls, name in methods]
+
+  def wrap(name, original):
+    def timed(*args, **kwargs):
+      start = time.perf_counter()
+      try:
+        return original(*args, **kwargs)
+      finally:
+        spent[name] += time.perf_counter() - start
+    return timed
+
+  for cls, name, original in originals:
+    setattr(cls, name, wrap(name, original))
+  try:
+    yield spent
+  finally:
+    for cls, name, original in originals:
+      setattr(cls, name, original)
+
 
 def time_c_engine(config, threads: int, n_timed: int) -> CTiming:
-  """Times config's generation in the engine c, then its fitness of the
-  generation's initial population, called through JAX and directly, with
-  MuJoCo's steps timed inside."""
+  """Times config's generation in the engine c n_timed times after a first
+  call, with MuJoCo's batch steps and the trials timed inside the same
+  calls."""
   import jax
-  from centipede import fitness as fitness_lib
-  from centipede import native, parallel
+  from mujoco import batch as mujoco_batch
+
+  from centipede import engine_c, parallel
   config = config.replace('body.engine', 'c')
-  body, task, ctrl = config.body, config.task, config.controller
-  timing = time_mjx_generation(config, parallel.population_mesh(1), n_timed,
+  timing = time_mjx_generation(config, parallel.population_mesh(1), 0,
                                reload=False, threads=threads)
-  genomes = timing.population
-  fitness = jax.jit(fitness_lib.make_fitness(body, task, ctrl, threads))
-  trials = native.Trials(body, task, ctrl, threads)
-  batch = trials.engine(len(genomes)).batch
-  physics_s, step = [0.0], batch.step
-
-  def timed_step(*args, **kwargs):
-    start = time.perf_counter()
-    step(*args, **kwargs)
-    physics_s[0] += time.perf_counter() - start
-
-  batch.step = timed_step
-
-  def median_s(call) -> float:
-    times = []
+  run_generation, state = timing.compiled, timing.state
+  times = []
+  with timed_calls((mujoco_batch.Batch, 'step'),
+                   (engine_c.Trials, 'run')) as spent:
     for _ in range(max(1, n_timed)):
       start = time.perf_counter()
-      call()
+      state, _ = run_generation(state)
+      jax.block_until_ready(state)
+      times.append(time.perf_counter() - start)
+  n = len(times)
+  mean = sum(times) / n
+  physics, trials = spent['step'] / n, spent['run'] / n
+  return CTiming(statistics.median(times), mean, physics, trials - physics,
+                 mean - trials, timing.population, timing.fitness)
+
+
+class BareRates(NamedTuple):
+  """Physics steps per second of a trial's model stepped bare in
+  ``mujoco.batch.Batch`` (the engine's own batch, its threads), no
+  controller: with fixed controls (half of every motor's limit), and with
+  the controls an engine trial applied, step by step (the same physics
+  as the engine's, without the rest)."""
+  fixed: float
+  same_controls: float
+
+
+def bare_rates(config, threads: int, n_timed: int) -> BareRates:
+  """``BareRates`` of config's body and population (medians of n_timed)."""
+  from centipede import controller, engine_c
+  body, task = config.body, config.task
+  trials = engine_c.Trials(body, task, config.controller, threads)
+  genomes = np.random.default_rng(config.seed).uniform(
+      -1, 1, (config.ga.population_size,
+              controller.genome_size(config.controller, body.leg_hinges))
+  ).astype(np.float32)
+  engine = trials.engine(len(genomes))
+  applied = []
+  advance = engine.advance
+
+  def recording(state, ctrl, *args):
+    applied.append(np.array(ctrl))
+    return advance(state, ctrl, *args)
+
+  engine.advance = recording
+  trials.run(genomes)
+  del engine.advance
+  fixed = 0.5 * engine.compiled.model.actuator_ctrlrange[:, 1]
+
+  def median_s(controls) -> float:
+    times = []
+    for _ in range(max(1, n_timed)):
+      batch = engine.start()
+      start = time.perf_counter()
+      for ctrl in controls:
+        batch.ctrl[:] = ctrl
+        for _ in range(body.substeps):
+          batch.step()
       times.append(time.perf_counter() - start)
     return statistics.median(times)
 
-  fitness(genomes).block_until_ready()  # compiles the callback's program
-  fitness_s = median_s(lambda: fitness(genomes).block_until_ready())
-  trials_s = median_s(lambda: fitness_lib.score(
-      trials.run(genomes), task, config.body.control_dt))
-  return CTiming(timing.generation_s, fitness_s, trials_s,
-                 physics_s[0] / max(1, n_timed), genomes, timing.fitness)
+  steps = len(genomes) * task.n_steps * body.substeps
+  return BareRates(steps / median_s([fixed] * task.n_steps),
+                   steps / median_s(applied))
+
+
+# The bodies --c-engine holds the engine c to: the paper's, and the
+# emergence study's weak-hip stepping body with its controller.
+C_BODIES = {
+    'paper (crank legs)': ((), ()),
+    'weak-hip stepping': (('legs', 'stepping'), ('torque_limit', 0.1)),
+}
+
+
+def c_against_bare(args) -> None:
+  """--c-engine: the engine c's generation against its bare physics, for
+  each of C_BODIES on 1 and on --threads threads."""
+  from centipede.config import ControllerSpec
+  print(f'engine c against bare batch stepping: population '
+        f'{args.population}, {args.steps} control steps; physics steps/s '
+        f'(medians of {args.generations}); the split is of the mean '
+        'generation')
+  for label, fields in C_BODIES.items():
+    config = _config(args.segments, args.population, args.steps, args)
+    body = dataclasses.replace(config.body, engine='c',
+                               **dict(field for field in fields if field))
+    ctrl = (ControllerSpec(oscillator='coupled', foot_contact=True)
+            if body.stepping_legs else ControllerSpec())
+    config = dataclasses.replace(config, body=body, controller=ctrl)
+    for threads in sorted({1, args.threads}):
+      bare = bare_rates(config, threads, args.generations)
+      timing = time_c_engine(config, threads, args.generations)
+      engine_rate = _rate(config, timing.generation_s)
+      split = ', '.join(f'{name} {seconds:.3f} s '
+                        f'({seconds / timing.mean_s:.0%})'
+                        for name, seconds in timing.parts().items())
+      print(f'{label}, {threads} thread(s): bare {bare.fixed:,.0f} (fixed '
+            f'controls), {bare.same_controls:,.0f} (the trials\' controls); '
+            f'engine {engine_rate:,.0f}: {engine_rate / bare.fixed:.2f} of '
+            f'the first, {engine_rate / bare.same_controls:.2f} of the '
+            f'second; generation {timing.mean_s:.3f} s = {split}',
+            flush=True)
 
 
 def _config(segments: int, population: int, steps: int,
@@ -351,16 +486,11 @@ def side_by_side(args, mesh) -> None:
         f's/generation = {rates["c"]:,.0f} steps/s')
   print(f'(r) float64 reference, 1 process: {reference_s:.3f} s/generation = '
         f'{rates["r"]:,.0f} steps/s')
-  fitness_s, trials_s = c_engine.fitness_s, c_engine.trials_s
-  shares = {'MuJoCo physics': c_engine.physics_s,
-            "the trial's Python and NumPy (controller, readings, record)":
-                trials_s - c_engine.physics_s,
-            'JAX callback': fitness_s - trials_s}
   print(f'(e) engine c generation, 1 device, {args.threads} thread(s): '
         f'{c_engine.generation_s:.3f} s/generation = {rates["e"]:,.0f} '
-        f'steps/s; one fitness call on the same genomes {fitness_s:.3f} s: '
-        + ', '.join(f'{name} {seconds:.3f} s ({seconds / fitness_s:.0%})'
-                    for name, seconds in shares.items()))
+        f'steps/s; the mean generation {c_engine.mean_s:.3f} s: '
+        + ', '.join(f'{name} {seconds:.3f} s ({seconds / c_engine.mean_s:.0%})'
+                    for name, seconds in c_engine.parts().items()))
   agree = np.max(np.abs(native_values / reference_values - 1))
   print(f'(b) and (c) fitness bit-identical: '
         f'{np.array_equal(native_values, pool_values)}; (b) vs (r): largest '
@@ -483,6 +613,9 @@ def main() -> None:
     jax.config.update('jax_persistent_cache_min_compile_time_secs', 0)
     if args.sweep:
       sweep(args, mesh)
+      return
+    if args.c_engine:
+      c_against_bare(args)
       return
     side_by_side(args, mesh)
     if args.tables:

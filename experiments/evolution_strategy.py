@@ -6,8 +6,8 @@ strategy (antithetic Gaussian perturbations, centred ranks, a gradient step
 on the mean) runs its whole search, every iteration, inside one ``jit``
 through ``lax.scan``: one compile, one call.
 
-    python experiments/evolution_strategy.py
-    python experiments/evolution_strategy.py --segments 8 --steps 500
+    python -m experiments.evolution_strategy
+    python -m experiments.evolution_strategy --segments 8 --steps 500
 
 Prints the fitness of the search mean and of the best perturbation at each
 iteration, and the wall times of the compile and of the run.

@@ -7,8 +7,8 @@ ga.strategy=NAME`` runs). Here the whole search, every generation's ask,
 trials and tell, runs inside one ``jit`` through ``lax.scan``: one
 compile, one call.
 
-    python experiments/evosax_search.py              # both, 3 segments
-    python experiments/evosax_search.py --algorithm SimpleGA --segments 8 \
+    python -m experiments.evosax_search              # both, 3 segments
+    python -m experiments.evosax_search --algorithm SimpleGA --segments 8 \
         --steps 500
 
 Needs the evosax extra (``pip install -e '.[evosax]'``). Prints the

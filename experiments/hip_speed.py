@@ -1,7 +1,7 @@
 """How fast a run's hips turn while its feet stand, slide and swing.
 
-    python experiments/hip_speed.py experiments/emergence/runs/V/seed0
-    python experiments/hip_speed.py RUN --set body.hip_damping=0.01
+    python -m experiments.hip_speed experiments/emergence/runs/V/seed0
+    python -m experiments.hip_speed RUN --set body.hip_damping=0.01
 
 A check of what bounds a gait's stance: a hip motor of torque limit tau and
 damping b (BodySpec.torque_limit, hip_damping) turns an unloaded leg at

@@ -13,17 +13,17 @@ the verdict is on the rho of all their genomes pooled, which is steadier: on
 100 genomes, rho moves by up to 0.02 between programs that differ only in
 float32 rounding (such as another batch split).
 
-    python experiments/physics_fidelity.py                 # default only
-    python experiments/physics_fidelity.py --genomes 100 --seed 0 1 2
-    python experiments/physics_fidelity.py --substeps 1 2 4 --proxies both \
+    python -m experiments.physics_fidelity                 # default only
+    python -m experiments.physics_fidelity --genomes 100 --seed 0 1 2
+    python -m experiments.physics_fidelity --substeps 1 2 4 --proxies both \
         --genomes 100 --ceiling
-    python experiments/physics_fidelity.py --genomes 100 --solver 4:8 2:4 CG:8:4
-    python experiments/physics_fidelity.py --genomes 100 \
+    python -m experiments.physics_fidelity --genomes 100 --solver 4:8 2:4 CG:8:4
+    python -m experiments.physics_fidelity --genomes 100 \
         --torso capsule ellipsoid
-    python experiments/physics_fidelity.py --genomes 100 --terrain 0.01
-    python experiments/physics_fidelity.py --genomes 100 --seed 0 1 2 \
+    python -m experiments.physics_fidelity --genomes 100 --terrain 0.01
+    python -m experiments.physics_fidelity --genomes 100 --seed 0 1 2 \
         --engine mjx c
-    python experiments/physics_fidelity.py --genomes 100 --seed 0 1 2 \
+    python -m experiments.physics_fidelity --genomes 100 --seed 0 1 2 \
         --legs stepping
 
 ``--legs stepping`` checks the stepping-legs body (BodySpec.legs), in the
@@ -46,7 +46,7 @@ import centipede
 from centipede.config import (LEGS, SOLVERS, TORSO_PROXIES, BodySpec,
                               RunConfig, TaskSpec, body_options)
 from centipede.replay import replay_trial
-from centipede.reference import CReference, run_trial_c
+from centipede.engine_reference import CReference, run_trial_c
 
 REFERENCE = BodySpec(collision_proxies=False, substeps=40, solver='Newton',
                      solver_iterations=100, linesearch_iterations=50)

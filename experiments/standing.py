@@ -1,7 +1,7 @@
 """How many of its feet a stepping body needs to hold its torsos off the floor.
 
-    python experiments/standing.py --body torque_limit=0.1 lift_torque_limit=0.4
-    python experiments/standing.py --body lift_torque_limit=0.4 torso_mass=0.4
+    python -m experiments.standing --body torque_limit=0.1 lift_torque_limit=0.4
+    python -m experiments.standing --body lift_torque_limit=0.4 torso_mass=0.4
 
 A body-design check for the emergence study: a body that few of its feet
 can carry leaves a gait free to stand on few, one that needs most of them

@@ -612,3 +612,107 @@ def test_the_tables_name_what_the_config_accepts_and_derive_the_layout():
       controller.genome_size(spec) - 1)
   with pytest.raises(ValueError, match="no gene 'coupling'"):
     controller.gene_index(ControllerSpec(oscillator='clock'), 'coupling')
+
+
+# --- per-leg oscillators: nothing couples them -----------------------------
+
+PER_LEG = ControllerSpec(oscillator='per_leg', foot_contact=True)
+
+
+def per_leg_genes(genome, frequency=0.3, feedback=0.5, hinges=1):
+  genome = np.array(genome, np.float32)
+  for name, value in (('frequency', frequency), ('feedback', feedback)):
+    genome[..., controller.gene_index(PER_LEG, name, hinges)] = value
+  return genome
+
+
+@pytest.mark.parametrize('n_segments, hinges', [(2, 1), (5, 2)])
+def test_the_per_leg_start_carries_no_lag_and_no_side_offset(n_segments,
+                                                             hinges):
+  """Whatever the genome, every leg's phase starts at the same value: no
+  lag from segment to segment, no left-right offset."""
+  genomes = np.random.default_rng(0).normal(
+      size=(6, controller.genome_size(PER_LEG, hinges))).astype(np.float32)
+  state = controller.init(genomes, PER_LEG, n_segments, hinges)
+  assert state.phases.shape == (6, n_segments, 2)
+  assert np.all(state.phases == state.phases[:, :1, :1])
+  assert np.all(state.phases == 0)
+
+
+def test_a_legs_phase_moves_with_its_own_foot_alone():
+  """Changing one foot's contact changes that leg's phase and no other; a
+  foot in the air lets its phase run at 2 pi f; a loaded one is pulled
+  toward 3 pi / 2 by sigma cos(phi)."""
+  genome = per_leg_genes(np.zeros(controller.genome_size(PER_LEG)))
+  genes = controller.split_genes(genome, PER_LEG)
+  frequency, sigma = controller.feedback_parameters(genes, PER_LEG)
+  phases = np.array([[0.3, -1.0], [2.0, 0.7], [-2.5, 1.5]], np.float32)
+  air = np.zeros((3, 2), bool)
+  free = controller.advance_leg_phases(genes, PER_LEG, phases, air, 0.01)
+  np.testing.assert_allclose(free - phases, 2 * np.pi * frequency * 0.01,
+                             rtol=1e-5)
+  for segment in range(3):
+    for side in range(2):
+      touch = air.copy()
+      touch[segment, side] = True
+      moved = controller.advance_leg_phases(genes, PER_LEG, phases, touch,
+                                            0.01)
+      differs = moved != free
+      assert differs[segment, side] and differs.sum() == 1
+      np.testing.assert_allclose(
+          free[segment, side] - moved[segment, side],
+          0.01 * sigma * np.cos(phases[segment, side]), rtol=1e-4)
+  assert sigma > 0
+
+
+def test_per_leg_phases_advance_between_steps_and_feed_the_network():
+  """The State carries a phase a leg; the network sees its segment's two
+  (sin, cos) with the contacts, 4 + 2 inputs beyond the paper's 18."""
+  assert controller.n_inputs(PER_LEG) == 18 + 4 + 2
+  genome = per_leg_genes(np.random.default_rng(1).normal(
+      size=controller.genome_size(PER_LEG)).astype(np.float32))
+  state = controller.init(genome, PER_LEG, 3)
+  contact = np.array([[True, False], [False, False], [False, True]])
+  observation = controller.Observation(
+      np.zeros((3, 2), np.float32), np.zeros((3, 2), np.float32), contact,
+      0.0, 1 / 60)
+  _, state = controller.step(genome, PER_LEG, state, observation)
+  assert np.all(state.phases == 0)  # no interval before the first step
+  _, state = controller.step(genome, PER_LEG, state,
+                             observation._replace(time=1 / 60))
+  assert state.phases.shape == (3, 2)
+  loaded, free = state.phases[contact], state.phases[~contact]
+  # Loaded or not, nothing else: the loaded legs held back alike.
+  assert len(set(loaded)) == len(set(free)) == 1
+  assert loaded[0] < free[0] and free[0] > 0
+
+
+@pytest.mark.parametrize('field, value', [
+    ('sides', 'antiphase'), ('phase_input', 'relative'), ('law', 'tracking'),
+    ('wave', 'retrograde')])
+def test_per_leg_oscillators_refuse_the_options_that_need_a_segment_phase(
+    field, value):
+  with pytest.raises(ValueError, match=f"{field} must be .* with oscillator "
+                                       "'per_leg'"):
+    ControllerSpec(oscillator='per_leg', **{field: value})
+
+
+def test_the_per_leg_oscillators_run_alike_in_numpy_and_jax():
+  genomes = np.random.default_rng(2).normal(
+      size=(3, controller.genome_size(PER_LEG, 2))).astype(np.float32)
+  state = controller.init(genomes, PER_LEG, 4, 2)
+  rng = np.random.default_rng(3)
+  observation = controller.Observation(
+      rng.normal(size=(3, 4, 4)).astype(np.float32),
+      rng.normal(size=(3, 4, 4)).astype(np.float32),
+      rng.random((3, 4, 2)) < 0.5, 0.5, 1 / 60)
+  numpy_commands, numpy_state = controller.step(genomes, PER_LEG, state,
+                                                observation)
+  jax_commands, jax_state = controller.step(
+      jnp.asarray(genomes), PER_LEG, controller.State(jnp.asarray(
+          state.phases)), observation._replace(
+              angles=jnp.asarray(observation.angles),
+              velocities=jnp.asarray(observation.velocities),
+              contact=jnp.asarray(observation.contact)))
+  np.testing.assert_allclose(numpy_commands, jax_commands, atol=1e-5)
+  np.testing.assert_allclose(numpy_state.phases, jax_state.phases, atol=1e-5)

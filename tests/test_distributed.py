@@ -110,7 +110,7 @@ def assert_same_run(first: pathlib.Path, second: pathlib.Path):
 def test_only_process_0_reports_and_writes(runs):
   writer_err, other_err = runs['resumed']
   assert '2 cpu device(s) in 2 processes' in writer_err
-  assert 'gen 24/24' in writer_err
+  assert 'generation 23 (24/24)' in writer_err
   assert 'gen ' not in other_err
   assert not list(runs['killed'].glob('.*.tmp'))
 

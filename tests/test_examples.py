@@ -56,3 +56,16 @@ def test_the_replay_notebook_draws_the_gait_and_shows_the_video(
   assert 'base64' in videos[0]  # embedded, so the notebook plays anywhere
   written = {path.name for path in tmp_path.glob('centipede-replay-*/*')}
   assert written == {'gait.png', 'trial.mp4'}
+
+
+def test_the_committed_notebook_shows_its_pictures_and_installs_itself():
+  """The repository shows the notebook's outputs (its gait diagram and its
+  video, as run), and its first code cell installs the package where it
+  is missing (a notebook opened outside a checkout)."""
+  notebook = nbformat.read(EXAMPLES / 'replay.ipynb', as_version=4)
+  first = next(cell for cell in notebook.cells if cell.cell_type == 'code')
+  assert "find_spec('centipede') is None" in first.source
+  assert "'pip', 'install'" in first.source
+  assert len(outputs(notebook, 'image/png')) == 1
+  [video] = outputs(notebook, 'text/html')
+  assert '<video' in video and 'base64' in video

@@ -1,7 +1,8 @@
 """The experiment scripts' building blocks still work (tiny settings)."""
 
 import csv
-import importlib.util
+import dataclasses
+import importlib
 import json
 import pathlib
 
@@ -14,15 +15,12 @@ import centipede
 from centipede import analysis
 from centipede.replay import replay_trial
 
-EXPERIMENTS = pathlib.Path(__file__).parent.parent / 'experiments'
+from experiments import studylib
 
 
 def load(name):
-  spec = importlib.util.spec_from_file_location(
-      name.replace('/', '_'), EXPERIMENTS / f'{name}.py')
-  module = importlib.util.module_from_spec(spec)
-  spec.loader.exec_module(module)
-  return module
+  """The experiments module of that path ('walking/study')."""
+  return importlib.import_module('experiments.' + name.replace('/', '.'))
 
 
 # The searches' plumbing runs on the engine c's fitness, a JAX function
@@ -54,8 +52,9 @@ def test_the_native_baseline_and_the_reference_score_the_same_trials():
   float64 reference one genome after another: each returns every genome's
   fitness with the time, and the two agree to float32 controller
   rounding."""
-  from centipede.reference import CReference, NativePopulation, run_trial_c
+  from centipede.engine_reference import CReference, run_trial_c
   benchmark = load('benchmark')
+  NativePopulation = benchmark.NativePopulation
   body = centipede.BodySpec(n_segments=2)
   task = centipede.TaskSpec(n_steps=40)
   ctrl = centipede.ControllerSpec()
@@ -73,21 +72,26 @@ def test_the_native_baseline_and_the_reference_score_the_same_trials():
 
 
 def test_the_c_engine_timing_splits_its_generation():
-  """The benchmark's (e) times the engine c's GA generation, its fitness
-  through JAX and its trials called directly, MuJoCo's steps within them;
-  its fitness is the lockstep native population's, in float32."""
-  from centipede.reference import NativePopulation
+  """The benchmark's (e) times the engine c's GA generation with MuJoCo's
+  steps and the trials timed inside the same calls, so that the parts add
+  up to the generation; its fitness is the lockstep native population's,
+  in float32; the bare stepping of the same model gives a rate with fixed
+  controls and with the trials' own."""
   benchmark = load('benchmark')
   config = centipede.RunConfig(
       body=centipede.BodySpec(n_segments=2), task=centipede.TaskSpec(
           n_steps=20), ga=centipede.GASpec(population_size=6, parent_pool=3,
                                            n_random=1))
-  timing = benchmark.time_c_engine(config, threads=2, n_timed=1)
-  assert 0 < timing.physics_s < timing.trials_s
-  assert timing.generation_s > 0 and timing.fitness_s > 0
-  expected, _ = NativePopulation(config.body, config.task).run(
+  timing = benchmark.time_c_engine(config, threads=2, n_timed=2)
+  assert 0 < timing.physics_s < timing.physics_s + timing.trials_python_s
+  assert timing.trials_python_s > 0 and timing.rest_s > 0
+  assert sum(timing.parts().values()) == pytest.approx(timing.mean_s)
+  assert timing.generation_s > 0
+  expected, _ = benchmark.NativePopulation(config.body, config.task).run(
       np.asarray(timing.population))
   np.testing.assert_array_equal(timing.fitness, expected.astype(np.float32))
+  rates = benchmark.bare_rates(config, threads=1, n_timed=1)
+  assert rates.fixed > 0 and rates.same_controls > 0
 
 
 @pytest.mark.slow
@@ -96,6 +100,7 @@ def test_the_walking_study_runs_resumes_and_tabulates(tmp_path, monkeypatch):
   one results row per run and one per control of it, with the columns the
   study promises."""
   study = load('walking/study')
+  tiny = studylib.Study('walking', tmp_path, (('tiny', 1),))
   (tmp_path / 'variants').mkdir()
   # The engine c: the study's loop, caches and tables are the subject, not
   # MJX (whose replays the other tests hold to C MuJoCo).
@@ -104,18 +109,17 @@ def test_the_walking_study_runs_resumes_and_tabulates(tmp_path, monkeypatch):
       'controller': {'oscillator': 'clock'},
       'ga': {'population_size': 6, 'n_generations': 2, 'parent_pool': 3,
              'n_random': 1}}))
-  for name, value in (('HERE', tmp_path), ('VARIANTS', tmp_path / 'variants'),
-                      ('RUNS', tmp_path / 'runs'), ('STUDY', (('tiny', 1),)),
-                      ('TRANSFER_SEGMENTS', 3)):
-    monkeypatch.setattr(study, name, value)
+  monkeypatch.setattr(studylib, 'TRANSFER_SEGMENTS', 3)
   from centipede import parallel, rundir
   mesh = parallel.population_mesh(1)
-  assert study.train('tiny', 0, mesh)
   run_dir = tmp_path / 'runs' / 'tiny' / 'seed0'
+  assert tiny.run_dir('tiny', 0) == run_dir
+  assert studylib.train_run(tiny.config('tiny', 0), run_dir, mesh, 'tiny')
   log = (run_dir / rundir.LOG).read_bytes()
-  assert study.train('tiny', 0, mesh)  # finished: skipped, nothing rewritten
+  # Finished: skipped, nothing rewritten.
+  assert studylib.train_run(tiny.config('tiny', 0), run_dir, mesh, 'tiny')
   assert (run_dir / rundir.LOG).read_bytes() == log
-  rows = study.result_rows('tiny', 0)
+  rows = study.rows(tiny)
   row, tracking, zero = rows
   assert [r['controller'] for r in rows] == ['evolved', 'tracking law',
                                              'zero network']
@@ -135,10 +139,10 @@ def test_the_walking_study_runs_resumes_and_tabulates(tmp_path, monkeypatch):
       figures = figures[key]
     figures.update(analysis_version=1, moved_toward_light_m=-99.0)
     cached.write_text(json.dumps(stale))
-  assert study.result_rows('tiny', 0) == rows
+  assert study.rows(tiny) == rows
   assert row['generations'] == 2 and row['body'] == 'rigid (paper)'
   assert row['wave_L'] in ('retrograde', 'direct', 'none')
-  study.write_results(rows)
+  study.write_results(tiny, rows)
   with open(tmp_path / 'results.csv', newline='') as file:
     assert [r['controller'] for r in csv.DictReader(file)] == [
         'evolved', 'tracking law', 'zero network']
@@ -152,7 +156,6 @@ def test_the_walking_study_runs_resumes_and_tabulates(tmp_path, monkeypatch):
   assert (tmp_path / 'results.png').read_bytes()[:4] == b'\x89PNG'
   # The headline check: the same genome in fine C MuJoCo.
   fine_replay = load('walking/fine_replay')
-  monkeypatch.setattr(fine_replay, 'study', study)
   result = fine_replay.replay_fine(run_dir)
   assert json.loads((run_dir / 'fine_replay.json').read_text()) == result
   assert result['body']['substeps'] == 40
@@ -164,13 +167,11 @@ def test_the_walking_study_runs_resumes_and_tabulates(tmp_path, monkeypatch):
   # The flat-floor genome on a rough variant's unseen terrain (one seed).
   (tmp_path / 'variants' / 'rough.json').write_text(json.dumps({
       'task': {'terrain_amplitude': 0.02, 'terrain_feature_size': 0.05}}))
-  monkeypatch.setattr(study, 'UNSEEN_TERRAINS', (101,))
   terrain_transfer = load('walking/terrain_transfer')
-  monkeypatch.setattr(terrain_transfer, 'study', study)
   from centipede import cli
   with pytest.raises(cli.UsageError, match='tiny'):
-    terrain_transfer.transfer(run_dir, 'tiny')  # a flat-floor variant
-  rough = terrain_transfer.transfer(run_dir, 'rough')
+    terrain_transfer.transfer(run_dir, 'tiny', tiny)  # a flat-floor variant
+  rough = terrain_transfer.transfer(run_dir, 'rough', tiny, (101,))
   assert rough['terrain_amplitude'] == 0.02
   assert rough['analysis_version'] == analysis.ANALYSIS_VERSION
   assert rough['terrain_seeds'] == [101]
@@ -183,7 +184,7 @@ def test_the_walking_study_runs_resumes_and_tabulates(tmp_path, monkeypatch):
 
 def test_the_verdict_says_what_the_fitness_pays_for_and_the_controller_imposes():
   study = load('walking/study')
-  headline = study.criterion_kinds(study.variant_config(
+  headline = study.criterion_kinds(study.WALKING.config(
       'combo_coupled_compliant_buehler', 0))
   paid, imposed = headline[study.DUTY]
   assert paid == ['support', 'double support']
@@ -196,17 +197,17 @@ def test_the_verdict_says_what_the_fitness_pays_for_and_the_controller_imposes()
   assert headline[study.TORSO] == (['torso contact'], [])
   assert headline[study.TRANSPORT] == (['energy'], [])
   assert headline[study.NOT_DRAGGING] == (['double support'], [])
-  paper = study.criterion_kinds(study.variant_config('paper', 0))
+  paper = study.criterion_kinds(study.WALKING.config('paper', 0))
   assert all(kinds == ([], []) for label, kinds in paper.items()
              if label != study.MOVED)
   row = {'duty_factor': 0.6, 'dragging': False, 'wave_L': 'retrograde',
          'wave_R': 'retrograde', 'wave_consistency_L': 0.9,
          'wave_consistency_R': 0.8, 'antiphase_fraction': 1.0,
-         'torso_floor_fraction': 0.0, 'moved_m': 1.5,
+         'torso_contact_fraction': 0.0, 'moved_m': 1.5,
          'cost_of_transport': 5.0, 'wave_L_N50': 'retrograde',
          'wave_R_N50': 'none', 'moved_m_N50': 1.0}
   walks, own, paid, imposed = study.verdict_cells(
-      [row], 10.0, study.variant_config('combo_coupled_compliant_buehler', 0))
+      [row], 10.0, study.WALKING.config('combo_coupled_compliant_buehler', 0))
   assert walks == 'no: N50 retrograde both sides'
   assert own == 'N50 moved >= 0.3 m'
   assert 'torso <= 0.05 (torso contact)' in paid
@@ -222,7 +223,7 @@ def test_the_verdict_says_what_the_fitness_pays_for_and_the_controller_imposes()
       study.NOT_DRAGGING, study.RETROGRADE, study.CONSISTENT, study.ANTIPHASE,
       study.RETROGRADE_N50]
   with pytest.raises(ValueError, match=r"control must be one of .*'nothing'"):
-    study.control_trial(study.variant_config('clock', 0), None, 'nothing')
+    study.control_trial(study.WALKING.config('clock', 0), None, 'nothing')
 
 
 def test_the_fine_replay_keeps_the_sliding_foot_and_checks_the_bar():
@@ -275,43 +276,38 @@ def test_evosax_drives_the_fitness_inside_one_jit_and_beats_standing_still(
 
 
 @pytest.mark.slow
-def test_the_speed_study_trains_each_target_and_tabulates(tmp_path,
-                                                          monkeypatch):
+def test_the_speed_study_trains_each_target_and_tabulates(tmp_path):
   """The speed study on a tiny variant and two targets: each run trains
   with its target speed in the fitness, and the table and figure give the
   speed reached and how the legs step."""
   speed = load('speed/study')
-  walking = speed.walking
   (tmp_path / 'variants').mkdir()
   (tmp_path / 'variants' / 'tiny.json').write_text(json.dumps({
       'body': {'n_segments': 2}, 'task': {'n_steps': 60, 'energy_cost': 0.5},
       'controller': {'oscillator': 'clock'},
       'ga': {'population_size': 6, 'n_generations': 2, 'parent_pool': 3,
              'n_random': 1}}))
-  monkeypatch.setattr(walking, 'VARIANTS', tmp_path / 'variants')
-  for name, value in (('HERE', tmp_path), ('RUNS', tmp_path / 'runs'),
-                      ('VARIANT', 'tiny'), ('TARGETS', (0.05, 0.2)),
-                      ('N_SEEDS', 1)):
-    monkeypatch.setattr(speed, name, value)
+  tiny = speed.study_of('tiny', (0.05, 0.2), 1, tmp_path, tmp_path / 'variants')
   from centipede import cli, parallel, rundir
-  with pytest.raises(cli.UsageError, match=r'--targets \[0\.3\]'):
-    speed.planned_runs([0.3])
+  with pytest.raises(cli.UsageError, match=r"--only \['v0\.30'\]"):
+    studylib.planned_runs(tiny, ['v0.30'])
   mesh = parallel.population_mesh(1)
-  for target, seed in speed.planned_runs():
-    assert walking.train_run(speed.run_config(target, seed),
-                             speed.run_dir(target, seed), mesh, 'tiny')
-  config = rundir.read_config(speed.run_dir(0.2, 0))
+  for name, seed in studylib.planned_runs(tiny):
+    assert studylib.train_run(tiny.config(name, seed),
+                              tiny.run_dir(name, seed), mesh, 'tiny')
+  config = rundir.read_config(tiny.run_dir('v0.20', 0))
   assert config.task.target_speed == 0.2 and config.body.engine == 'c'
-  rows = [speed.result_row(target, 0) for target in (0.05, 0.2)]
+  rows = speed.rows(tiny)
+  assert [row['target_speed'] for row in rows] == [0.05, 0.2]
   assert all(set(row) == set(speed.COLUMNS) for row in rows)
   for row in rows:
     assert row['speed'] == pytest.approx(row['moved_m'] / 1.0)
     assert row['speed_error'] == pytest.approx(
         row['speed'] / row['target_speed'] - 1)
-  figures = speed.evaluate(speed.run_dir(0.05, 0))
+  figures = speed.evaluate(tiny.run_dir('v0.05', 0))
   assert figures['stepping']['speed_m_s'] == rows[0]['speed']
   assert figures['analysis_version'] == analysis.ANALYSIS_VERSION
-  speed.write_results(rows)
+  speed.write_results(tiny, rows)
   with open(tmp_path / 'results.csv', newline='') as file:
     assert [float(r['target_speed']) for r in csv.DictReader(file)] == [
         0.05, 0.2]
@@ -320,12 +316,12 @@ def test_the_speed_study_trains_each_target_and_tabulates(tmp_path,
   assert (tmp_path / 'results.png').read_bytes()[:4] == b'\x89PNG'
 
 
-def test_the_speed_study_says_which_figure_carries_the_speed(monkeypatch):
+def test_the_speed_study_says_which_figure_carries_the_speed():
   """Stride length growing as speed^0.7 and frequency as speed^0.3 carry
   70 % and 30 % of a change of speed; a swing time 10 % off at one target
   is a 10 % spread."""
   speed = load('speed/study')
-  monkeypatch.setattr(speed, 'TARGETS', (0.1, 0.2, 0.4))
+  speeds = (0.1, 0.2, 0.4)
   rows = [{'target_speed': v, 'speed': v, 'stride_length': 0.5 * v ** 0.7,
            'stride_frequency': 2 * v ** 0.3, 'swing_s': swing,
            'stance_s': 1 / v}
@@ -334,68 +330,101 @@ def test_the_speed_study_says_which_figure_carries_the_speed(monkeypatch):
   assert speed.log_slope(rows, 'stride_frequency') == pytest.approx(0.3)
   assert speed.log_slope(rows, 'stance_s') == pytest.approx(-1.0)
   assert speed.log_slope(rows[:2], 'stance_s') is None
-  assert speed.swing_spread(rows) == pytest.approx(0.1)
-  assert speed.swing_spread(rows[:1]) is None
+  assert speed.swing_spread(rows, speeds) == pytest.approx(0.1)
+  assert speed.swing_spread(rows[:1], speeds) is None
 
 
-def test_the_emergence_study_holds_no_gait_prior(tmp_path, monkeypatch):
+def test_the_emergence_study_holds_no_gait_prior(tmp_path):
   """Every variant of the emergence study is free of the gait's priors,
   and a variant with one is refused, naming it."""
   emergence = load('emergence/study')
+  study = emergence.EMERGENCE
   from centipede import cli
-  plan = emergence.planned_runs()
+  plan = studylib.planned_runs(study)
   assert {name for name, _ in plan} >= {
       'crank_network', 'crank_oscillator', 'stepping_network',
       'stepping_oscillator'}
   for name, seed in plan:
-    config = emergence.variant_config(name, seed)
+    config = study.config(name, seed)
     assert emergence.priors(config) == []
     assert config.ga.strategy == 'SNES' and config.body.engine == 'c'
-  assert emergence.variant_config('stepping_network', 0).body.legs == (
-      'stepping')
-  (tmp_path / 'built_in.json').write_text(json.dumps({
+  assert study.config('stepping_network', 0).body.legs == 'stepping'
+  (tmp_path / 'variants').mkdir()
+  (tmp_path / 'variants' / 'built_in.json').write_text(json.dumps({
       'controller': {'oscillator': 'clock', 'wave': 'retrograde'},
       'task': {'support_cost': 1.0}}))
-  monkeypatch.setattr(emergence, 'VARIANTS', tmp_path)
   with pytest.raises(cli.UsageError, match=r"controller.wave 'retrograde'"
                                            r".*task.support_cost 1.0"):
-    emergence.variant_config('built_in', 0)
+    dataclasses.replace(study, folder=tmp_path).config('built_in', 0)
 
 
-def test_an_emergence_variant_may_change_the_studys_search(tmp_path,
-                                                           monkeypatch):
+def test_an_emergence_variant_may_change_the_studys_search(tmp_path):
   """A variant's file is laid over the paper's defaults with SETTINGS: what
   it sets of the search wins, the rest of SETTINGS holds."""
   emergence = load('emergence/study')
-  (tmp_path / 'longer.json').write_text(json.dumps({
+  (tmp_path / 'variants').mkdir()
+  (tmp_path / 'variants' / 'longer.json').write_text(json.dumps({
       'ga': {'n_generations': 1200}, 'task': {'light_distance': 10.0}}))
-  monkeypatch.setattr(emergence, 'VARIANTS', tmp_path)
-  config = emergence.variant_config('longer', 3)
+  study = dataclasses.replace(emergence.EMERGENCE, folder=tmp_path)
+  config = study.config('longer', 3)
   assert config.ga.n_generations == 1200 and config.seed == 3
   assert config.task.light_distance == 10.0
   assert config.ga.strategy == 'SNES' and config.ga.population_size == 40
   assert config.body.engine == 'c'
 
 
+def test_the_emergence_table_names_what_an_oscillator_builds_in():
+  """The coupled chain builds a wave (its coupling targets a lag) and
+  antiphase (its reset); the per-leg oscillators and no oscillator build
+  neither. The controls change only the gene they name."""
+  emergence = load('emergence/study')
+  from centipede import controller
+  config = emergence.EMERGENCE.config('stepping_weak_far_oscillator', 0)
+  assert emergence.structure(config) == (
+      'wave by coupling, antiphase by reset')
+  assert emergence.structure(config.replace(
+      'controller.oscillator', 'none')) == 'none'
+  per_leg = config.replace('controller.oscillator', 'per_leg')
+  assert emergence.structure(per_leg) == 'none'
+  hinges = config.body.leg_hinges
+  genome = np.random.default_rng(0).normal(
+      size=controller.genome_size(config.controller, hinges)).astype(
+          np.float32)
+  lag = controller.gene_index(config.controller, 'lag', hinges)
+  zeroed = emergence.control_genome(config, genome, 'lag zeroed')
+  negated = emergence.control_genome(config, genome, 'lag negated')
+  assert zeroed[lag] == 0 and negated[lag] == -genome[lag]
+  for changed in (zeroed, negated):
+    assert np.array_equal(np.delete(changed, lag), np.delete(genome, lag))
+  genome = np.random.default_rng(1).normal(size=controller.genome_size(
+      per_leg.controller, hinges)).astype(np.float32)
+  no_feedback = emergence.control_genome(per_leg, genome, 'feedback zeroed')
+  _, sigma = controller.feedback(no_feedback, per_leg.controller, hinges)
+  assert sigma == 0
+  silent = emergence.control_genome(per_leg, genome, 'network zeroed')
+  assert not np.any(controller.unpack(silent, per_leg.controller,
+                                      hinges).w1)
+
+
 def test_the_emergence_bar_needs_every_criterion():
   emergence = load('emergence/study')
   walker = {
-      'stance_duty_factor': 0.55, 'wave_L': 'direct', 'wave_R': 'direct',
+      'duty_factor': 0.55, 'wave_L': 'direct', 'wave_R': 'direct',
       'wave_consistency_L': 0.7, 'wave_consistency_R': 0.65,
-      'antiphase_fraction': 0.8, 'torso_floor_fraction': 0.01,
+      'antiphase_fraction': 0.8, 'torso_contact_fraction': 0.01,
       'dragging': False, 'moved_m': 0.7, 'wave_L_N50': 'direct',
       'wave_R_N50': 'retrograde'}
   assert emergence.meets_bar(walker)
-  for column, bad in (('stance_duty_factor', 0.45), ('wave_R', 'retrograde'),
+  for column, bad in (('duty_factor', 0.45), ('wave_R', 'retrograde'),
                       ('wave_L', 'none'), ('wave_consistency_R', 0.5),
                       ('antiphase_fraction', 0.7),
-                      ('torso_floor_fraction', 0.06), ('dragging', True),
+                      ('torso_contact_fraction', 0.06), ('dragging', True),
                       ('moved_m', 0.5), ('wave_L_N50', 'none')):
     assert not emergence.meets_bar({**walker, column: bad}), column
     assert len(emergence.bar_misses({**walker, column: bad})) == 1, column
   assert emergence.bar_misses(walker) == []
   assert len(emergence.BAR) == 8
-  sliding = {**walker, 'stance_duty_factor': 0.0, 'moved_m': 2.0}
+  sliding = {**walker, 'duty_factor': 0.0, 'moved_m': 2.0}
   standing = {**sliding, 'moved_m': 0.1}
   assert emergence.bar_misses(standing) == ['stance >= 0.5',
                                             'moved >= 0.6 m']
@@ -406,7 +435,7 @@ def test_the_emergence_bar_needs_every_criterion():
 
 
 @pytest.mark.slow
-def test_the_emergence_study_trains_and_tabulates(tmp_path, monkeypatch):
+def test_the_emergence_study_trains_and_tabulates(tmp_path):
   """The emergence study on a tiny stepping-legs variant, two generations
   of evosax's SNES in the engine c: the run trains, replays on 50
   segments, and its row has the issue's columns and the bar's verdict."""
@@ -416,28 +445,34 @@ def test_the_emergence_study_trains_and_tabulates(tmp_path, monkeypatch):
       'body': {'n_segments': 2, 'legs': 'stepping'},
       'task': {'n_steps': 40, 'torso_contact_cost': 2.0},
       'controller': {'oscillator': 'coupled', 'foot_contact': True}}))
-  for name, value in (
-      ('HERE', tmp_path), ('RUNS', tmp_path / 'runs'),
-      ('VARIANTS', tmp_path / 'variants'), ('STUDY', (('tiny', 1),)),
-      ('SETTINGS', ('body.engine=c', 'ga.strategy=SNES',
-                    'ga.population_size=6', 'ga.n_generations=2'))):
-    monkeypatch.setattr(emergence, name, value)
+  study = dataclasses.replace(
+      emergence.EMERGENCE, folder=tmp_path, plan=(('tiny', 1),),
+      settings=('body.engine=c', 'ga.strategy=SNES', 'ga.population_size=6',
+                'ga.n_generations=2'))
   from centipede import parallel, rundir
   mesh = parallel.population_mesh(1)
-  (name, seed), = emergence.planned_runs()
-  assert emergence.walking.train_run(
-      emergence.variant_config(name, seed), emergence.run_dir(name, seed),
-      mesh, 'tiny')
-  with np.load(emergence.run_dir(name, seed) / rundir.CHECKPOINT) as saved:
+  (name, seed), = studylib.planned_runs(study)
+  assert studylib.train_run(study.config(name, seed),
+                            study.run_dir(name, seed), mesh, 'tiny')
+  with np.load(study.run_dir(name, seed) / rundir.CHECKPOINT) as saved:
     assert any(key.startswith(rundir.STRATEGY) for key in saved.files)
-  row = emergence.result_row(name, seed)
+  row, zeroed, negated = emergence.rows(study)
+  assert [r['controller'] for r in (row, zeroed, negated)] == [
+      'evolved', 'lag zeroed', 'lag negated']
+  assert row['structure'] == 'wave by coupling, antiphase by reset'
+  assert zeroed['moved_m'] != row['moved_m'] != negated['moved_m']
+  assert zeroed['wall_s'] is None
+  controls = json.loads((study.run_dir(name, seed) / 'controls.json')
+                        .read_text())
+  assert controls['lag zeroed']['own']['travel_share'] == (
+      emergence.TRAVEL_SHARE)
   assert set(row) == set(emergence.COLUMNS)
   assert row['optimiser'] == 'SNES' and row['legs'] == 'stepping'
   assert row['light_m'] == 2.0
   assert row['forward_slide_fraction'] is None or (
       0 <= row['forward_slide_fraction'] <= 1)
   assert row['meets_bar'] is emergence.meets_bar(row)
-  figures = emergence.evaluate(emergence.run_dir(name, seed))
+  figures = emergence.evaluate(study.run_dir(name, seed))
   assert figures['N50']['n_segments'] == 50
   assert figures['own']['travel_share'] == emergence.TRAVEL_SHARE
   assert row['slip_to_speed'] is None or row['slip_to_speed'] >= 0
@@ -446,16 +481,16 @@ def test_the_emergence_study_trains_and_tabulates(tmp_path, monkeypatch):
   assert emergence.slip_to_speed({'contact_slip_median_m_s': None,
                                   'mean_head_speed_m_s': 0.4}) is None
   assert 0 < figures['own']['travel_s'] <= figures['own']['duration_s'] + 1e-9
-  emergence.write_results([row])
+  emergence.write_results(study, [row, zeroed, negated])
   table = (tmp_path / 'results.md').read_text()
   assert '| tiny | 1 |' in table and 'cost (min)' in table
+  assert '| tiny | 0 | lag negated |' in table  # the controls' table
   assert 'Closest to the bar: tiny seed 0 (`runs/tiny/seed0`)' in table
 
 
 def test_a_study_stops_at_a_bad_run_with_one_line(tmp_path, capsys):
-  """walking.train_all, every study's loop: a run whose config cannot be
+  """studylib.train_all, every study's loop: a run whose config cannot be
   made ends the loop with status 2 and one line, before any later run."""
-  study = load('walking/study')
   from centipede import cli
 
   def bad():
@@ -465,10 +500,10 @@ def test_a_study_stops_at_a_bad_run_with_one_line(tmp_path, capsys):
     raise AssertionError('a run after the bad one was started')
 
   runs = [(bad, tmp_path / 'a', 'nope'), (never, tmp_path / 'b', 'later')]
-  assert study.train_all(runs, None, 'study.py') == 2
+  assert studylib.train_all(runs, None, 'study.py') == 2
   assert capsys.readouterr().err.strip() == (
       'study.py: error: variant nope: no such file')
-  assert study.train_all([], None, 'study.py') is None
+  assert studylib.train_all([], None, 'study.py') is None
 
 
 def test_the_standing_check_spreads_the_feet_and_finds_what_holds_a_body():
@@ -541,3 +576,22 @@ def test_the_hip_speed_check_sorts_every_leg_step_and_reads_the_hips(
   assert replayed.body.hip_damping == 0.06
   assert 0 < replayed.task.n_steps <= 60
   assert sum(row.steps for row in rows) == replayed.task.n_steps * 2 * 2
+
+
+def test_every_committed_evaluation_is_of_the_current_analysis():
+  """Each evaluation.json committed under experiments/ (a study's cached
+  figures, and ``centipede.evaluate``'s eval/ folders) was written by the
+  current version of the measures, so no table or README quotes figures
+  of an older one."""
+  from centipede import analysis
+  root = pathlib.Path(studylib.__file__).parent
+  found = sorted(root.rglob('evaluation.json'))
+  assert len(found) > 50
+  stale = []
+  for path in found:
+    figures = json.loads(path.read_text())
+    written = figures.get('analysis_version',
+                          figures.get('own', {}).get('analysis_version'))
+    if written != analysis.ANALYSIS_VERSION:
+      stale.append(f'{path.relative_to(root)}: {written}')
+  assert stale == []

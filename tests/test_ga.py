@@ -366,7 +366,7 @@ def test_the_c_reference_can_drive_the_paper_ga():
   body, one genome at a time."""
   from centipede.config import BodySpec, TaskSpec
   from centipede.controller import genome_size
-  from centipede.reference import CReference
+  from centipede.engine_reference import CReference
   spec = dataclasses.replace(PAPER, population_size=6, parent_pool=3,
                              n_random=1)
   reference = CReference(BodySpec(n_segments=2), TaskSpec(n_steps=20))

@@ -20,14 +20,18 @@ import signal
 import subprocess
 
 import jax
+import mujoco
 import numpy as np
 import pytest
 
+import centipede
 from centipede import cli
 from centipede import evolution
 from centipede import ga
 from centipede import parallel
+from centipede import provenance
 from centipede import rundir
+from centipede import tensorboard
 from centipede import train
 from centipede.config import (BodySpec, ControllerSpec, GASpec, RunConfig,
                               TaskSpec)
@@ -189,7 +193,7 @@ def test_run_files_hold_the_config_log_and_summary(mjx_runs):
 
 # The engine c (the host's threads) with an evosax algorithm.
 C_FLAGS = [*TINY, '--set', 'body.engine=c', '--set', 'ga.strategy=SNES',
-           '--threads', '2']
+           '--threads', '2', '--tensorboard']
 
 
 @pytest.fixture(scope='module')
@@ -199,7 +203,8 @@ def c_runs(tmp_path_factory):
   _, dirs, killed_at, interrupted = start_runs(
       tmp_path_factory.mktemp('c'), C_FLAGS, interrupt=True)
   resumed = subprocess.run(
-      command('--resume', str(dirs['killed']), '--threads', '1'),
+      command('--resume', str(dirs['killed']), '--threads', '1',
+              '--tensorboard'),
       capture_output=True, text=True, timeout=900)
   return dict(dirs, killed_at=killed_at, interrupted_process=interrupted,
               resumed=resumed)
@@ -214,6 +219,54 @@ def test_a_killed_c_run_resumes_bit_identical_on_other_threads(c_runs):
   assert summary['replayed_fitness'] == pytest.approx(
       summary['best_fitness'], rel=1e-6)
   assert holds_strategy(c_runs['killed'])
+
+
+def tensorboard_scalars(run_dir: pathlib.Path) -> list[tuple[str, int, float]]:
+  """(tag, step, value) of every scalar in run_dir's TensorBoard event
+  files, oldest file first: TFRecords (length, its CRC, an Event, its CRC)
+  read with tensorboardX's protobuf classes."""
+  from tensorboardX.proto import event_pb2
+  scalars = []
+  for path in sorted((run_dir / tensorboard.FOLDER).iterdir()):
+    data = path.read_bytes()
+    offset = 0
+    while offset < len(data):
+      length = int.from_bytes(data[offset:offset + 8], 'little')
+      event = event_pb2.Event.FromString(
+          data[offset + 12:offset + 12 + length])
+      offset += 12 + length + 4
+      scalars += [(value.tag, event.step, value.simple_value)
+                  for value in event.summary.value]
+  return scalars
+
+
+def test_each_start_and_resume_records_its_software_and_machine(c_runs):
+  [straight] = provenance.read(c_runs['straight'])
+  started, resumed = provenance.read(c_runs['killed'])
+  assert (straight['event'], started['event'], resumed['event']) == (
+      'start', 'start', 'resume')
+  assert straight['packages']['mujoco'] == mujoco.__version__
+  assert straight['packages']['jax'] == jax.__version__
+  assert straight['packages']['evosax'] is not None  # the run uses it
+  assert straight['centipede'] == centipede.__version__
+  assert straight['jax_backend'] == 'cpu' and straight['devices']
+  assert straight['cpu'] == provenance.cpu_model()
+  assert 'resume' in provenance.describe(resumed)
+
+
+def test_the_figures_go_to_tensorboard_numbered_as_the_log(c_runs):
+  log = rundir.read_log(c_runs['straight'])
+  best = [(step, value) for tag, step, value
+          in tensorboard_scalars(c_runs['straight']) if tag == 'fitness/best']
+  assert best == [(int(row['generation']), float(np.float32(row['best'])))
+                  for row in log]
+  # The killed run's two event files hold every generation (the one in
+  # flight at the kill perhaps twice, with the same figures).
+  resumed = {(step, value) for tag, step, value
+             in tensorboard_scalars(c_runs['killed'])
+             if tag == 'fitness/best'}
+  assert resumed == set(best)
+  assert len(list((c_runs['killed'] / tensorboard.FOLDER).iterdir())) == 2
 
 
 def test_ctrl_c_keeps_the_checkpoint_and_says_how_to_resume(c_runs):

@@ -16,9 +16,11 @@ import pytest
 import centipede
 from centipede import body as body_lib
 from centipede import controller
+from centipede import engine_mjx
 from centipede import trial
 from centipede.config import BodySpec, ControllerSpec, RunConfig, TaskSpec
-from centipede.reference import run_trial_c
+from centipede.engine_reference import run_trial_c
+from centipede.replay import replay_trial
 
 STEPPING = BodySpec(n_segments=3, legs='stepping')
 
@@ -157,13 +159,14 @@ def test_mjx_matches_c_mujoco_on_stepping_legs():
   genome = np.asarray(jax.random.uniform(
       jax.random.key(2), (controller.genome_size(spec, 2),), minval=-1,
       maxval=1))
-  centipede.fitness._jitted_trial.cache_clear()
-  _, mjx_trial = centipede.fitness.replay(genome, body, task, spec)
+  config = centipede.RunConfig(body=body, task=task, controller=spec)
+  engine_mjx.jitted_trial.cache_clear()
+  _, mjx_trial = replay_trial(genome, config)
   # A second replay of the same setting reuses the compiled trial.
-  other, _ = centipede.fitness.replay(-genome, body, task, spec)
-  cache = centipede.fitness._jitted_trial.cache_info()
+  other, _ = replay_trial(-genome, config)
+  cache = engine_mjx.jitted_trial.cache_info()
   assert (cache.misses, cache.hits) == (1, 1)
-  assert centipede.fitness._jitted_trial(body, task, spec)._cache_size() == 1
+  assert engine_mjx.jitted_trial(body, task, spec)._cache_size() == 1
   assert other != centipede.fitness.score(mjx_trial, task, body.control_dt)
   c_trial = run_trial_c(genome, body, task, spec).trajectory
   hinges = c_trial.qpos[:, body_lib.compile_body(body).joint_qpos]

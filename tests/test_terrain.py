@@ -7,11 +7,12 @@ import mujoco
 import numpy as np
 import pytest
 
+import centipede
 from centipede import body as body_lib
-from centipede import fitness as fitness_lib
+from centipede import engine_mjx
 from centipede import trial
 from centipede.config import BodySpec, TaskSpec
-from centipede.reference import CReference
+from centipede.engine_reference import CReference
 from conftest import SMALL_BODY
 
 ROUGH = TaskSpec(n_steps=30, terrain_amplitude=0.02, terrain_seed=4)
@@ -79,7 +80,8 @@ def test_mjx_matches_c_on_the_terrain(genomes):
   body = dataclasses.replace(SMALL_BODY, linesearch_iterations=8)
   task = dataclasses.replace(ROUGH, n_steps=60)
   genome = np.asarray(genomes[1])
-  mjx_fitness, mjx_trial = fitness_lib.replay(genome, body, task)
+  mjx_fitness, mjx_trial = engine_mjx.replay(
+      genome, centipede.RunConfig(body=body, task=task))
   c_fitness, c_trial = CReference(body, task).run(genome)
   np.testing.assert_allclose(mjx_trial.head_position[:10],
                              c_trial.head_position[:10], atol=2e-5)

@@ -1,8 +1,8 @@
 """The emergence study: does walking evolve when nothing builds it in?
 
-    python experiments/emergence/study.py             # run what is missing
-    python experiments/emergence/study.py --only stepping_network --seeds 0
-    python experiments/emergence/study.py --report    # table only
+    python -m experiments.emergence              # run what is missing
+    python -m experiments.emergence --only stepping_network --seeds 0
+    python -m experiments.emergence --report     # tables only
 
 Every variant (``variants/<name>.json`` over the paper's defaults with
 SETTINGS, the study's search) holds none of the gait's priors (``priors``
@@ -13,8 +13,8 @@ phase or duty factor. Allowed are the paper's remedies (the torso cost,
 the energy cost, the foot-contact input, free oscillators), any body
 option (the stepping legs, BodySpec.legs), any task option (the light's
 distance) and any optimiser and budget. Runs live in
-``runs/<name>/seed<k>/`` and resume like the walking study's (whose
-training, replay and caching code this study loads); runs go seed by seed.
+``runs/<name>/seed<k>/`` and run, resume and skip as
+``experiments.studylib`` says.
 
 Each finished run's best genome is replayed on its 8-segment body and on
 50 segments (``evaluation.json``); ``results.csv`` gets one row per run and
@@ -24,33 +24,12 @@ meet the bar of issue 28 (``meets_bar``).
 
 from __future__ import annotations
 
-import argparse
-import csv
-import functools
-import importlib.util
-import json
 import pathlib
-import sys
 from typing import Any
 
+from experiments import studylib
+
 HERE = pathlib.Path(__file__).resolve().parent
-VARIANTS = HERE / 'variants'
-RUNS = HERE / 'runs'
-
-
-def _load_walking_study():
-  """The walking study (its training, replay and caching), as the module
-  walking_study."""
-  if 'walking_study' not in sys.modules:
-    spec = importlib.util.spec_from_file_location(
-        'walking_study', HERE.parent / 'walking' / 'study.py')
-    module = importlib.util.module_from_spec(spec)
-    sys.modules['walking_study'] = module
-    spec.loader.exec_module(module)
-  return sys.modules['walking_study']
-
-
-walking = _load_walking_study()
 
 # (variant, seeds): each starts with two seeds; the promising go to five.
 # The crank variants stop at two: their feet stand 0.06-0.15 (README).
@@ -88,7 +67,7 @@ walking = _load_walking_study()
 # of its stride at most, the heavy body on quicker hips: less hip damping,
 # a free speed of 5 rad/s instead of 3.3
 # (stepping_weak_heavy_quick_far_oscillator).
-STUDY = (
+PLAN = (
     ('crank_network', 2), ('crank_oscillator', 2),
     ('stepping_network', 2), ('stepping_oscillator', 2),
     ('stepping_grip_network', 1), ('stepping_frugal_network', 1),
@@ -102,6 +81,11 @@ STUDY = (
     ('stepping_weak_heavy_grip_far_oscillator', 2),
     ('stepping_weak_heavy_wide_far_oscillator', 2),
     ('stepping_weak_heavy_quick_far_oscillator', 2),
+    # With no structure: a phase per leg, coupled to no other, pulled only
+    # by its own foot (controller.oscillator 'per_leg', issue 44), on the
+    # two bodies whose chain runs came closest.
+    ('stepping_weak_hip_lift_far_per_leg', 5),
+    ('stepping_weak_heavy_far_per_leg', 5),
 )
 # The search, for every variant whose file does not change it: evosax's
 # separable natural evolution strategy on twice the paper's population, 400
@@ -110,11 +94,12 @@ SETTINGS = ('body.engine=c', 'ga.strategy=SNES', 'ga.population_size=40',
             'ga.n_generations=400', 'ga.strategy_std=0.1',
             'ga.strategy_learning_rate=0.05')
 COLUMNS = (
-    'variant', 'seed', 'optimiser', 'population', 'generations', 'legs',
-    'oscillator', 'light_m', 'best_fitness', 'stance_duty_factor',
+    'variant', 'seed', 'controller', 'structure', 'optimiser', 'population',
+    'generations', 'legs',
+    'oscillator', 'light_m', 'best_fitness', 'duty_factor',
     'contact_duty_factor', 'slip_fraction', 'strides_per_leg', 'dragging',
     'wave_L', 'wave_R', 'wave_consistency_L', 'wave_consistency_R',
-    'antiphase_fraction', 'antiphase_fraction_motion', 'torso_floor_fraction',
+    'antiphase_fraction', 'antiphase_fraction_motion', 'torso_contact_fraction',
     'moved_m', 'travel_s', 'cost_of_transport', 'moved_m_N50', 'travel_s_N50',
     'wave_L_N50', 'wave_R_N50', 'slip_to_speed', 'forward_slide_fraction',
     'wall_s', 'meets_bar',
@@ -126,18 +111,6 @@ COLUMNS = (
 TRAVEL_SHARE = 0.9
 # Issue 28's bar, per seed; a variant passes with BAR_SEEDS of >= 5 seeds.
 BAR_SEEDS, BAR_OF = 4, 5
-
-
-def parse_args() -> argparse.Namespace:
-  parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-  parser.add_argument('--only', nargs='+', metavar='VARIANT',
-                      help='these variants only (default: the whole study)')
-  parser.add_argument('--seeds', nargs='+', type=int, metavar='K',
-                      help="these seeds only (default: each variant's)")
-  parser.add_argument('--report', action='store_true',
-                      help='evaluate finished runs and write the table; '
-                           'train nothing')
-  return parser.parse_args()
 
 
 def priors(config) -> list[str]:
@@ -154,70 +127,139 @@ def priors(config) -> list[str]:
   return found
 
 
-def variant_config(name: str, seed: int):
-  """The variant's RunConfig for a seed: its file over the paper's defaults
-  with SETTINGS; cli.UsageError if it holds a prior."""
+# What an oscillator builds into the gait by its structure (docs/spec.md
+# §6), which ``priors`` (its fields) does not see: the clock and the
+# coupled chain make a travelling wave (the chain's coupling targets a
+# lag), and the chain's contact reset pulls the two sides toward antiphase.
+STRUCTURE = {
+    'none': (),
+    'clock': ('wave by clock',),
+    'coupled': ('wave by coupling', 'antiphase by reset'),
+    'per_leg': (),
+}
+
+
+def structure(config) -> str:
+  """What config's oscillator builds in by its structure: 'none', or its
+  parts of STRUCTURE joined by ', '."""
+  return ', '.join(STRUCTURE[config.controller.oscillator]) or 'none'
+
+
+# The controls of a run (docs/spec.md §6), by its oscillator: a chain
+# run's genome with its lag gene zeroed (no wave to target) and negated
+# (the wave reversed); a per-leg run's with its feedback gain sigma zeroed
+# and with its network zeroed. Replayed like the run, in CONTROL_ENGINE.
+EVOLVED = 'evolved'
+CONTROLS = {
+    'coupled': ('lag zeroed', 'lag negated'),
+    'per_leg': ('feedback zeroed', 'network zeroed'),
+}
+CONTROL_ENGINE = 'c'
+# tanh(-20) is -1 in float32 and float64: sigma = feedback_max (1 - 1) / 2.
+_NO_FEEDBACK = -20.0
+
+
+def control_genome(config, genome, control: str):
+  """The genome f32[G] of one control of a run's config and best genome."""
+  from centipede import controller
+  spec, hinges = config.controller, config.body.leg_hinges
+  if control == 'network zeroed':
+    return controller.zero_network(genome, spec, hinges)
+  gene, value = {
+      'lag zeroed': ('lag', lambda g: 0.0),
+      'lag negated': ('lag', lambda g: -g),
+      'feedback zeroed': ('feedback', lambda g: _NO_FEEDBACK),
+  }[control]
+  changed = genome.copy()
+  index = controller.gene_index(spec, gene, hinges)
+  changed[index] = value(genome[index])
+  return changed
+
+
+def variant_config(study: studylib.Study, name: str, seed: int,
+                   assignments: tuple[str, ...] = ()):
+  """The variant's RunConfig for a seed (``studylib.variant_config``: its
+  file over the paper's defaults with SETTINGS); cli.UsageError if it holds
+  a prior."""
   from centipede import cli
-  config = walking.variant_config(name, seed, variants=VARIANTS,
-                                  base_assignments=SETTINGS)
+  config = studylib.variant_config(study, name, seed, assignments)
   found = priors(config)
   if found:
     raise cli.UsageError(f'variant {name} holds gait priors: {found}')
   return config
 
 
-def planned_runs(only=None, seeds=None) -> list[tuple[str, int]]:
-  """(variant, seed) pairs in the order they run: seed by seed."""
-  from centipede import cli
-  unknown = sorted(set(only or ()) - {name for name, _ in STUDY})
-  if unknown:
-    raise cli.UsageError(f'--only {unknown}: the study\'s variants are '
-                         f'{[name for name, _ in STUDY]}')
-  study = [(name, n) for name, n in STUDY if only is None or name in only]
-  most = max(n for _, n in study)
-  return [(name, seed) for seed in range(most) for name, n in study
-          if seed < n and (seeds is None or seed in seeds)]
-
-
-def run_dir(name: str, seed: int) -> pathlib.Path:
-  return RUNS / name / f'seed{seed}'
+EMERGENCE = studylib.Study('emergence', HERE, PLAN, SETTINGS,
+                           config_of=variant_config)
 
 
 def evaluate(directory: pathlib.Path) -> dict[str, Any]:
-  """``walking.replay_figures`` of the run's best genome (its body and 50
+  """``studylib.replay_figures`` of the run's best genome (its body and 50
   segments) while the head travels (TRAVEL_SHARE), cached in
   evaluation.json (recomputed for another version of the measures or
   another TRAVEL_SHARE)."""
-  import numpy as np
+  def compute():
+    import numpy as np
 
-  from centipede import rundir
-  cached = walking.cached_figures(directory / 'evaluation.json', 'own')
-  own = cached['own'] if cached is not None else {}
+    from centipede import rundir
+    return studylib.replay_figures(
+        rundir.read_config(directory),
+        np.load(directory / rundir.BEST_GENOME), travel_share=TRAVEL_SHARE)
+
+  return studylib.cached_json(directory, 'evaluation.json', compute, 'own',
+                              fresh=_measured_while_travelling)
+
+
+def _measured_while_travelling(figures) -> bool:
   # One written before the forward slides were measured is redone too.
-  if (own.get('travel_share') == TRAVEL_SHARE
-      and 'forward_slide_fraction' in own):
-    return cached
+  own = figures['own']
+  return (own.get('travel_share') == TRAVEL_SHARE
+          and 'forward_slide_fraction' in own)
+
+
+def evaluate_controls(directory: pathlib.Path) -> dict[str, dict[str, Any]]:
+  """{control: ``studylib.replay_figures`` of it} for the run's CONTROLS
+  (none for an oscillator without), measured as ``evaluate`` measures the
+  run, in CONTROL_ENGINE; cached in controls.json like evaluation.json."""
+  from centipede import rundir
   config = rundir.read_config(directory)
-  figures = walking.replay_figures(
-      config, np.load(directory / rundir.BEST_GENOME),
-      travel_share=TRAVEL_SHARE)
-  rundir.write_json(directory, 'evaluation.json', figures)
-  return figures
+  controls = CONTROLS.get(config.controller.oscillator, ())
+  if not controls:
+    return {}
+
+  def compute():
+    import numpy as np
+    genome = np.load(directory / rundir.BEST_GENOME)
+    engine = config.replace('body.engine', CONTROL_ENGINE)
+    return {control: studylib.replay_figures(
+        engine, control_genome(config, genome, control),
+        travel_share=TRAVEL_SHARE) for control in controls}
+
+  def fresh(figures):
+    return all(control in figures and _measured_while_travelling(
+        figures[control]) for control in controls)
+  return studylib.cached_json(directory, 'controls.json', compute,
+                              controls[0], 'own', fresh=fresh)
 
 
 # Issue 28's bar for one seed: (criterion, test of a row), in the order the
 # table names what a run misses.
 BAR = (
-    ('stance >= 0.5', lambda row: (row['stance_duty_factor'] or 0) >= 0.5),
+    (f'stance >= {studylib.DUTY_FACTOR}',
+     lambda row: (row['duty_factor'] or 0) >= studylib.DUTY_FACTOR),
     ('wave both sides, same direction',
      lambda row: row['wave_L'] != 'none' and row['wave_L'] == row['wave_R']),
-    ('consistency >= 0.6',
-     lambda row: all((row[f'wave_consistency_{side}'] or 0) >= 0.6
+    (f'consistency >= {studylib.WAVE_CONSISTENCY}',
+     lambda row: all((row[f'wave_consistency_{side}'] or 0)
+                     >= studylib.WAVE_CONSISTENCY
                      for side in 'LR')),
-    ('antiphase >= 0.75', lambda row: (row['antiphase_fraction'] or 0) >= 0.75),
-    ('torso <= 0.05', lambda row: (row['torso_floor_fraction'] or 0) <= 0.05),
+    (f'antiphase >= {studylib.ANTIPHASE}',
+     lambda row: (row['antiphase_fraction'] or 0) >= studylib.ANTIPHASE),
+    (f'torso <= {studylib.TORSO_DOWN}',
+     lambda row: (row['torso_contact_fraction'] or 0) <= studylib.TORSO_DOWN),
     ('not dragging', lambda row: row['dragging'] is False),
-    ('moved >= 0.6 m', lambda row: row['moved_m'] >= 0.6),
+    (f'moved >= {studylib.MOVED_M} m',
+     lambda row: row['moved_m'] >= studylib.MOVED_M),
     ('N50 waves both sides',
      lambda row: 'none' not in (row['wave_L_N50'], row['wave_R_N50'])),
 )
@@ -254,30 +296,44 @@ def slip_to_speed(figures: dict[str, Any]) -> float | None:
   return slip / speed if slip is not None and speed > 0 else None
 
 
-def result_row(name: str, seed: int) -> dict[str, Any] | None:
-  """The run's row of COLUMNS; None if it has not finished."""
+def rows(study: studylib.Study) -> list[dict[str, Any]]:
+  """Every finished run's rows, variant by variant: its ``result_row``,
+  then one for each of its controls."""
+  found = []
+  for name, seed, directory in studylib.finished_runs(study):
+    found.append(result_row(name, seed, directory))
+    for control, figures in evaluate_controls(directory).items():
+      found.append(result_row(name, seed, directory, control, figures))
+  return found
+
+
+def result_row(name: str, seed: int, directory: pathlib.Path,
+               controller: str = EVOLVED,
+               figures: dict[str, Any] | None = None) -> dict[str, Any]:
+  """A finished run's row of COLUMNS, or with a control's figures that
+  control's (its best_fitness the control's replay, no wall time)."""
   from centipede import analysis, rundir
-  directory = run_dir(name, seed)
-  if not (directory / rundir.SUMMARY).exists():
-    return None
   config = rundir.read_config(directory)
-  summary = json.loads((directory / rundir.SUMMARY).read_text())
-  figures = evaluate(directory)
+  summary = studylib.summary(directory)
+  if figures is None:
+    figures = evaluate(directory)
+  else:
+    summary = {'best_fitness': figures['own']['fitness'], 'wall_s': None}
   own = analysis.walking_row(figures['own'])
   far = analysis.walking_row(figures['N50'])
   row = {
-      'variant': name, 'seed': seed, 'optimiser': config.ga.strategy,
+      'variant': name, 'seed': seed, 'controller': controller,
+      'structure': structure(config), 'optimiser': config.ga.strategy,
       'population': config.ga.population_size,
       'generations': config.ga.n_generations, 'legs': config.body.legs,
       'oscillator': config.controller.oscillator,
       'light_m': config.task.light_distance,
       'best_fitness': summary['best_fitness'],
-      'stance_duty_factor': own['duty_factor'],
       **{column: own[column] for column in (
-          'contact_duty_factor', 'slip_fraction', 'strides_per_leg',
-          'dragging', 'wave_L', 'wave_R', 'wave_consistency_L',
-          'wave_consistency_R', 'antiphase_fraction',
-          'antiphase_fraction_motion', 'torso_floor_fraction', 'moved_m',
+          'duty_factor', 'contact_duty_factor', 'slip_fraction',
+          'strides_per_leg', 'dragging', 'wave_L', 'wave_R',
+          'wave_consistency_L', 'wave_consistency_R', 'antiphase_fraction',
+          'antiphase_fraction_motion', 'torso_contact_fraction', 'moved_m',
           'cost_of_transport')},
       'travel_s': figures['own']['travel_s'],
       'moved_m_N50': far['moved_m'],
@@ -291,80 +347,84 @@ def result_row(name: str, seed: int) -> dict[str, Any] | None:
   return row
 
 
-def write_results(rows: list[dict[str, Any]]) -> None:
-  """results.csv (every run) and results.md (every run with its cost, then
-  per variant the seeds that meet the bar)."""
-  with open(HERE / 'results.csv', 'w', newline='') as file:
-    writer = csv.DictWriter(file, COLUMNS, lineterminator='\n')
-    writer.writeheader()
-    writer.writerows(rows)
-  shown = ('variant', 'seed', 'generations', 'light_m', 'stance_duty_factor',
-           'slip_fraction', 'dragging', 'wave_L', 'wave_R',
+def write_results(study: studylib.Study, rows: list[dict[str, Any]]
+                  ) -> None:
+  """results.csv (every row) and results.md (every run with its structure
+  and cost, what it misses of the bar, per variant the seeds that meet it,
+  then the controls beside their runs), in study.folder."""
+  studylib.write_csv(study.folder / 'results.csv', COLUMNS, rows)
+  evolved = [row for row in rows if row['controller'] == EVOLVED]
+  shown = ('variant', 'seed', 'structure', 'generations', 'light_m',
+           'duty_factor', 'slip_fraction', 'dragging', 'wave_L', 'wave_R',
            'wave_consistency_L', 'wave_consistency_R', 'antiphase_fraction',
-           'torso_floor_fraction', 'moved_m', 'travel_s',
+           'torso_contact_fraction', 'moved_m', 'travel_s',
            'slip_to_speed', 'forward_slide_fraction', 'cost_of_transport',
            'moved_m_N50', 'travel_s_N50', 'wave_L_N50', 'wave_R_N50',
            'meets_bar')
   lines = ['# Emergence study: runs', '',
-           f'Every run: {", ".join(SETTINGS)} unless its variant changes '
+           f'Every run: {", ".join(study.settings)} unless its variant changes '
            'it (generations); cost is its wall time. The '
            'gait is measured while the head travels: for travel_s seconds, '
            f'until it has come {TRAVEL_SHARE:.0%} of the way to its closest '
            'approach to the light (moved_m: up to then); light_m is how '
            'far ahead the light stood; forward_slide_fraction the share of '
            'sliding contact steps in which the foot slides forward, dragged '
-           'by the body (its friction brakes).', '',
-           '| ' + ' | '.join((*shown, 'cost (min)')) + ' |',
-           '| ' + ' | '.join('---' for _ in (*shown, 0)) + ' |']
-  lines += ['| ' + ' | '.join(walking.cell(row[c]) for c in shown)
-            + f' | {row["wall_s"] / 60:.1f} |' for row in rows]
+           'by the body (its friction brakes); structure what the '
+           "run's oscillator builds in (docs/spec.md §6).", '',
+           *studylib.table_lines(
+               (*shown, 'cost (min)'),
+               ([*(studylib.cell(row[c]) for c in shown),
+                 f'{row["wall_s"] / 60:.1f}'] for row in evolved))]
   lines += ['', '## What each run misses of the bar', '',
             '| variant | seed | criteria met | misses |',
             '| --- | --- | --- | --- |']
   lines += [f'| {row["variant"]} | {row["seed"]} | '
             f'{len(BAR) - len(bar_misses(row))} of {len(BAR)} | '
-            f'{", ".join(bar_misses(row)) or "nothing"} |' for row in rows]
-  best = closest_run(rows)
+            f'{", ".join(bar_misses(row)) or "nothing"} |' for row in evolved]
+  best = closest_run(evolved)
   if best is not None:
-    where = run_dir(best['variant'], best['seed']).relative_to(HERE)
+    where = study.run_dir(best['variant'], best['seed']).relative_to(
+        study.folder)
     lines += ['', f'Closest to the bar: {best["variant"]} seed '
               f'{best["seed"]} (`{where}`).']
   lines += ['', f'## The bar ({BAR_SEEDS} of at least {BAR_OF} seeds)', '',
             '| variant | finished seeds | seeds meeting the bar | passes |',
             '| --- | --- | --- | --- |']
-  for name, _ in STUDY:
-    mine = [row for row in rows if row['variant'] == name]
+  for name in study.names():
+    mine = [row for row in evolved if row['variant'] == name]
     met = sum(row['meets_bar'] for row in mine)
     passes = len(mine) >= BAR_OF and met >= BAR_SEEDS
     lines.append(f'| {name} | {len(mine)} | {met} | '
                  f'{"yes" if passes else "no"} |')
-  (HERE / 'results.md').write_text('\n'.join(lines) + '\n')
+  lines += ['', *control_lines(rows)]
+  (study.folder / 'results.md').write_text('\n'.join(lines) + '\n')
 
 
-def main() -> int:
-  args = parse_args()
-  from centipede import cli, parallel
-  try:
-    plan = planned_runs(args.only, args.seeds)
-  except cli.UsageError as error:
-    return cli.usage_error('emergence/study.py', error)
-  parallel.request_cpu_devices(1)
-  cli.use_compile_cache()
-  if not args.report:
-    runs = [(functools.partial(variant_config, name, seed),
-             run_dir(name, seed), f'{name} seed {seed}')
-            for name, seed in plan]
-    status = walking.train_all(runs, parallel.population_mesh(1),
-                               'emergence/study.py')
-    if status is not None:
-      return status
-  rows = [row for name, seeds in STUDY for seed in range(seeds)
-          if (row := result_row(name, seed)) is not None]
-  write_results(rows)
-  print(f'emergence study: {len(rows)} finished runs in '
-        f'{HERE / "results.md"}')
-  return 0
+def control_lines(rows: list[dict[str, Any]]) -> list[str]:
+  """results.md's controls: each run that has them, evolved then each
+  control, with what it moves and how it steps."""
+  shown = ('variant', 'seed', 'controller', 'moved_m', 'duty_factor',
+           'wave_L', 'wave_R', 'wave_consistency_L', 'wave_consistency_R',
+           'antiphase_fraction', 'torso_contact_fraction', 'wave_L_N50',
+           'wave_R_N50')
+  with_controls = {(row['variant'], row['seed']) for row in rows
+                   if row['controller'] != EVOLVED}
+  table = [row for row in rows
+           if (row['variant'], row['seed']) in with_controls]
+  return ['## Controls', '',
+          f'Each run with an oscillator that has them: its best genome as '
+          f'evolved and under its controls ({", ".join(CONTROLS["coupled"])}'
+          f' for the coupled chain; {", ".join(CONTROLS["per_leg"])} for '
+          f'the per-leg oscillators), measured as the run (while the head '
+          f'travels, on 8 and 50 segments), in the engine '
+          f'{CONTROL_ENGINE}.', '',
+          *studylib.table_lines(
+              (*shown, 'criteria met'),
+              ([*(studylib.cell(row[c]) for c in shown),
+                f'{len(BAR) - len(bar_misses(row))} of {len(BAR)}']
+               for row in table))]
 
 
-if __name__ == '__main__':
-  sys.exit(main())
+def main(argv=None) -> int:
+  return studylib.main(EMERGENCE, rows, write_results,
+                       __doc__.split('\n\n')[0], argv)

@@ -1,9 +1,10 @@
 """Does an evolved gait survive finer physics? The headline check of the study.
 
-    python experiments/walking/fine_replay.py runs/<variant>/seed<k> [...]
+    python -m experiments.walking.fine_replay \
+        experiments/walking/runs/<variant>/seed<k> [...]
 
 Replays each run's best genome in C MuJoCo (float64) with the fine setting
-of ``experiments/physics_fidelity.py`` (a 1/2400 s step, 100 Newton
+of ``experiments.physics_fidelity`` (a 1/2400 s step, 100 Newton
 iterations, 50 line-search iterations) on the run's own body, and compares
 it with the study's MJX replay (``study.evaluate``): the gait still walks
 if its duty factor stays >= 0.5 with a retrograde wave on both sides, and
@@ -28,12 +29,9 @@ import sys
 
 import numpy as np
 
-HERE = pathlib.Path(__file__).resolve().parent
-# study.py beside this script, physics_fidelity.py in the folder above.
-sys.path[:0] = [str(HERE), str(HERE.parent)]
-
-import study  # noqa: E402  (this folder's study script)
-from physics_fidelity import REFERENCE  # noqa: E402
+from experiments import studylib
+from experiments.physics_fidelity import REFERENCE
+from experiments.walking import study
 
 DISTANCE_TOLERANCE = 0.25
 
@@ -54,7 +52,7 @@ def fine_body(body):
 def still_walks(fine: dict, mjx: dict) -> list[str]:
   """What the fine replay misses of the headline check; empty if none."""
   missed = []
-  if fine['duty_factor'] < study.WALKING_DUTY_FACTOR:
+  if fine['duty_factor'] < studylib.DUTY_FACTOR:
     missed.append(study.DUTY)
   if not fine['wave_L'] == fine['wave_R'] == 'retrograde':
     missed.append(study.RETROGRADE)
@@ -66,7 +64,7 @@ def still_walks(fine: dict, mjx: dict) -> list[str]:
 
 def replay_fine(run_dir: pathlib.Path) -> dict:
   from centipede import analysis, rundir
-  from centipede.reference import CReference
+  from centipede.engine_reference import CReference
   config = rundir.read_config(run_dir)
   fine_config = dataclasses.replace(config, body=fine_body(config.body))
   genome = np.load(run_dir / rundir.BEST_GENOME)
@@ -115,7 +113,7 @@ def main() -> int:
           f"(MJX {mjx['duty_factor']:.2f}), waves {fine['wave_L']}/"
           f"{fine['wave_R']} (MJX {mjx['wave_L']}/{mjx['wave_R']}), "
           f"antiphase {fine['antiphase_fraction']:.2f}, torso "
-          f"{fine['torso_floor_fraction']:.3f}: {verdict}")
+          f"{fine['torso_contact_fraction']:.3f}: {verdict}")
   return 0
 
 

@@ -1,8 +1,7 @@
 """The README's animation: a run's committed trial video as a small GIF.
 
-    cd experiments/walking
-    python readme_gif.py \
-        runs/combo_coupled_compliant_buehler/seed2/eval/trial.mp4 walking.gif
+    python -m experiments.walking.readme_gif      # the README's, from RUN
+    python -m experiments.walking.readme_gif VIDEO GIF
 
 Reads the MP4 that ``python -m centipede.evaluate`` wrote (so the GIF shows
 exactly the evaluated trial, replayed on the machine that evaluated it),
@@ -19,6 +18,10 @@ import pathlib
 import sys
 
 import numpy as np
+
+HERE = pathlib.Path(__file__).resolve().parent
+# The README's: the walking study's closest variant, seed 2.
+RUN = HERE / 'runs' / 'combo_coupled_compliant_buehler' / 'seed2'
 
 # (left, top, right, bottom) in the evaluate video's 640 x 360 frames: the
 # region the following camera keeps the 8-segment creature in.
@@ -50,8 +53,10 @@ def make_gif(video: pathlib.Path, gif: pathlib.Path) -> int:
 
 def main() -> int:
   parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-  parser.add_argument('video', type=pathlib.Path)
-  parser.add_argument('gif', type=pathlib.Path)
+  parser.add_argument('video', type=pathlib.Path, nargs='?',
+                      default=RUN / 'eval' / 'trial.mp4')
+  parser.add_argument('gif', type=pathlib.Path, nargs='?',
+                      default=HERE / 'walking.gif')
   args = parser.parse_args()
   if not args.video.is_file():
     parser.error(f'{args.video}: no such video')

@@ -1,8 +1,8 @@
 """Gaits trained on the flat floor, replayed on the rough-terrain variant's
 ground: what training on rough terrain adds.
 
-    python experiments/walking/terrain_transfer.py \
-        runs/combo_coupled_compliant_buehler/seed0 [...]
+    python -m experiments.walking.terrain_transfer \
+        experiments/walking/runs/combo_coupled_compliant_buehler/seed0 [...]
 
 Replays each run's best genome in its engine on the terrain of a rough-terrain
 variant (``--terrain-from``, by default the study's
@@ -24,45 +24,48 @@ import sys
 
 import numpy as np
 
-HERE = pathlib.Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
-
-import study  # noqa: E402  (this folder's study script)
+from experiments import studylib
+from experiments.walking import study
 
 DEFAULT_TERRAIN_VARIANT = 'combo_coupled_compliant_buehler_rough'
 MEAN_COLUMNS = ('moved_m', 'duty_factor', 'antiphase_fraction',
-                'torso_floor_fraction', 'cost_of_transport')
+                'torso_contact_fraction', 'cost_of_transport')
 
 
-def rough_ground(terrain_variant: str):
-  """The variant's TaskSpec; cli.UsageError naming the variant if there is
-  none of that name or it trains on the flat floor."""
+def rough_ground(terrain_variant: str,
+                 walking: studylib.Study = study.WALKING):
+  """The TaskSpec of the walking study's variant; cli.UsageError naming the
+  variant if there is none of that name or it trains on the flat floor."""
   from centipede import cli
-  ground = study.variant_config(terrain_variant, 0).task
+  ground = walking.config(terrain_variant, 0).task
   if ground.terrain_amplitude == 0:
     raise cli.UsageError(f'--terrain-from {terrain_variant}: that variant '
                          'trains on the flat floor')
   return ground
 
 
-def transfer(run_dir: pathlib.Path, terrain_variant: str) -> dict:
-  """The run's best genome on terrain_variant's unseen terrains; the dict
-  written to terrain_transfer.json."""
-  from centipede import analysis, rundir
-  ground = rough_ground(terrain_variant)
+def transfer(run_dir: pathlib.Path, terrain_variant: str,
+             walking: studylib.Study = study.WALKING,
+             terrain_seeds: tuple[int, ...] = study.UNSEEN_TERRAINS) -> dict:
+  """The run's best genome on the unseen terrains (terrain_seeds) of the
+  walking study's terrain_variant; the dict written to
+  terrain_transfer.json."""
+  from centipede import analysis, engines, rundir
+  ground = rough_ground(terrain_variant, walking)
   config = (rundir.read_config(run_dir)
             .replace('task.terrain_amplitude', ground.terrain_amplitude)
             .replace('task.terrain_feature_size', ground.terrain_feature_size))
   genome = np.load(run_dir / rundir.BEST_GENOME)
   rows = [analysis.walking_row(figures)
-          for figures in study.unseen_terrain_figures(config, genome)]
+          for figures in study.unseen_terrain_figures(config, genome,
+                                                      terrain_seeds)]
   return {
       'analysis_version': analysis.ANALYSIS_VERSION,
-      'engine': study.engine_label(config.body),
+      'engine': engines.label(config.body),
       'terrain_from': terrain_variant,
       'terrain_amplitude': ground.terrain_amplitude,
       'terrain_feature_size': ground.terrain_feature_size,
-      'terrain_seeds': list(study.UNSEEN_TERRAINS), 'per_terrain': rows,
+      'terrain_seeds': list(terrain_seeds), 'per_terrain': rows,
       'mean': {column: _mean(row[column] for row in rows)
                for column in MEAN_COLUMNS},
   }
@@ -106,7 +109,7 @@ def main() -> int:
     print(f"{run_dir}: on terrains {result['terrain_seeds']} moved "
           f"{mean['moved_m']:.2f} m, duty factor {mean['duty_factor']:.2f}, "
           f"antiphase {mean['antiphase_fraction']:.2f}, torso "
-          f"{mean['torso_floor_fraction']:.3f}, CoT "
+          f"{mean['torso_contact_fraction']:.3f}, CoT "
           f"{_cell(mean['cost_of_transport'])} (means); waves {waves}")
   return 0
 

@@ -14,11 +14,11 @@ Contacts are read through a contact sensor on each floor-contact geom
 (``body.compile_body(contact_sensors=True)``): whether it has contacts and
 their least distance, which is the contact rule (``trial.touching``).
 
-``Trials`` runs a population's trials in NumPy; ``centipede.fitness`` makes
-them a JAX function with ``jax.pure_callback`` (``make_fitness`` with
+``Trials`` runs a population's trials in NumPy; ``make_trial`` makes them a
+JAX function with ``jax.pure_callback`` (``fitness.make_trial`` with
 BodySpec.engine 'c').
 
-    trials = native.Trials(BodySpec(), TaskSpec(), threads=2)
+    trials = engine_c.Trials(BodySpec(), TaskSpec(), threads=2)
     trajectory = trials.run(genomes)      # f32[P, G] -> Trajectory (P, T, ...)
 """
 
@@ -28,11 +28,15 @@ import os
 import threading
 from typing import Any
 
+import jax
+import jax.numpy as jnp
 import mujoco
 from mujoco import batch as mujoco_batch
 import numpy as np
 
 from centipede import body as body_lib
+from centipede import controller
+from centipede import fitness as fitness_lib
 from centipede import trial as trial_lib
 from centipede.config import BodySpec, ControllerSpec, TaskSpec
 
@@ -165,3 +169,53 @@ class Trials:
     with self._lock:
       return trial_lib.run(self.setup, self.engine(genomes.shape[0]),
                            self.ctrl_spec, genomes)
+
+
+def make_trial(body: BodySpec, task: TaskSpec, ctrl_spec: ControllerSpec,
+               threads: int | None = None) -> fitness_lib.TrialFn:
+  """``fitness.make_trial`` in this engine: ``Trials`` behind
+  ``jax.pure_callback``, the record cast to JAX's dtypes (float32, bool)
+  after scoring it in float64; threads: the pool's (None: one per core)."""
+  if jax.default_backend() != 'cpu':
+    raise ValueError(
+        f"BodySpec.engine 'c' runs C MuJoCo on the CPU, but JAX's backend "
+        f"is {jax.default_backend()!r}: use 'mjx' (or 'warp') there")
+  trials = Trials(body, task, ctrl_spec, threads)
+  n_genes = controller.genome_size(ctrl_spec, body.leg_hinges)
+
+  def run_on_host(genomes: np.ndarray):
+    lead = genomes.shape[:-1]  # (P,), or (B, P) under vmap
+    record = trials.run(genomes.reshape(-1, n_genes))
+    result = (fitness_lib.score(record, task, body.control_dt), record)
+    return jax.tree.map(
+        lambda x: x.astype(np.float32 if x.dtype == np.float64 else x.dtype
+                           ).reshape(lead + x.shape[1:]), result)
+
+  @jax.custom_jvp
+  def trial(genomes: jax.Array) -> tuple[jax.Array, trial_lib.Trajectory]:
+    genomes = fitness_lib.checked_genomes(genomes, n_genes)
+    lead = genomes.shape[:-1]
+    shapes = (jax.ShapeDtypeStruct(lead, jnp.float32),
+              trial_lib.trajectory_struct(trials.setup, lead))
+    # expand_dims: a vmapped call passes its batch axis to the host, which
+    # runs the batch's populations as one.
+    return jax.pure_callback(run_on_host, shapes, genomes,
+                             vmap_method='expand_dims')
+
+  @trial.defjvp
+  def _no_derivatives(primals, tangents):
+    raise ValueError("BodySpec.engine 'c' runs outside JAX and has no "
+                     "derivatives: differentiate with 'mjx'")
+
+  return trial
+
+
+def replay(genome: np.ndarray, config) -> tuple[float, trial_lib.Trajectory]:
+  """(fitness, Trajectory of NumPy arrays with leading axis T) of the
+  genome f32[G]'s trial of config (a RunConfig): a population of one, on
+  one thread."""
+  trials = Trials(config.body, config.task, config.controller, threads=1)
+  record = trials.run(np.asarray(genome, np.float32)[None])
+  trajectory = trial_lib.Trajectory(*(field[0] for field in record))
+  return (float(fitness_lib.score(trajectory, config.task,
+                                  config.body.control_dt)), trajectory)

@@ -1,17 +1,14 @@
-"""The trial in C MuJoCo (``mujoco.mj_step``, float64): the engine
-'reference', for checking MJX, and a population stepped in lockstep, the
-fastest closed-loop native trial, for the benchmark.
+"""The engine 'reference': the trial in C MuJoCo (``mujoco.mj_step``,
+float64), one individual at a time, for checking the other engines.
 
-Both run ``centipede.trial`` (the same control step, divergence rule and
+It runs ``centipede.trial`` (the same control step, divergence rule and
 contact rule as MJX) with the controller in NumPy (float32, like MJX's) and
-score with ``fitness.score``. ``CReference`` runs one individual at a time:
+scores with ``fitness.score``. ``CReference`` runs one individual at a time:
 tests compare MJX with it step by step, ``experiments/physics_fidelity.py``
 uses it with a fine physics setting as the reference that the default
 setting must rank individuals like, and ``evaluate`` replays with it when
-``BodySpec.engine`` is 'reference'. ``NativePopulation`` steps a whole
-population's MjData together and computes the controller for all of it in
-one vectorised NumPy call per control step: the baseline that
-``experiments/benchmark.py`` holds MJX against.
+``BodySpec.engine`` is 'reference'. ``CEngine`` with n_worlds steps a whole
+population's MjData in lockstep (the benchmark's baseline).
 """
 
 from __future__ import annotations
@@ -127,28 +124,26 @@ class CReference:
         record, self.task, self.setup.body.control_dt)), record)
 
 
-class NativePopulation:
-  """A population's trials in C MuJoCo, stepped in lockstep: each control
-  step computes every individual's controller in one NumPy call, then steps
-  each MjData. ``run(genomes f32[P, G])`` -> (fitness (P,), Trajectory with
-  leading axes (P, T))."""
-
-  def __init__(self, body: BodySpec = BodySpec(), task: TaskSpec = TaskSpec(),
-               ctrl_spec: ControllerSpec = ControllerSpec()):
-    self.task, self.ctrl_spec = task, ctrl_spec
-    self.setup = trial.build_setup(body, task)
-
-  def run(self, genomes: np.ndarray) -> tuple[np.ndarray, trial.Trajectory]:
-    genomes = np.asarray(genomes, np.float32)
-    engine = CEngine(self.setup, n_worlds=genomes.shape[0])
-    record = trial.run(self.setup, engine, self.ctrl_spec, genomes)
-    return fitness_lib.score(record, self.task,
-                             self.setup.body.control_dt), record
-
-
 def run_trial_c(genome: np.ndarray, body: BodySpec = BodySpec(),
                 task: TaskSpec = TaskSpec(),
                 ctrl_spec: ControllerSpec = ControllerSpec()) -> CTrial:
   """One trial in C MuJoCo with the same controller and start as MJX (builds
   a ``CReference``; build one yourself to run many genomes)."""
   return CReference(body, task, ctrl_spec).run(genome)
+
+
+def replay(genome: np.ndarray, config) -> tuple[float, trial.Trajectory]:
+  """(fitness, Trajectory with leading axis T) of the genome f32[G]'s trial
+  of config (a RunConfig), in this engine."""
+  run = CReference(config.body, config.task, config.controller).run(genome)
+  return run.fitness, run.trajectory
+
+
+def make_trial(body, task, ctrl_spec, threads=None):
+  """The engine 'reference' runs outside JAX: a ValueError that names the
+  engines that run inside it."""
+  from centipede import engines
+  raise ValueError(f'BodySpec.engine {body.engine!r} runs outside JAX: '
+                   f'make_trial and make_fitness need one of '
+                   f'{engines.IN_JAX} (for one trial in C MuJoCo, '
+                   'centipede.engine_reference.CReference)')

@@ -1,4 +1,4 @@
-"""The engine 'c' (centipede.native): a population's trials in C MuJoCo's
+"""The engine 'c' (centipede.engine_c): a population's trials in C MuJoCo's
 threaded batch, held bit for bit to the engine 'reference' (one MjData per
 trial, mj_step), and wrapped for JAX (jit, vmap, shapes, refusals). Its
 physics does not depend on the kernels NumPy and XLA choose per CPU. (A
@@ -17,12 +17,12 @@ import pytest
 from centipede import controller
 from centipede import evolution
 from centipede import fitness as fitness_lib
-from centipede import native
+from centipede import engine_c
 from centipede import parallel
 from centipede import replay
 from centipede import train
 from centipede.config import BodySpec, ControllerSpec, RunConfig, TaskSpec
-from centipede.reference import NativePopulation
+from experiments.benchmark import NativePopulation
 
 pytestmark = pytest.mark.usefixtures('keep_xla_flags')
 
@@ -59,17 +59,29 @@ def test_c_trials_are_the_reference_engines_bit_for_bit(body):
   genomes = random_genomes(CONTACT_SPEC, 5, hinges=body.leg_hinges)
   _, expected = NativePopulation(body, TASK, CONTACT_SPEC).run(genomes)
   for threads in (1, 2):
-    got = native.Trials(body, TASK, CONTACT_SPEC, threads).run(genomes)
+    got = engine_c.Trials(body, TASK, CONTACT_SPEC, threads).run(genomes)
     assert_same_trajectory(got, expected)
   assert got.leg_contact.any() and not got.leg_contact.all()
   assert np.ptp(got.head_position[..., 0]) > 1e-3  # it moved
+
+
+def test_per_leg_oscillators_run_in_c_as_in_the_reference():
+  """The per-leg oscillators on stepping legs: the engine c's trials are
+  the reference's, bit for bit, and the legs' own contacts drive them."""
+  spec = ControllerSpec(oscillator='per_leg', foot_contact=True)
+  body = BODIES['stepping legs']
+  genomes = random_genomes(spec, 4, seed=5, hinges=2)
+  _, expected = NativePopulation(body, TASK, spec).run(genomes)
+  got = engine_c.Trials(body, TASK, spec, threads=2).run(genomes)
+  assert_same_trajectory(got, expected)
+  assert got.leg_contact.any() and not got.leg_contact.all()
 
 
 def test_rough_terrain_trials_are_the_reference_engines():
   task = dataclasses.replace(TASK, terrain_amplitude=0.02)
   genomes = random_genomes(CONTACT_SPEC, 3, seed=1)
   _, expected = NativePopulation(BODY, task, CONTACT_SPEC).run(genomes)
-  got = native.Trials(BODY, task, CONTACT_SPEC, 2).run(genomes)
+  got = engine_c.Trials(BODY, task, CONTACT_SPEC, 2).run(genomes)
   assert_same_trajectory(got, expected)
 
 
@@ -78,7 +90,7 @@ def test_diverged_trials_hold_the_start_as_in_the_reference():
   task = dataclasses.replace(TASK, max_speed=12.0)
   genomes = random_genomes(ControllerSpec(), 6, seed=2, scale=4.0)
   _, expected = NativePopulation(BODY, task).run(genomes)
-  got = native.Trials(BODY, task, threads=2).run(genomes)
+  got = engine_c.Trials(BODY, task, threads=2).run(genomes)
   assert_same_trajectory(got, expected)
   final = got.unstable[:, -1]
   assert final.any() and not final.all()
@@ -144,7 +156,7 @@ def test_bad_genomes_and_threads_are_named(c_fitness):
     c_fitness(jnp.zeros((2, 3)))
   with pytest.raises(ValueError, match='threads must be an integer >= 1, '
                                        'got 0'):
-    native.Trials(BODY, TASK, threads=0)
+    engine_c.Trials(BODY, TASK, threads=0)
 
 
 def test_a_generation_over_several_devices_is_refused():
@@ -178,11 +190,11 @@ OLDER_KERNELS = {
 # advanced control step by control step, its readings saved.
 PHYSICS_SCRIPT = """
 import sys, numpy as np
-from centipede import native, trial
+from centipede import engine_c, trial
 from centipede.config import BodySpec, TaskSpec
 setup = trial.build_setup(BodySpec(n_segments=3), TaskSpec())
 ctrl = np.load(sys.argv[1])
-engine = native.BatchEngine(setup, ctrl.shape[1], threads=2)
+engine = engine_c.BatchEngine(setup, ctrl.shape[1], threads=2)
 state, readings = engine.start(), []
 for step_ctrl in ctrl:
   state, _ = engine.advance(state, step_ctrl, 3, lambda t, qvel: t, 0.0)

@@ -3,7 +3,7 @@ on the same trial, with each controller option and body option, and the
 lockstep native population against one trial at a time.
 
 Both run the same genome, settled start and physics setting (the default
-one); the C loop in centipede.reference calls the same controller. Over the
+one); the C loop in centipede.engine_reference calls the same controller. Over the
 first COMPARED_STEPS control steps contact dynamics have not yet amplified
 float32 rounding (measured: head within 1.2 um, hip angles within 7e-5 rad),
 so the two must agree within the stated tolerances. Later, as in any
@@ -18,9 +18,10 @@ import pytest
 
 import centipede
 from centipede import controller
-from centipede import fitness as fitness_lib
+from centipede import engine_mjx
 from centipede.config import BodySpec, ControllerSpec, TaskSpec
-from centipede.reference import CReference, NativePopulation, run_trial_c
+from centipede.engine_reference import CReference, run_trial_c
+from experiments.benchmark import NativePopulation
 from conftest import RANDOM_A, RANDOM_B, SMALL_BODY
 
 # The default's 4 line-search steps leave each engine's Newton solve a little
@@ -101,7 +102,8 @@ def mjx_and_c_trials(spec: ControllerSpec, seed: int,
   genome = np.asarray(jax.random.uniform(
       jax.random.key(seed), (controller.genome_size(spec),), minval=-1,
       maxval=1))
-  _, mjx_trial = fitness_lib.replay(genome, body, task, spec)
+  _, mjx_trial = engine_mjx.replay(genome, centipede.RunConfig(
+      body=body, task=task, controller=spec))
   return mjx_trial, CReference(body, task, spec).run(genome).trajectory
 
 
@@ -115,6 +117,17 @@ def test_mjx_and_c_agree_with_coupled_oscillators_antiphase_and_buehler():
                      sides='antiphase', phase_input='buehler'), seed=6)
   np.testing.assert_allclose(mjx_trial.leg_angles, c_trial.leg_angles,
                              atol=1e-3)
+
+
+@pytest.mark.slow
+def test_mjx_and_c_agree_with_per_leg_oscillators():
+  """Each leg's phase, pulled by its own foot's contact, is read alike by
+  both engines: over the first steps their trials agree."""
+  mjx_trial, c_trial = mjx_and_c_trials(
+      ControllerSpec(oscillator='per_leg', foot_contact=True), seed=7)
+  np.testing.assert_allclose(mjx_trial.leg_angles, c_trial.leg_angles,
+                             atol=1e-3)
+  np.testing.assert_array_equal(mjx_trial.leg_contact, c_trial.leg_contact)
 
 
 @pytest.mark.slow

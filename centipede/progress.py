@@ -1,0 +1,121 @@
+"""The training's progress line, and messages that do not tangle with it.
+
+    bar = progress.Progress(n_generations)    # an on_generation callback
+    progress.message('stopping ...')          # on a line of its own
+
+On a terminal the bar is one line, rewritten in place after each
+generation: cleared before each rewrite and cut to the terminal's width,
+so that no old text shows through and it never wraps. Elsewhere (a log
+file, a pipe) it prints a line for about every 5 % of the run. Generations
+are named as log.csv names them, from 0; the bar also counts how many of
+the run's are done:
+
+    generation 41 (42/300) [##--------] best 131.20  mean 180.44 ...
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from typing import TextIO
+
+# The streams with a bar line open (written without its newline yet).
+_OPEN: set[int] = set()
+BAR_WIDTH = 20
+DEFAULT_COLUMNS = 80
+_CLEAR_TO_END = '\x1b[K'
+
+
+def duration(seconds: float) -> str:
+  """'3 min 07 s' or '42 s'."""
+  minutes, seconds = divmod(round(seconds), 60)
+  return f'{minutes} min {seconds:02d} s' if minutes else f'{seconds} s'
+
+
+def columns(stream: TextIO) -> int:
+  """The width of the terminal stream writes to (DEFAULT_COLUMNS if it
+  says none)."""
+  try:
+    return os.get_terminal_size(stream.fileno()).columns or DEFAULT_COLUMNS
+  except (AttributeError, OSError, ValueError):
+    return DEFAULT_COLUMNS
+
+
+def end_line(stream: TextIO = sys.stderr) -> None:
+  """Ends the bar's line on stream if one is open, so that what follows
+  starts a line of its own."""
+  if id(stream) in _OPEN:
+    _OPEN.discard(id(stream))
+    stream.write('\n')
+    stream.flush()
+
+
+def message(text: str, stream: TextIO = sys.stderr) -> None:
+  """Prints text on a line of its own, below an open bar."""
+  end_line(stream)
+  print(text, file=stream, flush=True)
+
+
+def fit(parts: list[str], width: int) -> str:
+  """The parts joined by two spaces, the later ones dropped until the line
+  fits in width characters (the first cut to width if it alone does
+  not)."""
+  for count in range(len(parts), 0, -1):
+    line = '  '.join(parts[:count])
+    if len(line) <= width:
+      return line
+  return parts[0][:width]
+
+
+class Progress:
+  """The progress line (an ``on_generation`` callback of
+  ``evolution.run``) for a run of n_generations, on stream."""
+
+  def __init__(self, n_generations: int, stream: TextIO = sys.stderr):
+    self.n_generations = n_generations
+    self.stream = stream
+    self.is_tty = stream.isatty()
+    self.times: list[float] = []
+
+  def __call__(self, state, metrics, seconds: float) -> None:
+    self.update(metrics, seconds)
+
+  def parts(self, metrics, seconds: float) -> list[str]:
+    """The line's pieces, most important first."""
+    generation = int(metrics.generation)
+    done = generation + 1
+    recent = self.times[1:]  # the first generation's time includes compile
+    if recent:
+      left = (self.n_generations - done) * sum(recent) / len(recent)
+      eta = f'{duration(left)} left'
+    else:
+      eta = '(includes the compile)'
+    filled = BAR_WIDTH * done // self.n_generations
+    return [f'generation {generation} ({done}/{self.n_generations})',
+            f'best {float(metrics.best):.2f}',
+            f'[{"#" * filled}{"-" * (BAR_WIDTH - filled)}]', eta,
+            f'mean {float(metrics.mean):.2f}',
+            f'unstable {int(metrics.n_unstable)}', f'{seconds:.2f} s/gen']
+
+  def update(self, metrics, seconds: float) -> None:
+    """Shows the generation just evaluated (its ga.Metrics and wall
+    seconds)."""
+    self.times.append(seconds)
+    parts = self.parts(metrics, seconds)
+    done = int(metrics.generation) + 1
+    if self.is_tty:
+      # One column short of the width: a terminal that wraps at the last
+      # column would put the cursor on the next line.
+      line = fit(parts, columns(self.stream) - 1)
+      self.stream.write(f'\r{line}{_CLEAR_TO_END}')
+      self.stream.flush()
+      _OPEN.add(id(self.stream))
+      if done == self.n_generations:
+        end_line(self.stream)
+    elif (done % max(1, self.n_generations // 20) == 0
+          or done in (1, self.n_generations)):
+      print('  '.join(parts), file=self.stream, flush=True)
+
+  def close(self) -> None:
+    """Ends the line if it is open (after a stop)."""
+    end_line(self.stream)

@@ -1,0 +1,1 @@
+"""The emergence study (``study.py``)."""

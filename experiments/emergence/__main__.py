@@ -1,0 +1,5 @@
+import sys
+
+from experiments.emergence.study import main
+
+sys.exit(main())

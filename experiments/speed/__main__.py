@@ -1,0 +1,5 @@
+import sys
+
+from experiments.speed.study import main
+
+sys.exit(main())

@@ -1,0 +1,1 @@
+"""The walking study (``study.py``) and its replays."""

@@ -1,0 +1,5 @@
+import sys
+
+from experiments.walking.study import main
+
+sys.exit(main())
