@@ -136,7 +136,8 @@ def while_travelling(config: RunConfig, trajectory: Trajectory,
   light, with config's task.n_steps set to that length, so that
   ``measure`` reads the gait of a creature on its way and not one that
   stands once it is near the light. The whole trial if the head never
-  comes closer than it started (or has come that far at the first step)."""
+  comes closer than it started, or has come that far within the first
+  step (a slide's speed needs two steps)."""
   if not 0 < share <= 1:
     raise ValueError(f'share must be in (0, 1], got {share!r}')
   distance = np.asarray(trajectory.light_distance, float)
@@ -144,7 +145,7 @@ def while_travelling(config: RunConfig, trajectory: Trajectory,
   if progress[-1] <= 0:
     return config, trajectory
   steps = int(np.argmax(progress >= share * progress[-1]))
-  if steps == 0:
+  if steps < 2:
     return config, trajectory
   return (config.replace('task.n_steps', steps),
           Trajectory(*(np.asarray(field)[:steps] for field in trajectory)))

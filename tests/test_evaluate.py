@@ -233,6 +233,13 @@ def test_the_gait_is_measured_while_the_head_travels():
   assert nearest > first
   to_closest, _ = analysis.while_travelling(config, trajectory, 1.0)
   assert to_closest.task.n_steps == nearest
+  # A head that is that far within the first step: the whole trial, which
+  # measure can read (a slide's speed needs two steps).
+  jump = trajectory._replace(light_distance=np.concatenate(
+      [distance[:1], np.full(59, distance.min())]))
+  whole, kept = analysis.while_travelling(config, jump, 0.9)
+  assert whole is config and len(kept.qpos) == 60
+  assert analysis.measure(whole, float(score), kept)['n_steps'] == 60
   for bad in (0.0, 1.5):
     with pytest.raises(ValueError, match='share'):
       analysis.while_travelling(config, trajectory, bad)

@@ -595,3 +595,30 @@ def test_every_committed_evaluation_is_of_the_current_analysis():
     if written != analysis.ANALYSIS_VERSION:
       stale.append(f'{path.relative_to(root)}: {written}')
   assert stale == []
+
+
+def test_the_gait_fidelity_check_compares_a_genome_with_the_fine_reference(
+    tmp_path):
+  """A run's best genome in the fine reference and at two settings: the
+  settings' figures differ from the reference's, and a setting agrees when
+  its stance and sliding share are both within the tolerance."""
+  gait_fidelity = load('gait_fidelity')
+  from run_files import build_run
+  config = centipede.RunConfig(
+      body=centipede.BodySpec(n_segments=2, legs='stepping', engine='c'),
+      task=centipede.TaskSpec(n_steps=40),
+      ga=centipede.GASpec(population_size=6, parent_pool=3, n_random=1))
+  run_dir = build_run(tmp_path / 'run', config, 1)
+  settings = [gait_fidelity.Setting(3, 4), gait_fidelity.Setting(12, 4)]
+  fine, candidates = gait_fidelity.compare(run_dir, settings)
+  assert list(candidates) == settings
+  assert candidates[settings[0]]['moved_m'] != fine['moved_m']
+  row = {'duty_factor': 0.30, 'slip_fraction': 0.20}
+  assert gait_fidelity.agrees(row, {'duty_factor': 0.34,
+                                    'slip_fraction': 0.16})
+  assert not gait_fidelity.agrees(row, {'duty_factor': 0.36,
+                                        'slip_fraction': 0.20})
+  assert not gait_fidelity.agrees(row, {'duty_factor': 0.30,
+                                        'slip_fraction': None})
+  with pytest.raises(Exception, match='SUBSTEPS:ITERATIONS'):
+    gait_fidelity.parse_setting('twelve')

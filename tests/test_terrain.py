@@ -2,6 +2,7 @@
 against C MuJoCo on it."""
 
 import dataclasses
+import pathlib
 
 import mujoco
 import numpy as np
@@ -97,3 +98,32 @@ def test_an_ellipsoid_torso_is_refused_on_rough_terrain():
                                        'terrain'):
     RunConfig(body=BodySpec(torso_proxy='ellipsoid'),
               task=TaskSpec(terrain_amplitude=0.01))
+
+
+# The walking study's stepping gait closest to the bar, committed.
+STEPPING_RUN = (pathlib.Path(__file__).parents[1] / 'experiments' /
+                'emergence' / 'runs' / 'stepping_weak_hip_lift_far_oscillator'
+                / 'seed0')
+
+
+def test_a_stepping_gait_walks_on_a_flat_heightfield_as_on_the_floor():
+  """At the stepping bodies' training physics (12 substeps, docs/physics.md)
+  a genome that walks on the floor walks on a heightfield 0.01 mm high
+  within 5 % of its distance, its torsos up: the heightfield's prisms hold
+  a foot up once it does not sink past their inner walls (at 3 substeps it
+  does, and the body falls, docs/physics.md)."""
+  from centipede import analysis, rundir
+  from centipede.replay import replay_trial
+  config = (rundir.read_config(STEPPING_RUN).replace('body.engine', 'c')
+            .replace('body.substeps', 12))
+  genome = np.load(STEPPING_RUN / rundir.BEST_GENOME)
+  rows = []
+  for amplitude in (0.0, 1e-5):
+    trial_config = config.replace('task.terrain_amplitude', amplitude)
+    score, trajectory = replay_trial(genome, trial_config)
+    rows.append(analysis.walking_row(
+        analysis.measure(trial_config, score, trajectory)))
+  flat, field = rows
+  assert flat['moved_m'] > 2.0  # it walks on the floor
+  assert abs(field['moved_m'] - flat['moved_m']) <= 0.05 * flat['moved_m']
+  assert field['torso_contact_fraction'] <= 0.05
