@@ -143,6 +143,7 @@ def finished_runs(study: Study, by_seed: bool = False
 
 
 def summary(run_dir: pathlib.Path) -> dict[str, Any]:
+  """A finished run's summary.json."""
   from centipede import rundir
   return json.loads((run_dir / rundir.SUMMARY).read_text())
 
