@@ -17,9 +17,11 @@ distance) and any optimiser and budget. Runs live in
 ``experiments.studylib`` says.
 
 Each finished run's best genome is replayed on its 8-segment body and on
-50 segments (``evaluation.json``); ``results.csv`` gets one row per run and
-``results.md`` the runs, what each cost, and per variant how many seeds
-meet the bar of issue 28 (``meets_bar``).
+50 segments (``evaluation.json``), and so are its controls (``CONTROLS``,
+``controls.json``); ``results.csv`` gets one row per run and per control,
+and ``results.md`` the runs with what their oscillator builds in
+(``structure``) and what each cost, what each misses of the bar of issue
+28 (``meets_bar``), per variant how many seeds meet it, and the controls.
 """
 
 from __future__ import annotations
