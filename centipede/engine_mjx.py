@@ -126,22 +126,6 @@ class WarpEngine(MjxEngine):
                         getattr(data, name)) for name in fields}), world
 
 
-def compiler_options(body: BodySpec) -> dict[str, str] | None:
-  """XLA options for compiling trials of this body (``jax.jit``'s
-  compiler_options), or None for XLA's defaults.
-
-  A passive trunk nests every segment in the one in front, so MJX's
-  kinematics walks a chain N + 2 bodies deep. XLA's algebraic simplifier
-  rewrites that chain into a program whose size grows exponentially with
-  the depth (docs/performance.md), so it is switched off for these bodies;
-  the other bodies keep the defaults, and with them their committed runs
-  bit for bit.
-  """
-  if body.passive_trunk:
-    return {'xla_disable_hlo_passes': 'algsimp'}
-  return None
-
-
 def run_trial(setup: trial_lib.Setup, engine: MjxEngine,
               ctrl_spec: ControllerSpec, genome: jax.Array,
               world: Any = 0) -> trial_lib.Trajectory:
@@ -209,7 +193,7 @@ def jitted_trial(body: BodySpec, task: TaskSpec,
   """jit(make_trial(body, task, ctrl_spec)), built once per setting (the
   specs are frozen, so hashable)."""
   return jax.jit(make_trial(body, task, ctrl_spec),
-                 compiler_options=compiler_options(body))
+                 compiler_options=trial_lib.compiler_options(body))
 
 
 def replay(genome: jax.Array, config) -> tuple[float, trial_lib.Trajectory]:

@@ -23,7 +23,6 @@ import jax
 import numpy as np
 
 from centipede import controller
-from centipede import engine_mjx
 from centipede import engines
 from centipede import fitness as fitness_lib
 from centipede import ga
@@ -32,6 +31,7 @@ from centipede import progress
 from centipede import provenance
 from centipede import rundir
 from centipede import strategies
+from centipede import trial
 from centipede.config import RunConfig
 from centipede.replay import replay_trial
 
@@ -62,7 +62,7 @@ def compile_generation(config: RunConfig, mesh, threads: int | None = None):
 
   return jax.jit(run_generation, in_shardings=state_sharding,
                  out_shardings=state_sharding,
-                 compiler_options=engine_mjx.compiler_options(config.body))
+                 compiler_options=trial.compiler_options(config.body))
 
 
 def evolve(run_generation, state: ga.GAState, n_generations: int,

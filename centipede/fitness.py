@@ -137,7 +137,7 @@ def make_fitness(body: BodySpec = BodySpec(), task: TaskSpec = TaskSpec(),
 
   Returns:
     A pure function; unstable trials score +inf. Jit it with
-    ``compiler_options=engine_mjx.compiler_options(body)``: for a passive
+    ``compiler_options=trial.compiler_options(body)``: for a passive
     trunk XLA's defaults make a program exponentially slow in N.
   """
   trial = make_trial(body, task, ctrl_spec, threads)

@@ -133,6 +133,22 @@ class Setup:
     return self.compiled.spec
 
 
+def compiler_options(body: BodySpec) -> dict[str, str] | None:
+  """XLA options for compiling trials of this body (``jax.jit``'s
+  compiler_options), or None for XLA's defaults.
+
+  A passive trunk nests every segment in the one in front, so MJX's
+  kinematics walks a chain N + 2 bodies deep. XLA's algebraic simplifier
+  rewrites that chain into a program whose size grows exponentially with
+  the depth (docs/performance.md), so it is switched off for these bodies;
+  the other bodies keep the defaults, and with them their committed runs
+  bit for bit.
+  """
+  if body.passive_trunk:
+    return {'xla_disable_hlo_passes': 'algsimp'}
+  return None
+
+
 def settled_start(compiled: body_lib.CompiledBody,
                   task: TaskSpec) -> mujoco.MjData:
   """The trial's deterministic start, computed with C MuJoCo.
@@ -223,13 +239,19 @@ def c_floor_contacts(compiled: body_lib.CompiledBody, data: mujoco.MjData):
   return floor_contacts(compiled, c_touching(compiled.model, data))
 
 
-def has_diverged(qpos, qvel, max_speed: float):
-  """The divergence rule: whether a state has left the physics, a
-  non-finite position or a generalised speed of max_speed or more.
-  qpos (..., nq) and qvel (..., nv), NumPy or JAX; bool (...)."""
+def has_diverged(qpos, qvel, max_speed: float, torques=None):
+  """The divergence rule: whether a trial has left the physics, a
+  non-finite position, a generalised speed of max_speed or more, or a
+  non-finite command. qpos (..., nq), qvel (..., nv) and torques (..., N,
+  2 H) (optional), NumPy or JAX; bool (...). (C MuJoCo replaces a
+  non-finite control by 0 and steps on, so the commands are checked
+  themselves: a NaN genome scores +inf in every engine.)"""
   xp = controller.array_namespace(qpos, qvel)
-  return ~(xp.all(xp.isfinite(qpos), axis=-1)
-           & xp.all(xp.abs(qvel) < max_speed, axis=-1))
+  finite = (xp.all(xp.isfinite(qpos), axis=-1)
+            & xp.all(xp.abs(qvel) < max_speed, axis=-1))
+  if torques is not None:
+    finite = finite & xp.all(xp.isfinite(torques), axis=(-2, -1))
+  return ~finite
 
 
 def _actuators(xp: ModuleType, nu: int, motor: np.ndarray, torques):
@@ -280,7 +302,7 @@ def control_step(setup: Setup, engine: Engine, ctrl_spec: ControllerSpec,
       body.substeps, hip_work, xp.zeros(unstable.shape, engine.dtype))
   reading = engine.read(physics)
   unstable = unstable | has_diverged(reading.qpos, reading.qvel,
-                                     setup.task.max_speed)
+                                     setup.task.max_speed, torques)
   # A diverged state is replaced by the start so that later steps stay cheap
   # and finite; the flag makes the trial's fitness +inf regardless.
   physics = engine.hold(unstable, physics)

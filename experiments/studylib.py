@@ -221,6 +221,36 @@ def cached_json(run_dir: pathlib.Path, name: str,
   return figures
 
 
+def evaluate_controls(run_dir: pathlib.Path, controls: Sequence[str],
+                      control_run: Callable[[Any, Any, str], tuple[Any, Any]],
+                      engine: str = 'c', travel_share: float | None = None,
+                      fresh: Callable[[dict[str, Any]], bool] = lambda _: True
+                      ) -> dict[str, dict[str, Any]]:
+  """{control: ``replay_figures`` of it} for each of the run's controls
+  (names; {} if none): control_run(config, genome, control) -> (config,
+  genome) of a control, made from the run's config (its engine replaced
+  by ``engine``) and best genome f32[G]. Cached in controls.json as
+  evaluation.json is, and recomputed when a control is missing or
+  fresh(its figures) fails."""
+  from centipede import rundir
+  if not controls:
+    return {}
+  config = rundir.read_config(run_dir).replace('body.engine', engine)
+
+  def compute():
+    import numpy as np
+    genome = np.load(run_dir / rundir.BEST_GENOME)
+    return {control: replay_figures(*control_run(config, genome, control),
+                                    travel_share=travel_share)
+            for control in controls}
+
+  def complete(figures):
+    return all(control in figures and fresh(figures[control])
+               for control in controls)
+  return cached_json(run_dir, 'controls.json', compute, controls[0], 'own',
+                     fresh=complete)
+
+
 def replay_figures(config, genome, travel_share: float | None = None
                    ) -> dict[str, dict[str, Any]]:
   """{'own': ..., 'N50': ...}: ``analysis.measure`` of the genome f32[G]

@@ -5,10 +5,12 @@ import os
 
 import jax
 import jax.numpy as jnp
+from mujoco import mjx
 import numpy as np
 import pytest
 
 import centipede
+from centipede import body as body_lib
 from centipede import cli
 from centipede import controller
 from centipede.config import BodySpec, ControllerSpec, TaskSpec
@@ -16,8 +18,8 @@ from centipede.config import BodySpec, ControllerSpec, TaskSpec
 
 # Fixtures that train, replay or compile an MJX trial for real: every test
 # built on one is slow, however quick its own body.
-SLOW_FIXTURES = {'runs', 'mjx_runs', 'c_runs', 'evaluated', 'shots',
-                 'small_trial', 'small_result'}
+SLOW_FIXTURES = {'runs', 'c_runs', 'evaluated', 'shots',
+                 'small_trial', 'small_result', 'tiny_scores'}
 
 
 def pytest_collection_modifyitems(items):
@@ -56,16 +58,15 @@ def small_trial():
 
 # A 2-segment body over 20 steps, the smallest trial that moves: for the
 # tests of how the MJX fitness is called (eagerly, inside jit, vmap and
-# scan, in chunks), which share one compile on tiny_genomes' shape.
+# scan, in chunks), each compiled once on tiny_genomes' shape.
 TINY_BODY = BodySpec(n_segments=2)
 TINY_TASK = TaskSpec(n_steps=20)
 
 
 @pytest.fixture(scope='session')
 def tiny_fitness():
-  """(fitness, jit(fitness)) of TINY_BODY and TINY_TASK."""
-  fitness = centipede.make_fitness(TINY_BODY, TINY_TASK)
-  return fitness, jax.jit(fitness)
+  """The fitness of TINY_BODY and TINY_TASK, not jitted."""
+  return centipede.make_fitness(TINY_BODY, TINY_TASK)
 
 
 @pytest.fixture(scope='session')
@@ -73,6 +74,20 @@ def tiny_genomes():
   """Five random individuals f32[5, 422], uniform in [-1, 1]."""
   return jax.random.uniform(jax.random.key(3), (5, centipede.genome_size()),
                             minval=-1.0, maxval=1.0)
+
+
+@pytest.fixture(scope='session')
+def tiny_scores(tiny_fitness, tiny_genomes):
+  """f32[5]: tiny_fitness of tiny_genomes, called eagerly (outside any
+  jit), the reference of the tests that call it otherwise."""
+  return np.asarray(tiny_fitness(tiny_genomes))
+
+
+def jacobian_bytes(spec, task=None):
+  """One trial's MJX constraint Jacobian, bytes, as parallel.batch_size
+  is given it."""
+  return mjx.make_data(
+      body_lib.compile_body(spec, task).model)._impl.efc_J.nbytes
 
 
 # Rows of the shared population.

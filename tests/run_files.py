@@ -73,6 +73,25 @@ def assert_follows_reference(rows, reference_rows):
         field, got, reference)
 
 
+def assert_resumed_bit_identical(straight: pathlib.Path, killed: pathlib.Path,
+                                 killed_at: int, resumed) -> None:
+  assert resumed.returncode == 0, resumed.stderr
+  assert 3 <= killed_at < GENERATIONS  # it died mid-run
+  assert f'resuming at generation {killed_at}' in resumed.stderr
+  assert_same_checkpoint(straight, killed)
+  with np.load(straight / rundir.CHECKPOINT) as saved:
+    assert int(saved['generation']) == GENERATIONS
+  np.testing.assert_array_equal(np.load(straight / rundir.BEST_GENOME),
+                                np.load(killed / rundir.BEST_GENOME))
+  straight_log = rundir.read_log(straight)
+  assert [row['generation'] for row in straight_log] == [
+      str(g) for g in range(GENERATIONS)]
+  assert without_wall_time(straight_log) == without_wall_time(
+      rundir.read_log(killed))
+  assert rundir.read_config(straight) == rundir.read_config(killed)
+  assert not list(killed.glob('.*.tmp'))  # a kill mid-write leaves none
+
+
 def command(*args):
   return [sys.executable, '-m', 'centipede.train', *args]
 

@@ -120,6 +120,17 @@ def test_the_jax_fitness_is_the_c_trials_in_float32(c_fitness):
   np.testing.assert_array_equal(got, expected.astype(np.float32))
 
 
+def test_a_nan_genome_scores_worst_and_leaves_the_others_alone(c_fitness):
+  """C MuJoCo would zero a NaN command and step on; the trial's divergence
+  rule catches the command, as MJX's NaN physics is caught."""
+  genomes = random_genomes(CONTACT_SPEC, 3, seed=6)
+  alone = np.asarray(c_fitness(genomes))
+  genomes[1] = np.nan
+  got = np.asarray(c_fitness(genomes))
+  assert got[1] == np.inf
+  np.testing.assert_array_equal(got[[0, 2]], alone[[0, 2]])
+
+
 def test_under_vmap_each_population_scores_as_on_its_own(c_fitness):
   populations = random_genomes(CONTACT_SPEC, 6, seed=5).reshape(2, 3, -1)
   got = jax.jit(jax.vmap(c_fitness))(populations)

@@ -1,4 +1,5 @@
-"""The MJX engines: XLA options per body, the start as MJX reads it."""
+"""The MJX engines: XLA options per body (``trial.compiler_options``, which
+every engine's compiled generation uses), the start as MJX reads it."""
 
 import numpy as np
 
@@ -9,9 +10,9 @@ from conftest import SMALL_BODY
 
 
 def test_only_a_passive_trunk_compiles_without_the_algebraic_simplifier():
-  assert engine_mjx.compiler_options(BodySpec()) is None
-  assert engine_mjx.compiler_options(BodySpec(leg_spring_stiffness=400.0)) is None
-  options = engine_mjx.compiler_options(BodySpec(trunk='passive'))
+  assert trial.compiler_options(BodySpec()) is None
+  assert trial.compiler_options(BodySpec(leg_spring_stiffness=400.0)) is None
+  options = trial.compiler_options(BodySpec(trunk='passive'))
   assert 'algsimp' in options['xla_disable_hlo_passes'].split(',')
 
 

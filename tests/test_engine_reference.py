@@ -130,31 +130,23 @@ def test_mjx_and_c_agree_with_per_leg_oscillators():
   np.testing.assert_array_equal(mjx_trial.leg_contact, c_trial.leg_contact)
 
 
-@pytest.mark.slow
-def test_mjx_and_c_agree_with_the_clock_and_contact_inputs():
-  """Both engines feed the clock and the previous step's contacts the same
-  way: over the first steps their trials agree."""
-  mjx_trial, c_trial = mjx_and_c_trials(
-      ControllerSpec(oscillator='clock', foot_contact=True), seed=3)
-  np.testing.assert_allclose(mjx_trial.leg_angles, c_trial.leg_angles,
-                             atol=1e-3)
-  np.testing.assert_allclose(mjx_trial.hip_work, c_trial.hip_work,
-                             rtol=0.05, atol=1e-4)
-
-
 # ---------------------------------------------------------- compliant legs
 
 
 @pytest.mark.slow
-def test_mjx_and_c_agree_on_a_passive_trunk():
+def test_mjx_and_c_agree_on_a_passive_trunk_with_the_clock_and_contacts():
   """The trunk's program, compiled with its own XLA options, is still the
-  physics C MuJoCo computes."""
+  physics C MuJoCo computes; and both engines feed the clock and the
+  previous step's contacts the same way, and sum the same hip work."""
   body = dataclasses.replace(SMALL_BODY, trunk='passive', trunk_stiffness=0.7)
   mjx_trial, c_trial = mjx_and_c_trials(
       ControllerSpec(oscillator='clock', foot_contact=True), seed=5, body=body)
   np.testing.assert_allclose(mjx_trial.leg_angles, c_trial.leg_angles,
                              atol=1e-3)
   np.testing.assert_allclose(mjx_trial.qpos, c_trial.qpos, atol=1e-3)
+  np.testing.assert_allclose(mjx_trial.hip_work, c_trial.hip_work,
+                             rtol=0.05, atol=1e-4)
+  assert np.asarray(mjx_trial.hip_work).sum() > 1e-3  # the hips did work
 
 
 # ------------------------------------------------------------ rough terrain

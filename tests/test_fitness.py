@@ -10,10 +10,11 @@ import pytest
 
 import centipede
 from centipede import fitness as fitness_lib
+from centipede import parallel
 from centipede import trial
 from centipede.config import BodySpec, TaskSpec
 from conftest import (FULL_TASK, HUGE, NAN, RANDOM_A, RANDOM_B, SMALL_BODY,
-                      SPIN, ZERO)
+                      SPIN, TINY_BODY, TINY_TASK, ZERO, jacobian_bytes)
 
 
 @pytest.fixture(scope='module')
@@ -144,32 +145,39 @@ def test_divergence_bound_gives_inf():
   np.testing.assert_allclose(held, np.broadcast_to(held[0], held.shape))
 
 
-@pytest.mark.slow
-def test_jit_equals_eager(tiny_fitness, tiny_genomes):
-  fitness, jitted = tiny_fitness
-  np.testing.assert_allclose(fitness(tiny_genomes), jitted(tiny_genomes),
-                             rtol=1e-5)
-
-
-@pytest.mark.slow
 def test_fitness_composes_with_user_jit_vmap_and_scan(tiny_fitness,
-                                                      tiny_genomes):
+                                                      tiny_genomes,
+                                                      tiny_scores):
   """Another optimiser can call the fitness inside its own compiled loop:
-  a scan over batches, each batch vmapped as populations of one."""
-  fitness, jitted = tiny_fitness
+  a scan over batches, each batch vmapped as populations of one; it scores
+  as the fitness called eagerly on the whole population."""
   batches = tiny_genomes[:4].reshape(2, 2, -1)
 
   @jax.jit
   def search(batches):
     def body(best, batch):
-      scores = jax.vmap(fitness)(batch[:, None])[:, 0]
+      scores = jax.vmap(tiny_fitness)(batch[:, None])[:, 0]
       return jnp.minimum(best, scores.min()), scores
     return jax.lax.scan(body, jnp.inf, batches)
 
   best, table = search(batches)
-  direct = jitted(tiny_genomes)[:4].reshape(2, 2)
+  direct = tiny_scores[:4].reshape(2, 2)
   np.testing.assert_allclose(table, direct, rtol=1e-5)
   assert best == pytest.approx(float(direct.min()), rel=1e-5)
+
+
+def test_chunked_evaluation_scores_like_one_batch(monkeypatch, tiny_genomes,
+                                                  tiny_scores):
+  """The CPU's batch limit splits the population (here 4 into 2 and 2,
+  ``jax.lax.map`` over chunks) inside one jitted call; each trial scores as
+  in one eager batch. (An uneven split adds a second compile of the trial
+  for the remainder: lax.map's own code.)"""
+  jacobian = jacobian_bytes(TINY_BODY)
+  monkeypatch.setattr(parallel, 'CPU_BATCH_LIMIT_BYTES', 2 * jacobian)
+  assert parallel.batch_size(jacobian, 4) == 2
+  chunked = np.asarray(jax.jit(centipede.make_fitness(TINY_BODY, TINY_TASK))(
+      tiny_genomes[:4]))
+  np.testing.assert_allclose(chunked, tiny_scores[:4], rtol=1e-5)
 
 
 @pytest.mark.parametrize('bad, message', [
@@ -179,9 +187,8 @@ def test_fitness_composes_with_user_jit_vmap_and_scan(tiny_fitness,
     (jnp.zeros((2, 3, 422)), r'got \(2, 3, 422\)'),
 ])
 def test_bad_genomes_rejected(tiny_fitness, bad, message):
-  fitness, _ = tiny_fitness
   with pytest.raises(ValueError, match=message):
-    fitness(bad)
+    tiny_fitness(bad)
 
 
 def test_score_gives_inf_only_for_unstable():

@@ -155,18 +155,18 @@ def test_two_point_crossover_swaps_one_contiguous_block():
 def test_crossover_rate_controls_how_many_children_are_copies():
   keys = jax.random.split(jax.random.key(3), 4000)
   first, second = jnp.zeros(100), jnp.ones(100)
-  children = jax.vmap(ga.make_child, in_axes=(0, None, None, None))(
-      keys, first, second, 0.95)
+  make_children = jax.jit(jax.vmap(ga.make_child, in_axes=(0, None, None, None)))
+  children = make_children(keys, first, second, 0.95)
   crossed = np.mean(np.any(np.asarray(children) != 0, axis=1))
   # A crossover can pick an empty block (cuts equal), about 1 % of the time.
   assert 0.92 < crossed <= 0.95 + 5 * np.sqrt(0.95 * 0.05 / 4000)
-  copies = jax.vmap(ga.make_child, in_axes=(0, None, None, None))(
-      keys[:100], first, second, 0.0)
+  copies = make_children(keys[:100], first, second, 0.0)
   np.testing.assert_array_equal(copies, np.zeros((100, 100)))
 
 
 def test_parents_come_only_from_the_five_best():
-  parents = jax.vmap(ga.select_parents, in_axes=(0, None, None))(
+  parents = jax.jit(jax.vmap(ga.select_parents, in_axes=(0, None, None)),
+                    static_argnums=2)(
       jax.random.split(jax.random.key(4), 500), SHUFFLED_FITNESS, PAPER)
   assert parents.shape == (500, PAPER.n_children, 2)
   assert set(np.unique(np.asarray(parents))) == POOL
@@ -175,7 +175,7 @@ def test_parents_come_only_from_the_five_best():
 def test_roulette_draws_in_proportion_to_inverse_fitness():
   pool_fitness = jnp.array([1.0, 2.0, 4.0, 8.0, 16.0])
   draws = 40000
-  picks = jax.vmap(ga.roulette, in_axes=(0, None))(
+  picks = jax.jit(jax.vmap(ga.roulette, in_axes=(0, None)))(
       jax.random.split(jax.random.key(5), draws), pool_fitness)
   observed = np.bincount(np.asarray(picks), minlength=5) / draws
   expected = (1 / pool_fitness) / np.sum(1 / pool_fitness)
@@ -185,7 +185,7 @@ def test_roulette_draws_in_proportion_to_inverse_fitness():
 
 def test_roulette_never_picks_unusable_fitness_unless_all_are():
   keys = jax.random.split(jax.random.key(6), 2000)
-  pick = jax.vmap(ga.roulette, in_axes=(0, None))
+  pick = jax.jit(jax.vmap(ga.roulette, in_axes=(0, None)))
   some_bad = np.asarray(pick(keys, jnp.array([jnp.nan, 3.0, jnp.inf, 5.0])))
   assert set(np.unique(some_bad)) == {1, 3}
   all_bad = np.asarray(pick(keys, jnp.array([jnp.nan, jnp.inf, jnp.inf])))
@@ -213,9 +213,9 @@ def test_mutation_hits_about_one_gene_in_ten_with_the_given_sigma():
 
 def test_breed_mutates_every_individual_but_the_elite():
   key = jax.random.key(8)
-  unmutated = np.asarray(ga.breed(key, labelled(), SHUFFLED_FITNESS,
-                                  NO_MUTATION))
-  mutated = np.asarray(ga.breed(key, labelled(), SHUFFLED_FITNESS, PAPER))
+  unmutated = np.asarray(BREED(key, labelled(), SHUFFLED_FITNESS,
+                                NO_MUTATION))
+  mutated = np.asarray(BREED(key, labelled(), SHUFFLED_FITNESS, PAPER))
   best = int(np.argmin(SHUFFLED_FITNESS))
   np.testing.assert_array_equal(mutated[0], labelled()[best])
   changed = mutated[1:] != unmutated[1:]
@@ -274,11 +274,10 @@ def test_the_generation_step_traces_once():
 
 def test_breed_is_the_same_jitted_and_not():
   args = (jax.random.key(12), labelled(), SHUFFLED_FITNESS)
-  jitted_breed = jax.jit(ga.breed, static_argnums=3)
   np.testing.assert_array_equal(ga.breed(*args, NO_MUTATION),
-                                jitted_breed(*args, NO_MUTATION))
+                                BREED(*args, NO_MUTATION))
   # Compiled, gene + sigma * noise may fuse into one multiply-add: 1 ulp.
-  np.testing.assert_allclose(ga.breed(*args, PAPER), jitted_breed(*args, PAPER),
+  np.testing.assert_allclose(ga.breed(*args, PAPER), BREED(*args, PAPER),
                              rtol=2e-7, atol=6e-8)
 
 
@@ -405,7 +404,8 @@ def test_with_a_parent_fraction_parents_come_from_that_many_best():
   spec = GASpec(population_size=40, parent_fraction=0.25, random_fraction=0.1)
   fitness = jax.random.permutation(jax.random.key(8),
                                    jnp.arange(40, dtype=jnp.float32) + 1)
-  parents = jax.vmap(ga.select_parents, in_axes=(0, None, None))(
+  parents = jax.jit(jax.vmap(ga.select_parents, in_axes=(0, None, None)),
+                    static_argnums=2)(
       jax.random.split(jax.random.key(4), 300), fitness, spec)
   assert parents.shape == (300, 40 - 1 - 4, 2)
   best_ten = set(np.asarray(jnp.argsort(fitness)[:10]))
@@ -418,7 +418,7 @@ def test_with_a_random_fraction_that_many_newcomers_are_drawn():
                              random_fraction=0.25)
   population = labelled(40) + 5
   fitness = jnp.arange(40, dtype=jnp.float32) + 1
-  bred = np.asarray(ga.breed(jax.random.key(2), population, fitness, spec))
+  bred = np.asarray(BREED(jax.random.key(2), population, fitness, spec))
   fresh = np.all(np.abs(bred) <= 1, axis=1)
   np.testing.assert_array_equal(fresh, np.arange(40) >= 30)
 

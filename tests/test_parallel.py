@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from centipede import parallel
+from conftest import jacobian_bytes
 
 SCRIPT = r'''
 import sys
@@ -53,14 +54,6 @@ def test_two_devices_give_the_same_fitness_as_one(tmp_path):
   np.testing.assert_array_equal(one, two)  # bit for bit
 
 
-def jacobian_bytes(spec, task=None):
-  """One trial's MJX constraint Jacobian, bytes, as rollout measures it."""
-  from mujoco import mjx
-  from centipede import body as body_lib
-  return mjx.make_data(
-      body_lib.compile_body(spec, task).model)._impl.efc_J.nbytes
-
-
 def test_cpu_batches_stay_small_and_even():
   from centipede.config import BodySpec
   paper = jacobian_bytes(BodySpec())
@@ -84,19 +77,3 @@ def test_terrain_contacts_count_in_the_batch_size():
   rough = jacobian_bytes(body, TaskSpec(terrain_amplitude=0.02))
   assert rough > flat
   assert parallel.batch_size(rough, 10) < parallel.batch_size(flat, 10)
-
-
-@pytest.mark.slow
-def test_chunked_evaluation_scores_like_one_batch(monkeypatch, tiny_fitness,
-                                                  tiny_genomes):
-  import jax
-  import centipede
-  from conftest import TINY_BODY, TINY_TASK
-  _, jitted = tiny_fitness
-  whole = np.asarray(jitted(tiny_genomes))
-  monkeypatch.setattr(parallel, 'CPU_BATCH_LIMIT_BYTES',
-                      2 * jacobian_bytes(TINY_BODY))
-  assert parallel.batch_size(jacobian_bytes(TINY_BODY), 5) == 2  # 2, 2, 1
-  chunked = np.asarray(jax.jit(centipede.make_fitness(TINY_BODY, TINY_TASK))(
-      tiny_genomes))
-  np.testing.assert_allclose(chunked, whole, rtol=1e-5)

@@ -1,8 +1,11 @@
 """Property-based tests (hypothesis): the MJCF generator for any spec, the GA
 operators for arbitrary populations and fitness values (NaN, inf, ties).
 
-The GA operators run eagerly on small shapes, so each example costs
-milliseconds; example counts are kept modest to keep the suite fast.
+The GA operators run jitted, as the generation step runs them: every example
+has a shape or spec of its own, and one compile of an operator takes a
+fraction of the many small compiles that running it eagerly would (the
+eager path is test_ga.py's). Example counts are kept modest to keep the
+suite fast.
 """
 
 import dataclasses
@@ -23,9 +26,15 @@ from centipede.config import SOLVERS, TORSO_PROXIES, BodySpec, GASpec
 SETTINGS = settings(max_examples=30, deadline=None, derandomize=True,
                     database=None,
                     suppress_health_check=[HealthCheck.too_slow])
-# Breeding and a whole generation trace many small ops per new shape and
-# spec (about a second each).
+# Breeding and a whole generation compile per new shape and spec (a second
+# or more each).
 FEW = settings(SETTINGS, max_examples=10)
+ranking = jax.jit(ga.ranking)
+roulette = jax.jit(ga.roulette)
+two_point_crossover = jax.jit(ga.two_point_crossover)
+mutate = jax.jit(ga.mutate)
+select_parents = jax.jit(ga.select_parents, static_argnums=2)
+breed = jax.jit(ga.breed, static_argnums=3)
 
 
 def reals(low, high):
@@ -146,8 +155,9 @@ def populations(draw, min_size=2, max_size=8):
   p = draw(st.integers(min_size, max_size))
   g = draw(st.integers(1, 8))
   seed = draw(st.integers(0, 2**31 - 1))
-  population = jax.random.uniform(jax.random.key(seed), (p, g), minval=-1,
-                                  maxval=1)
+  # NumPy's generator: a JAX draw would compile anew for every shape.
+  population = jnp.asarray(np.random.default_rng(seed).uniform(
+      -1, 1, (p, g)).astype(np.float32))
   fitness = np.array(draw(st.lists(FITNESS_VALUE, min_size=p, max_size=p)),
                      np.float32)
   return population, jnp.asarray(fitness), p, g
@@ -176,7 +186,7 @@ def as_key(fitness):
 @given(populations())
 def test_ranking_sorts_best_first_nan_last_ties_in_order(data):
   _, fitness, p, _ = data
-  order = np.asarray(ga.ranking(fitness))
+  order = np.asarray(ranking(fitness))
   assert sorted(order) == list(range(p))
   ranked = as_key(np.asarray(fitness))[order]
   assert np.all(ranked[:-1] <= ranked[1:])
@@ -189,7 +199,7 @@ def test_ranking_sorts_best_first_nan_last_ties_in_order(data):
 @pytest.mark.slow
 def test_roulette_picks_a_usable_member_whenever_there_is_one(data, seed):
   _, fitness, p, _ = data
-  pick = int(ga.roulette(jax.random.key(seed), fitness))
+  pick = int(roulette(jax.random.key(seed), fitness))
   assert 0 <= pick < p
   values = np.asarray(fitness)
   usable = np.isfinite(values) & (values > 0)
@@ -203,17 +213,19 @@ def test_roulette_picks_a_usable_member_whenever_there_is_one(data, seed):
 def test_parents_come_from_the_pool_of_the_best(data):
   _, fitness, p, _ = data.draw(populations())
   spec = data.draw(ga_specs(p))
-  parents = np.asarray(ga.select_parents(jax.random.key(1), fitness, spec))
+  parents = np.asarray(select_parents(jax.random.key(1), fitness, spec))
   assert parents.shape == (spec.n_children, 2)
-  pool = np.asarray(ga.ranking(fitness))[:spec.parent_pool]
+  pool = np.asarray(ranking(fitness))[:spec.parent_pool]
   assert np.isin(parents, pool).all()
 
 
 @SETTINGS
-@given(st.integers(1, 30), st.integers(0, 2**31 - 1))
+@given(st.sampled_from([1, 2, 3, 8, 30]), st.integers(0, 2**31 - 1))
 def test_crossover_takes_one_contiguous_block_from_the_second(g, seed):
+  # A few genome lengths (each compiles once), the shortest among them;
+  # the cut points vary with the seed.
   first, second = jnp.arange(g) + 0.5, -jnp.arange(g) - 0.5
-  child = np.asarray(ga.two_point_crossover(jax.random.key(seed), first,
+  child = np.asarray(two_point_crossover(jax.random.key(seed), first,
                                             second))
   from_second = child == np.asarray(second)
   assert np.all(from_second | (child == np.asarray(first)))
@@ -228,9 +240,9 @@ def test_crossover_takes_one_contiguous_block_from_the_second(g, seed):
 def test_breed_keeps_elites_and_takes_genes_from_parents(data):
   population, fitness, p, g = data.draw(populations())
   spec = dataclasses.replace(data.draw(ga_specs(p)), mutation_rate=0.0)
-  bred = np.asarray(ga.breed(jax.random.key(2), population, fitness, spec))
+  bred = np.asarray(breed(jax.random.key(2), population, fitness, spec))
   assert bred.shape == (p, g) and np.all(np.isfinite(bred))
-  elites = np.asarray(population)[np.asarray(ga.ranking(fitness))]
+  elites = np.asarray(population)[np.asarray(ranking(fitness))]
   np.testing.assert_array_equal(bred[:spec.n_elites], elites[:spec.n_elites])
   pool = elites[:spec.parent_pool]
   children = bred[spec.n_elites:spec.n_elites + spec.n_children]
@@ -246,7 +258,7 @@ def test_mutation_moves_only_hit_genes_and_keeps_them_finite(data):
   population, _, _, g = data.draw(populations())
   rate, sigma = data.draw(reals(0.0, 1.0)), data.draw(reals(0.0, 1.0))
   genome = population[0]
-  mutated = np.asarray(ga.mutate(jax.random.key(3), genome, rate, sigma))
+  mutated = np.asarray(mutate(jax.random.key(3), genome, rate, sigma))
   assert mutated.shape == (g,) and np.all(np.isfinite(mutated))
   if rate == 0.0 or sigma == 0.0:
     np.testing.assert_array_equal(mutated, np.asarray(genome))
@@ -262,7 +274,7 @@ def test_a_generation_keeps_the_best_and_never_stores_nan(data):
   state = ga.init(jax.random.key(4), g, spec).replace(
       population=population, generation=jnp.array(0, jnp.int32),
       best_fitness=jnp.float32(previous_best))
-  step = ga.make_step(lambda genomes: fitness, spec)
+  step = jax.jit(ga.make_step(lambda genomes: fitness, spec))
   new_state, metrics = step(jax.random.key(5), state)
   values = as_key(np.asarray(fitness))
   expected_best = min(np.float32(previous_best), values.min())

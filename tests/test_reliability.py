@@ -3,16 +3,14 @@ checkpoints, occupied or unwritable directories, unstable physics.
 
 A stopped run resumes bit for bit: in process through ``evolution.run``'s
 stop, for the paper's GA and an evosax algorithm (engine c); and for real,
-one ``kill -9`` of the command per kind of engine, MJX (``mjx_runs``: a
-straight run and a killed one at once, the resume loading the compiled
-step from the compile cache) and the host engine c (``c_runs``: straight,
-killed and Ctrl-C'd at once, an evosax algorithm, the resume on another
-thread count). The refusals read a run directory built without training
+one ``kill -9`` of the command per kind of engine: the host engine c here
+(``c_runs``: straight, killed and Ctrl-C'd at once, an evosax algorithm,
+the resume on another thread count), MJX in test_distributed.py (alone and
+as two processes, against one straight run). The refusals read a run directory built without training
 (``run_files.build_run``).
 """
 
 import dataclasses
-import itertools
 import json
 import os
 import pathlib
@@ -37,9 +35,10 @@ from centipede.config import (BodySpec, ControllerSpec, GASpec, RunConfig,
                               TaskSpec)
 from centipede.controller import genome_size
 from centipede.fitness import make_fitness
-from run_files import (GENERATIONS, TINY, TINY_CONFIG, assert_same_checkpoint,
-                       build_run, command, holds_strategy,
-                       signal_at_generation, without_wall_time)
+from run_files import (GENERATIONS, TINY, TINY_CONFIG, assert_resumed_bit_identical,
+                       assert_same_checkpoint, build_run, command,
+                       holds_strategy, signal_at_generation,
+                       without_wall_time)
 
 # Some tests call train.main() in this process (conftest.py).
 pytestmark = pytest.mark.usefixtures('keep_xla_flags')
@@ -117,78 +116,6 @@ def start_runs(base: pathlib.Path, flags: list[str], interrupt: bool):
   straight = processes['straight']
   assert straight.wait(timeout=900) == 0, straight.communicate()
   return env, dirs, killed_at, interrupted
-
-
-def assert_resumed_bit_identical(straight: pathlib.Path, killed: pathlib.Path,
-                                 killed_at: int, resumed) -> None:
-  assert resumed.returncode == 0, resumed.stderr
-  assert 3 <= killed_at < GENERATIONS  # it died mid-run
-  assert f'resuming at generation {killed_at}' in resumed.stderr
-  assert_same_checkpoint(straight, killed)
-  with np.load(straight / rundir.CHECKPOINT) as saved:
-    assert int(saved['generation']) == GENERATIONS
-  np.testing.assert_array_equal(np.load(straight / rundir.BEST_GENOME),
-                                np.load(killed / rundir.BEST_GENOME))
-  straight_log = rundir.read_log(straight)
-  assert [row['generation'] for row in straight_log] == [
-      str(g) for g in range(GENERATIONS)]
-  assert without_wall_time(straight_log) == without_wall_time(
-      rundir.read_log(killed))
-  assert rundir.read_config(straight) == rundir.read_config(killed)
-  assert not list(killed.glob('.*.tmp'))  # a kill mid-write leaves none
-
-
-@pytest.fixture(scope='module')
-def mjx_runs(tmp_path_factory):
-  """The MJX command (the paper's GA) run straight and killed at once, the
-  killed one then resumed; the straight one compiled the generation step
-  and the summary's replay into the default cache, which the resume
-  reads."""
-  env, dirs, killed_at, _ = start_runs(tmp_path_factory.mktemp('mjx'), TINY,
-                                       interrupt=False)
-  cached = sorted(path.name.split('-')[0] for path in
-                  cli.default_cache_dir(env).glob('*-cache'))
-  # JAX_LOG_COMPILES makes JAX say which programs came from the cache.
-  resumed = subprocess.run(
-      command('--resume', str(dirs['killed']), '--generations',
-              str(GENERATIONS)),
-      capture_output=True, text=True, timeout=900,
-      env={**env, 'JAX_LOG_COMPILES': '1'})
-  return dict(dirs, killed_at=killed_at, cached=cached, resumed=resumed)
-
-
-def test_a_killed_run_resumes_bit_identical_to_an_uninterrupted_one(mjx_runs):
-  assert_resumed_bit_identical(mjx_runs['straight'], mjx_runs['killed'],
-                               mjx_runs['killed_at'], mjx_runs['resumed'])
-
-
-def test_the_resumed_run_loaded_its_compiled_step_from_the_cache(mjx_runs):
-  # The first runs compiled the generation step and the summary's replay
-  # into the default cache; the resume loaded both instead of compiling
-  # them, and still ended bit-identical to the straight run (test above).
-  # Whatever else the cache holds depends on compile times: JAX keeps only
-  # programs that took over a second to compile, which small ones do on a
-  # busy machine.
-  err = mjx_runs['resumed'].stderr
-  for program in ('jit_run_generation', 'jit_trial'):
-    assert program in mjx_runs['cached']
-    assert f"Persistent compilation cache hit for '{program}'" in err
-
-
-def test_run_files_hold_the_config_log_and_summary(mjx_runs):
-  straight = mjx_runs['straight']
-  config = rundir.read_config(straight)
-  assert config == TINY_CONFIG
-  best = [float(row['best']) for row in rundir.read_log(straight)]
-  assert all(later <= earlier for earlier, later in itertools.pairwise(best))
-  for row in rundir.read_log(straight):
-    assert float(row['best']) <= float(row['mean']) <= float(row['worst'])
-  summary = json.loads((straight / rundir.SUMMARY).read_text())
-  assert summary['best_fitness'] == pytest.approx(best[-1], rel=1e-7)
-  assert summary['replayed_fitness'] == pytest.approx(best[-1], rel=1e-5)
-  assert summary['moved_toward_light_m'] == pytest.approx(
-      2.0 - summary['final_distance_m'])
-  assert 'toward the light' in mjx_runs['resumed'].stdout
 
 
 # The engine c (the host's threads) with an evosax algorithm.

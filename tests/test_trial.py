@@ -65,3 +65,8 @@ def test_the_divergence_rule_flags_each_trial_of_a_batch():
   np.testing.assert_array_equal(trial.has_diverged(qpos, qvel, 1000.0),
                                 [False, True, True])
   assert not trial.has_diverged(qpos[0], qvel[0], 1000.0)
+  torques = np.zeros((3, 2, 2))
+  torques[0, 1, 0] = np.nan  # a command C MuJoCo would quietly zero
+  np.testing.assert_array_equal(
+      trial.has_diverged(qpos, qvel, 1000.0, torques), [True, True, True])
+  assert not trial.has_diverged(qpos[0], qvel[0], 1000.0, torques[1])

@@ -224,24 +224,13 @@ def evaluate_controls(directory: pathlib.Path) -> dict[str, dict[str, Any]]:
   (none for an oscillator without), measured as ``evaluate`` measures the
   run, in CONTROL_ENGINE; cached in controls.json like evaluation.json."""
   from centipede import rundir
-  config = rundir.read_config(directory)
-  controls = CONTROLS.get(config.controller.oscillator, ())
-  if not controls:
-    return {}
-
-  def compute():
-    import numpy as np
-    genome = np.load(directory / rundir.BEST_GENOME)
-    engine = config.replace('body.engine', CONTROL_ENGINE)
-    return {control: studylib.replay_figures(
-        engine, control_genome(config, genome, control),
-        travel_share=TRAVEL_SHARE) for control in controls}
-
-  def fresh(figures):
-    return all(control in figures and _measured_while_travelling(
-        figures[control]) for control in controls)
-  return studylib.cached_json(directory, 'controls.json', compute,
-                              controls[0], 'own', fresh=fresh)
+  oscillator = rundir.read_config(directory).controller.oscillator
+  return studylib.evaluate_controls(
+      directory, CONTROLS.get(oscillator, ()),
+      lambda config, genome, control: (
+          config, control_genome(config, genome, control)),
+      CONTROL_ENGINE, travel_share=TRAVEL_SHARE,
+      fresh=_measured_while_travelling)
 
 
 # Issue 28's bar for one seed: (criterion, test of a row), in the order the

@@ -91,18 +91,10 @@ def evaluate_controls(run_dir: pathlib.Path) -> dict[str, dict[str, Any]]:
   (cached in controls.json like evaluation.json); {} if the run's
   controller has no oscillator."""
   from centipede import rundir
-  config = rundir.read_config(run_dir)
-  if config.controller.oscillator == 'none':
-    return {}
-
-  def compute():
-    import numpy as np
-    genome = np.load(run_dir / rundir.BEST_GENOME)
-    engine = config.replace('body.engine', CONTROL_ENGINE)
-    return {control: studylib.replay_figures(
-        *control_trial(engine, genome, control)) for control in CONTROLS}
-  return studylib.cached_json(run_dir, 'controls.json', compute,
-                              TRACKING_LAW, 'own')
+  oscillator = rundir.read_config(run_dir).controller.oscillator
+  return studylib.evaluate_controls(
+      run_dir, CONTROLS if oscillator != 'none' else (), control_trial,
+      CONTROL_ENGINE)
 
 
 # The controls of a run whose controller has an oscillator (docs/spec.md
