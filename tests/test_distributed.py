@@ -1,16 +1,16 @@
-"""Killed MJX runs of the command resume bit for bit, alone and as two
-processes on jax.distributed (one CPU device each, Gloo collectives over
-127.0.0.1), against one straight process with 2 CPU devices, on a tiny
-body.
+"""A killed MJX run of the command resumes bit for bit (the project's
+``kill -9`` test of the MJX engine; the engine c's is in
+test_reliability.py): two processes on jax.distributed (one CPU device each,
+Gloo collectives over 127.0.0.1) against one straight process with 2 CPU
+devices, on a tiny body.
 
 The ``runs`` fixture starts, at once: the straight process to 24
-generations; one process killed with SIGKILL after a few generations; and
-two processes whose writer (process 0) is killed so, which the other must
-notice. The killed process is resumed alone (its compiled step and replay
-from the straight run's compile cache, which the test reads from JAX's
-log), the pair by two processes; both must end bit-identical to the
-straight process: the rows the killed runs wrote and those their resumes
-wrote are all the straight run's.
+generations, and two processes to 24 whose writer (process 0) is killed
+with SIGKILL after a few generations, which the other must notice. That
+pair is then resumed by two processes, the writer loading its compiled
+step from the compile cache (read from JAX's log); they must end bit-identical to the straight process: the rows the
+killed pair wrote and those the resumed pair wrote are all the straight
+run's.
 """
 
 import itertools
@@ -33,8 +33,8 @@ from centipede import parallel
 from centipede import rundir
 from centipede import train
 import run_files
-from run_files import (assert_resumed_bit_identical, assert_same_checkpoint,
-                       build_run, signal_at_generation, without_wall_time)
+from run_files import (assert_same_checkpoint, build_run, signal_at_generation,
+                       without_wall_time)
 
 # Some tests call train.main() in this process (conftest.py).
 pytestmark = pytest.mark.usefixtures('keep_xla_flags')
@@ -53,14 +53,16 @@ def free_port() -> int:
     return probe.getsockname()[1]
 
 
-def start_processes(env, *args):
-  """Both processes of a 2-process run of the tiny config."""
+def start_processes(env, *args, writer_env=None):
+  """Both processes of a 2-process run of the tiny config; the writer
+  (process 0) with writer_env laid over env."""
   port = free_port()
   return [subprocess.Popen(
       [sys.executable, '-m', 'centipede.train', *TINY, *args,
        '--coordinator', f'127.0.0.1:{port}', '--processes', '2',
        '--process-id', str(index)],
-      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+      env={**env, **(writer_env or {})} if index == 0 else env)
       for index in range(2)]
 
 
@@ -74,45 +76,34 @@ def finish(processes, timeout=900):
 @pytest.fixture(scope='module')
 def runs(tmp_path_factory):
   base = tmp_path_factory.mktemp('distributed')
-  single, alone, killed = base / 'single', base / 'alone', base / 'killed'
+  single, killed = base / 'single', base / 'killed'
   env = {name: value for name, value in os.environ.items()
          if name not in (cli.CACHE_ENV, 'XLA_FLAGS')}
   # The commands' own compile cache, in its default place under this home.
   env['XDG_CACHE_HOME'] = str(base / 'cache-home')
-  pipes = dict(stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-               env=env)
   # At once: tracing MJX, which no cache keeps, takes as long as compiling.
-  single_run, alone_run = (subprocess.Popen(
-      [sys.executable, '-m', 'centipede.train', *TINY, '--out', str(out)],
-      **pipes) for out in (single, alone))
+  single_run = subprocess.Popen(
+      [sys.executable, '-m', 'centipede.train', *TINY, '--out', str(single)],
+      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
   killed_run = start_processes(env, '--out', str(killed))
 
-  signal_at_generation([(alone_run, alone, signal.SIGKILL),
-                        (killed_run[0], killed, signal.SIGKILL)], 3)
+  signal_at_generation([(killed_run[0], killed, signal.SIGKILL)], 3)
   killed_at = time.monotonic()
   _, survivor_err = killed_run[1].communicate(timeout=SURVIVOR_BOUND_S)
   survivor = dict(status=killed_run[1].returncode, err=survivor_err,
                   seconds=time.monotonic() - killed_at,
                   saved=rundir.checkpoint_generation(killed))
   killed_run[0].wait()
-  alone_run.wait()
-  alone_at = rundir.checkpoint_generation(alone)
 
   finish([single_run])
   cached = sorted(path.name.split('-')[0] for path in
                   cli.default_cache_dir(env).glob('*-cache'))
   # JAX_LOG_COMPILES makes JAX say which programs came from the cache.
-  alone_resume = subprocess.Popen(
-      [sys.executable, '-m', 'centipede.train', '--resume', str(alone)],
-      **{**pipes, 'env': {**env, 'JAX_LOG_COMPILES': '1'}})
-  pair_resume = start_processes(env, '--resume', str(killed))
-  resumed = [err for _, err in finish(pair_resume)]
-  out, err = alone_resume.communicate(timeout=900)
+  outcomes = finish(start_processes(env, '--resume', str(killed),
+                                    writer_env={'JAX_LOG_COMPILES': '1'}))
   return dict(single=single, killed=killed, survivor=survivor,
-              resumed=resumed, alone=alone, alone_at=alone_at,
-              alone_resumed=subprocess.CompletedProcess(
-                  alone_resume.args, alone_resume.returncode, out, err),
-              cached=cached)
+              resumed=[err for _, err in outcomes],
+              resumed_out=outcomes[0][0], cached=cached)
 
 
 def assert_same_run(first: pathlib.Path, second: pathlib.Path):
@@ -150,22 +141,16 @@ def test_two_processes_killed_and_resumed_end_bit_identical_to_one(runs):
   assert f'resuming at generation {runs["survivor"]["saved"]}' in writer_err
 
 
-def test_a_killed_run_resumes_bit_identical_to_an_uninterrupted_one(runs):
-  assert_resumed_bit_identical(runs['single'], runs['alone'],
-                               runs['alone_at'], runs['alone_resumed'])
-
-
 def test_the_resumed_run_loaded_its_compiled_step_from_the_cache(runs):
-  # The straight run compiled the generation step and the summary's replay
-  # into the default cache; the resume loaded both instead of compiling
-  # them, and still ended bit-identical to the straight run (test above).
-  # Whatever else the cache holds depends on compile times: JAX keeps only
-  # programs that took over a second to compile, which small ones do on a
-  # busy machine.
-  err = runs['alone_resumed'].stderr
-  for program in ('jit_run_generation', 'jit_trial'):
-    assert program in runs['cached']
-    assert f"Persistent compilation cache hit for '{program}'" in err
+  # The killed pair compiled its generation step into the default cache;
+  # the resumed writer loaded it instead of compiling it, and still ended
+  # bit-identical to the straight run (test above). (The summary's replay
+  # is another program in a 2-process run than in the straight one, which
+  # cached its own.) Whatever else the cache holds depends on compile
+  # times: JAX keeps only programs that took over a second to compile.
+  assert {'jit_run_generation', 'jit_trial'} <= set(runs['cached'])
+  assert ("Persistent compilation cache hit for 'jit_run_generation'"
+          in runs['resumed'][0])
 
 
 def test_run_files_hold_the_config_log_and_summary(runs):
@@ -180,7 +165,7 @@ def test_run_files_hold_the_config_log_and_summary(runs):
   assert summary['replayed_fitness'] == pytest.approx(best[-1], rel=1e-5)
   assert summary['moved_toward_light_m'] == pytest.approx(
       2.0 - summary['final_distance_m'])
-  assert 'toward the light' in runs['alone_resumed'].stdout
+  assert 'toward the light' in runs['resumed_out']
 
 
 # ------------------------------------------------------ without processes

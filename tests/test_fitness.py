@@ -312,31 +312,34 @@ def test_the_speed_term_charges_the_miss_of_the_target_speed():
       TaskSpec(target_speed=bad)
 
 
-@pytest.fixture(scope='module')
-def small_trial_with_terms():
-  task = TaskSpec(n_steps=60, torso_contact_cost=2.0, energy_cost=0.5,
-                  support_cost=1.0, double_support_cost=0.5,
-                  target_speed=0.1, speed_window=0.25)
-  return task, jax.jit(centipede.make_trial(SMALL_BODY, task))
-
-
-@pytest.mark.slow
-def test_no_torque_does_no_work_and_work_is_reported(small_trial_with_terms,
-                                                     genomes):
-  task, trial = small_trial_with_terms
-  fitness, trajectory = trial(genomes[:3])
-  work = np.asarray(trajectory.hip_work)
-  assert work.shape == (3, 60)
-  assert np.all(work[ZERO] == 0.0)  # zero genome: zero torque
+def test_no_torque_does_no_work_and_work_is_reported(small_result):
+  _, trajectory = small_result
+  work = trajectory.hip_work[[ZERO, RANDOM_A, RANDOM_B]]
+  assert work.shape == (3, FULL_TASK.n_steps)
+  assert np.all(work[0] == 0.0)  # zero genome: zero torque
   assert np.all(work >= 0) and work[1:].sum(axis=1).min() > 0.1
-  record = jax.tree.map(np.asarray, trajectory)
-  expected = fitness_lib.score(record, task, SMALL_BODY.control_dt)
-  np.testing.assert_allclose(fitness, expected, rtol=1e-6)
+
+
+TERMS = TaskSpec(torso_contact_cost=2.0, energy_cost=0.5, support_cost=1.0,
+                 double_support_cost=0.5, target_speed=0.1, speed_window=0.25)
+
+
+def test_the_fitness_terms_score_alike_traced_and_in_numpy(small_result):
+  """The MJX trial scores its trajectory with ``fitness.score`` traced in
+  JAX, the C engines in NumPy: every term the same in both."""
+  _, trajectory = small_result
+  record = jax.tree.map(lambda x: x[[ZERO, RANDOM_A, RANDOM_B]], trajectory)
+  dt = SMALL_BODY.control_dt
+  expected = fitness_lib.score(record, TERMS, dt)
+  traced = jax.jit(lambda r: fitness_lib.score(r, TERMS, dt))(
+      jax.tree.map(jnp.asarray, record))
+  np.testing.assert_allclose(traced, expected, rtol=1e-6)
   # The speed term is in it: the zero genome stands, missing 0.1 m/s.
   without = fitness_lib.score(record, dataclasses.replace(
-      task, target_speed=None))
-  np.testing.assert_allclose(expected[ZERO] - without[ZERO],
-                             task.speed_cost * 0.1 * 60, rtol=1e-3)
+      TERMS, target_speed=None))
+  np.testing.assert_allclose(expected[0] - without[0],
+                             TERMS.speed_cost * 0.1 * FULL_TASK.n_steps,
+                             rtol=1e-3)
 
 
 # ------------------------------------------------------------ controllers

@@ -5,8 +5,9 @@ A stopped run resumes bit for bit: in process through ``evolution.run``'s
 stop, for the paper's GA and an evosax algorithm (engine c); and for real,
 one ``kill -9`` of the command per kind of engine: the host engine c here
 (``c_runs``: straight, killed and Ctrl-C'd at once, an evosax algorithm,
-the resume on another thread count), MJX in test_distributed.py (alone and
-as two processes, against one straight run). The refusals read a run directory built without training
+the resume on another thread count), MJX in test_distributed.py (the
+writer of a two-process run killed, the pair resumed, against one
+straight run). The refusals read a run directory built without training
 (``run_files.build_run``).
 """
 
