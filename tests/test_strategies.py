@@ -3,6 +3,7 @@ search, rank NaN worst, checkpoint and resume bit for bit, and say which
 extra to install without evosax. (A stopped run and a killed training
 command of one resume bit-identical: test_reliability.py.)"""
 
+import functools
 import json
 import sys
 
@@ -28,10 +29,17 @@ def sphere(population):
   return jnp.sum((population - TARGET) ** 2, axis=-1)
 
 
+@functools.cache
+def compiled_step(spec: GASpec, fitness=sphere):
+  """jit(strategies.make_step) of spec and fitness, compiled once for the
+  module's tests."""
+  return jax.jit(strategies.make_step(fitness, spec, N_GENES))
+
+
 def evolve(spec, n_generations, fitness=sphere, state=None):
   if state is None:
     state = strategies.init(jax.random.key(0), N_GENES, spec)
-  step = jax.jit(strategies.make_step(fitness, spec, N_GENES))
+  step = compiled_step(spec, fitness)
   for _ in range(n_generations):
     state, metrics = step(ga.generation_key(state), state)
   return state, metrics
