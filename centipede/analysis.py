@@ -30,8 +30,8 @@ from centipede.trial import Trajectory
 # evaluation written by another version is recomputed, never reused.
 # 2: slip-aware stance, the wave's pairs weighed by their consistency,
 # strides and dragging. (Figures added later without changing the others,
-# such as 'stepping', the legs' motion cycles, the median contact slip and
-# the forward slides, keep the version.)
+# such as 'stepping', the legs' motion cycles, the median contact slip,
+# the forward slides and the forward swing's contact, keep the version.)
 ANALYSIS_VERSION = 2
 
 
@@ -128,6 +128,31 @@ def forward_slide_fraction(head_position: np.ndarray, velocity: np.ndarray,
   return float((forward & sliding).sum() / sliding.sum())
 
 
+def forward_swing_contact_fraction(head_position: np.ndarray,
+                                   foot_centres: np.ndarray,
+                                   contact: np.ndarray) -> float | None:
+  """The share of the steps in which a foot swings forward that it spends
+  on the floor: a foot swings forward in a step when its centre (foot
+  centres f[T, N, 2, 3]) moves along the head's net horizontal travel (head
+  f[T, 3]) farther than the head does; it is on the floor when its contact
+  (bool[T, N, 2]) at the step's end says so. Near 0 for feet carried
+  forward in the air, near 1 for feet pushed or dragged forward along the
+  floor. None if the head has not moved or no foot swings forward."""
+  head = np.asarray(head_position, float)[:, :2]
+  travel = head[-1] - head[0]
+  if not np.linalg.norm(travel) > 0:
+    return None
+  direction = travel / np.linalg.norm(travel)
+  foot_step = np.diff(np.asarray(foot_centres, float)[..., :2],
+                      axis=0) @ direction
+  head_step = np.diff(head, axis=0) @ direction
+  forward = foot_step > head_step[:, None, None]
+  if not forward.any():
+    return None
+  touching = np.asarray(contact, bool)[1:]
+  return float((forward & touching).sum() / forward.sum())
+
+
 def while_travelling(config: RunConfig, trajectory: Trajectory,
                      share: float) -> tuple[RunConfig, Trajectory]:
   """The part of a recorded trial (NumPy Trajectory, leading axis T) in
@@ -195,6 +220,8 @@ def measure(config: RunConfig, fitness: float,
       'forward_slide_fraction': forward_slide_fraction(
           trajectory.head_position, velocity,
           gait.sliding_steps(touching, slip, threshold)),
+      'forward_swing_contact_fraction': forward_swing_contact_fraction(
+          trajectory.head_position, parts.foot_centres, touching),
       'body_height_m': {'mean': float(heights.mean()),
                         'std': float(heights.std())},
       'leg_turns': {'mean': float(turns.mean()),

@@ -7,7 +7,9 @@ directory's provenance.jsonl (JSON Lines, oldest first):
     {"event": "start", "time": "2026-12-20T19:30:02+00:00",
      "centipede": "0.1.0", "git_commit": "92d9abd...", "python": "3.11.7",
      "packages": {"mujoco": "4.0.1", "mujoco-mjx": "3.17.0", ...},
-     "cpu": "AMD EPYC 7B12", "machine": "x86_64", "system": "Linux",
+     "cpu": "AMD EPYC 7B12", "cpu_kind": {"family": "23", "model": "49",
+     "simd": ["AVX", "AVX2", "FMA3", ...]}, "kernel_env": {},
+     "machine": "x86_64", "system": "Linux",
      "jax_backend": "cpu", "devices": ["TFRT_CPU_0", "TFRT_CPU_1"],
      "xla_flags": null}
 
@@ -73,6 +75,33 @@ def cpu_model() -> str:
   return platform.processor() or platform.machine()
 
 
+def cpu_kind() -> dict[str, Any]:
+  """What tells CPUs of one model name apart: {'family', 'model'} from
+  /proc/cpuinfo where it has them, and 'simd', the vector extensions NumPy
+  found (its kernels, and OpenBLAS's, are chosen by them)."""
+  kind: dict[str, Any] = {}
+  try:
+    for line in pathlib.Path('/proc/cpuinfo').read_text().splitlines():
+      key, _, value = line.partition(':')
+      key = key.strip()
+      if key in ('cpu family', 'model') and key.split()[-1] not in kind:
+        kind[key.split()[-1]] = value.strip()
+  except OSError:
+    pass
+  try:  # NumPy's own table of what it dispatches on (no public API)
+    from numpy._core._multiarray_umath import __cpu_features__ as features
+  except ImportError:
+    features = {}
+  kind['simd'] = sorted(name for name, found in features.items()
+                        if found and name.startswith(('AVX', 'FMA')))
+  return kind
+
+
+# Settings that change which kernels NumPy, OpenBLAS and glibc use.
+KERNEL_ENV = ('OPENBLAS_CORETYPE', 'NPY_DISABLE_CPU_FEATURES',
+              'GLIBC_TUNABLES')
+
+
 def package_versions(with_evosax: bool) -> dict[str, str | None]:
   """{distribution: version or None if it is not installed}."""
   names = (*PACKAGES, EVOSAX) if with_evosax else PACKAGES
@@ -99,6 +128,9 @@ def record(event: str, config) -> dict[str, Any]:
       'python': platform.python_version(),
       'packages': package_versions(config.ga.strategy != 'paper'),
       'cpu': cpu_model(),
+      'cpu_kind': cpu_kind(),
+      'kernel_env': {name: os.environ[name] for name in KERNEL_ENV
+                     if name in os.environ},
       'machine': platform.machine(),
       'system': platform.system(),
       'jax_backend': jax.default_backend(),
@@ -128,7 +160,12 @@ def describe(entry: dict[str, Any]) -> str:
   packages = ', '.join(f'{name} {value}' for name, value
                        in entry['packages'].items() if value is not None)
   commit = f" ({entry['git_commit'][:12]})" if entry.get('git_commit') else ''
+  kind = entry.get('cpu_kind') or {}
+  cpu = entry['cpu'] + (f" (family {kind['family']}, model {kind['model']})"
+                        if 'family' in kind and 'model' in kind else '')
+  kernels = ''.join(f', {name}={value}' for name, value
+                    in (entry.get('kernel_env') or {}).items())
   return (f"{entry['event']} {entry['time']}: centipede "
           f"{entry['centipede']}{commit}, Python {entry['python']}, "
-          f"{packages}; {entry['cpu']}, {entry['jax_backend']} with "
-          f"{len(entry['devices'])} device(s)")
+          f"{packages}; {cpu}, {entry['jax_backend']} with "
+          f"{len(entry['devices'])} device(s){kernels}")

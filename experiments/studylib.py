@@ -42,6 +42,9 @@ ANTIPHASE = 0.75           # share of pairs in antiphase, at least
 TORSO_DOWN = 0.05          # share of steps with a torso on the floor, at most
 MOVED_M = 0.6              # metres toward the light, at least
 MOVED_M_N50 = 0.3          # the same on 50 segments, at least
+# A coordinated stepping gait's feet swing forward in the air: on the floor
+# in at most this share of their forward-swing steps.
+FORWARD_SWING_CONTACT = 0.1
 # A passive trunk of 50 segments is replayed on this many segments.
 TRANSFER_SEGMENTS = 50
 

@@ -245,6 +245,24 @@ def test_the_gait_is_measured_while_the_head_travels():
       analysis.while_travelling(config, trajectory, bad)
 
 
+def test_a_forward_swing_is_a_foot_outrunning_the_head():
+  """analysis.forward_swing_contact_fraction: of the steps in which a foot
+  moves along the head's travel farther than the head, the share it ends on
+  the floor; a planted foot never swings forward; None without travel or
+  without a forward swing."""
+  steps, dt = 40, BodySpec().control_dt
+  head = np.zeros((steps, 3))
+  head[:, 1] = -0.3 * dt * np.arange(steps)  # the head travels along -y
+  centres = np.zeros((steps, 1, 2, 3))
+  centres[:, 0, 0, 1] = -0.6 * dt * np.arange(steps)  # swings forward
+  contact = np.ones((steps, 1, 2), bool)  # the right foot planted
+  contact[:20, 0, 0] = False  # the left one in the air for 20 steps
+  fraction = analysis.forward_swing_contact_fraction
+  assert fraction(head, centres, contact) == pytest.approx(20 / 39)
+  assert fraction(head, np.zeros_like(centres), contact) is None
+  assert fraction(np.zeros((steps, 3)), centres, contact) is None
+
+
 def test_forward_slides_are_those_along_the_heads_travel():
   """analysis.forward_slide_fraction: of the touching feet that slide, the
   share whose contact point moves the way the head travelled; standing and

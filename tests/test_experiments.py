@@ -434,6 +434,27 @@ def test_the_emergence_bar_needs_every_criterion():
   assert emergence.closest_run([]) is None
 
 
+def test_a_coordinated_stepping_gait_is_a_walk_or_a_run_by_its_stance():
+  emergence = load('emergence/study')
+  gait = {
+      'duty_factor': 0.3, 'wave_L': 'retrograde', 'wave_R': 'retrograde',
+      'wave_consistency_L': 0.7, 'wave_consistency_R': 0.65,
+      'antiphase_fraction': 0.8, 'forward_swing_contact_fraction': 0.05,
+      'torso_contact_fraction': 0.01, 'dragging': False, 'moved_m': 0.7}
+  assert emergence.gait_class(gait) == 'run'
+  assert emergence.gait_class({**gait, 'duty_factor': 0.5}) == 'walk'
+  for column, bad in (('wave_R', 'direct'), ('wave_L', 'none'),
+                      ('wave_consistency_L', 0.5),
+                      ('antiphase_fraction', 0.7),
+                      ('forward_swing_contact_fraction', 0.2),
+                      ('forward_swing_contact_fraction', None),
+                      ('torso_contact_fraction', 0.06), ('dragging', True),
+                      ('moved_m', 0.5)):
+    assert emergence.gait_class({**gait, column: bad}) == 'none', column
+  # The class asks nothing of 50 segments, unlike the bar.
+  assert len(emergence.COORDINATED) == 7
+
+
 @pytest.mark.slow
 def test_the_emergence_study_trains_and_tabulates(tmp_path):
   """The emergence study on a tiny stepping-legs variant, two generations
@@ -472,6 +493,9 @@ def test_the_emergence_study_trains_and_tabulates(tmp_path):
   assert row['forward_slide_fraction'] is None or (
       0 <= row['forward_slide_fraction'] <= 1)
   assert row['meets_bar'] is emergence.meets_bar(row)
+  assert row['gait_class'] == emergence.gait_class(row)
+  assert row['forward_swing_contact_fraction'] is None or (
+      0 <= row['forward_swing_contact_fraction'] <= 1)
   figures = emergence.evaluate(study.run_dir(name, seed))
   assert figures['N50']['n_segments'] == 50
   assert figures['own']['travel_share'] == emergence.TRAVEL_SHARE

@@ -179,6 +179,11 @@ def test_each_start_and_resume_records_its_software_and_machine(c_runs):
   assert straight['centipede'] == centipede.__version__
   assert straight['jax_backend'] == 'cpu' and straight['devices']
   assert straight['cpu'] == provenance.cpu_model()
+  # Which kernels NumPy and OpenBLAS pick, which a model name does not say.
+  assert straight['cpu_kind'] == provenance.cpu_kind()
+  assert straight['kernel_env'] == {name: os.environ[name] for name in
+                                    provenance.KERNEL_ENV
+                                    if name in os.environ}
   assert 'resume' in provenance.describe(resumed)
 
 

@@ -104,7 +104,7 @@ COLUMNS = (
     'antiphase_fraction', 'antiphase_fraction_motion', 'torso_contact_fraction',
     'moved_m', 'travel_s', 'cost_of_transport', 'moved_m_N50', 'travel_s_N50',
     'wave_L_N50', 'wave_R_N50', 'slip_to_speed', 'forward_slide_fraction',
-    'wall_s', 'meets_bar',
+    'forward_swing_contact_fraction', 'wall_s', 'meets_bar', 'gait_class',
 )
 # The gait is measured while the head travels: until it has come this share
 # of the way to its closest approach to the light. A creature that gets near
@@ -216,7 +216,8 @@ def _measured_while_travelling(figures) -> bool:
   # One written before the forward slides were measured is redone too.
   own = figures['own']
   return (own.get('travel_share') == TRAVEL_SHARE
-          and 'forward_slide_fraction' in own)
+          and 'forward_slide_fraction' in own
+          and 'forward_swing_contact_fraction' in own)
 
 
 def evaluate_controls(directory: pathlib.Path) -> dict[str, dict[str, Any]]:
@@ -268,6 +269,39 @@ def meets_bar(row: dict[str, Any]) -> bool:
   antiphase, torsos down <= 5 % of the steps, not dragging, >= 0.6 m, and
   on 50 segments a wave on both sides."""
   return not bar_misses(row)
+
+
+# Issue 44's classes, apart from the bar: a coordinated stepping gait
+# (criterion, test of a row), and of those a walk or a run by the stance
+# (Hildebrand 1976: a walk's feet stand at least half the cycle).
+COORDINATED = (
+    ('wave both sides, same direction',
+     lambda row: row['wave_L'] != 'none' and row['wave_L'] == row['wave_R']),
+    (f'consistency >= {studylib.WAVE_CONSISTENCY}',
+     lambda row: all((row[f'wave_consistency_{side}'] or 0)
+                     >= studylib.WAVE_CONSISTENCY for side in 'LR')),
+    (f'antiphase >= {studylib.ANTIPHASE}',
+     lambda row: (row['antiphase_fraction'] or 0) >= studylib.ANTIPHASE),
+    (f'forward swing on the floor <= {studylib.FORWARD_SWING_CONTACT}',
+     lambda row: row['forward_swing_contact_fraction'] is not None
+     and row['forward_swing_contact_fraction']
+     <= studylib.FORWARD_SWING_CONTACT),
+    (f'torso <= {studylib.TORSO_DOWN}',
+     lambda row: (row['torso_contact_fraction'] or 0) <= studylib.TORSO_DOWN),
+    ('not dragging', lambda row: row['dragging'] is False),
+    (f'moved >= {studylib.MOVED_M} m',
+     lambda row: row['moved_m'] >= studylib.MOVED_M),
+)
+
+
+def gait_class(row: dict[str, Any]) -> str:
+  """'walk' (a coordinated stepping gait whose stance duty factor is at
+  least studylib.DUTY_FACTOR), 'run' (one below it) or 'none' (not a
+  coordinated stepping gait: it misses one of COORDINATED)."""
+  if not all(met(row) for _, met in COORDINATED):
+    return 'none'
+  return ('walk' if (row['duty_factor'] or 0) >= studylib.DUTY_FACTOR
+          else 'run')
 
 
 def closest_run(rows: list[dict[str, Any]]) -> dict[str, Any] | None:
@@ -332,9 +366,12 @@ def result_row(name: str, seed: int, directory: pathlib.Path,
       'wave_L_N50': far['wave_L'], 'wave_R_N50': far['wave_R'],
       'slip_to_speed': slip_to_speed(figures['own']),
       'forward_slide_fraction': figures['own']['forward_slide_fraction'],
+      'forward_swing_contact_fraction': figures['own'][
+          'forward_swing_contact_fraction'],
       'wall_s': summary['wall_s'],
   }
   row['meets_bar'] = meets_bar(row)
+  row['gait_class'] = gait_class(row)
   return row
 
 
@@ -351,7 +388,7 @@ def write_results(study: studylib.Study, rows: list[dict[str, Any]]
            'torso_contact_fraction', 'moved_m', 'travel_s',
            'slip_to_speed', 'forward_slide_fraction', 'cost_of_transport',
            'moved_m_N50', 'travel_s_N50', 'wave_L_N50', 'wave_R_N50',
-           'meets_bar')
+           'forward_swing_contact_fraction', 'meets_bar', 'gait_class')
   lines = ['# Emergence study: runs', '',
            f'Every run: {", ".join(study.settings)} unless its variant changes '
            'it (generations); cost is its wall time. The '
@@ -360,7 +397,11 @@ def write_results(study: studylib.Study, rows: list[dict[str, Any]]
            'approach to the light (moved_m: up to then); light_m is how '
            'far ahead the light stood; forward_slide_fraction the share of '
            'sliding contact steps in which the foot slides forward, dragged '
-           'by the body (its friction brakes); structure what the '
+           'by the body (its friction brakes); '
+           'forward_swing_contact_fraction the share of forward-swing steps '
+           'a foot ends on the floor; gait_class walk or run for a '
+           'coordinated stepping gait (`study.COORDINATED`), else none; '
+           'structure what the '
            "run's oscillator builds in (docs/spec.md §6).", '',
            *studylib.table_lines(
                (*shown, 'cost (min)'),
