@@ -406,14 +406,19 @@ def test_the_emergence_table_names_what_an_oscillator_builds_in():
                                       hinges).w1)
 
 
+# A row of the emergence table that meets the bar and is a coordinated
+# stepping gait, a walk.
+WALKER = {
+    'duty_factor': 0.55, 'wave_L': 'direct', 'wave_R': 'direct',
+    'wave_consistency_L': 0.7, 'wave_consistency_R': 0.65,
+    'antiphase_fraction': 0.8, 'forward_swing_contact_fraction': 0.05,
+    'torso_contact_fraction': 0.01, 'dragging': False, 'moved_m': 0.7,
+    'wave_L_N50': 'direct', 'wave_R_N50': 'retrograde'}
+
+
 def test_the_emergence_bar_needs_every_criterion():
   emergence = load('emergence/study')
-  walker = {
-      'duty_factor': 0.55, 'wave_L': 'direct', 'wave_R': 'direct',
-      'wave_consistency_L': 0.7, 'wave_consistency_R': 0.65,
-      'antiphase_fraction': 0.8, 'torso_contact_fraction': 0.01,
-      'dragging': False, 'moved_m': 0.7, 'wave_L_N50': 'direct',
-      'wave_R_N50': 'retrograde'}
+  walker = WALKER
   assert emergence.meets_bar(walker)
   for column, bad in (('duty_factor', 0.45), ('wave_R', 'retrograde'),
                       ('wave_L', 'none'), ('wave_consistency_R', 0.5),
@@ -436,14 +441,10 @@ def test_the_emergence_bar_needs_every_criterion():
 
 def test_a_coordinated_stepping_gait_is_a_walk_or_a_run_by_its_stance():
   emergence = load('emergence/study')
-  gait = {
-      'duty_factor': 0.3, 'wave_L': 'retrograde', 'wave_R': 'retrograde',
-      'wave_consistency_L': 0.7, 'wave_consistency_R': 0.65,
-      'antiphase_fraction': 0.8, 'forward_swing_contact_fraction': 0.05,
-      'torso_contact_fraction': 0.01, 'dragging': False, 'moved_m': 0.7}
+  gait = {**WALKER, 'duty_factor': 0.3, 'wave_L_N50': 'none'}
   assert emergence.gait_class(gait) == 'run'
   assert emergence.gait_class({**gait, 'duty_factor': 0.5}) == 'walk'
-  for column, bad in (('wave_R', 'direct'), ('wave_L', 'none'),
+  for column, bad in (('wave_R', 'retrograde'), ('wave_L', 'none'),
                       ('wave_consistency_L', 0.5),
                       ('antiphase_fraction', 0.7),
                       ('forward_swing_contact_fraction', 0.2),
