@@ -102,17 +102,24 @@ def contact_velocity(config: RunConfig, parts: Kinematics) -> np.ndarray:
                                      config.body.control_dt)
 
 
+def travel_direction(head_position: np.ndarray) -> np.ndarray | None:
+  """f[2]: the unit vector of the head's net horizontal travel (head
+  positions f[T, 3]); None if the head has not moved."""
+  head = np.asarray(head_position, float)[:, :2]
+  travel = head[-1] - head[0]
+  if not np.linalg.norm(travel) > 0:
+    return None
+  return travel / np.linalg.norm(travel)
+
+
 def moving_forward(head_position: np.ndarray, velocity: np.ndarray
                    ) -> np.ndarray | None:
   """bool[T, N, 2]: the steps in which each foot's contact point (velocity
   f[T, N, 2, 2], ``contact_velocity``) moves forward, along the head's net
   horizontal travel (head_position f[T, 3]); None if the head has not
   moved."""
-  head = np.asarray(head_position, float)[:, :2]
-  travel = head[-1] - head[0]
-  if not np.linalg.norm(travel) > 0:
-    return None
-  return velocity @ (travel / np.linalg.norm(travel)) > 0
+  direction = travel_direction(head_position)
+  return None if direction is None else velocity @ direction > 0
 
 
 def forward_slide_fraction(head_position: np.ndarray, velocity: np.ndarray,
@@ -138,14 +145,13 @@ def forward_swing_contact_fraction(head_position: np.ndarray,
   (bool[T, N, 2]) at the step's end says so. Near 0 for feet carried
   forward in the air, near 1 for feet pushed or dragged forward along the
   floor. None if the head has not moved or no foot swings forward."""
-  head = np.asarray(head_position, float)[:, :2]
-  travel = head[-1] - head[0]
-  if not np.linalg.norm(travel) > 0:
+  direction = travel_direction(head_position)
+  if direction is None:
     return None
-  direction = travel / np.linalg.norm(travel)
   foot_step = np.diff(np.asarray(foot_centres, float)[..., :2],
                       axis=0) @ direction
-  head_step = np.diff(head, axis=0) @ direction
+  head_step = np.diff(np.asarray(head_position, float)[:, :2],
+                      axis=0) @ direction
   forward = foot_step > head_step[:, None, None]
   if not forward.any():
     return None

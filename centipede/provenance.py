@@ -63,31 +63,33 @@ def git_commit() -> str | None:
   return commit + ('+changes' if changed else '')
 
 
+def _cpuinfo() -> dict[str, str]:
+  """The first CPU's fields in /proc/cpuinfo ({} where there is none)."""
+  fields: dict[str, str] = {}
+  try:
+    for line in pathlib.Path('/proc/cpuinfo').read_text().splitlines():
+      key, _, value = line.partition(':')
+      fields.setdefault(key.strip(), value.strip())
+  except OSError:
+    pass
+  return fields
+
+
 def cpu_model() -> str:
   """The CPU's model name (/proc/cpuinfo on Linux), else the platform's
   processor string."""
-  try:
-    for line in pathlib.Path('/proc/cpuinfo').read_text().splitlines():
-      if line.startswith('model name'):
-        return line.split(':', 1)[1].strip()
-  except OSError:
-    pass
-  return platform.processor() or platform.machine()
+  return (_cpuinfo().get('model name') or platform.processor()
+          or platform.machine())
 
 
 def cpu_kind() -> dict[str, Any]:
   """What tells CPUs of one model name apart: {'family', 'model'} from
   /proc/cpuinfo where it has them, and 'simd', the vector extensions NumPy
   found (its kernels, and OpenBLAS's, are chosen by them)."""
-  kind: dict[str, Any] = {}
-  try:
-    for line in pathlib.Path('/proc/cpuinfo').read_text().splitlines():
-      key, _, value = line.partition(':')
-      key = key.strip()
-      if key in ('cpu family', 'model') and key.split()[-1] not in kind:
-        kind[key.split()[-1]] = value.strip()
-  except OSError:
-    pass
+  info = _cpuinfo()
+  kind: dict[str, Any] = {name: info[key] for name, key in
+                          (('family', 'cpu family'), ('model', 'model'))
+                          if key in info}
   try:  # NumPy's own table of what it dispatches on (no public API)
     from numpy._core._multiarray_umath import __cpu_features__ as features
   except ImportError:

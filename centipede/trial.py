@@ -239,19 +239,17 @@ def c_floor_contacts(compiled: body_lib.CompiledBody, data: mujoco.MjData):
   return floor_contacts(compiled, c_touching(compiled.model, data))
 
 
-def has_diverged(qpos, qvel, max_speed: float, torques=None):
+def has_diverged(qpos, qvel, max_speed: float, torques):
   """The divergence rule: whether a trial has left the physics, a
   non-finite position, a generalised speed of max_speed or more, or a
   non-finite command. qpos (..., nq), qvel (..., nv) and torques (..., N,
-  2 H) (optional), NumPy or JAX; bool (...). (C MuJoCo replaces a
-  non-finite control by 0 and steps on, so the commands are checked
-  themselves: a NaN genome scores +inf in every engine.)"""
+  2 H), NumPy or JAX; bool (...). (C MuJoCo replaces a non-finite control
+  by 0 and steps on, so the commands are checked themselves: a NaN genome
+  scores +inf in every engine.)"""
   xp = controller.array_namespace(qpos, qvel)
-  finite = (xp.all(xp.isfinite(qpos), axis=-1)
-            & xp.all(xp.abs(qvel) < max_speed, axis=-1))
-  if torques is not None:
-    finite = finite & xp.all(xp.isfinite(torques), axis=(-2, -1))
-  return ~finite
+  return ~(xp.all(xp.isfinite(qpos), axis=-1)
+           & xp.all(xp.abs(qvel) < max_speed, axis=-1)
+           & xp.all(xp.isfinite(torques), axis=(-2, -1)))
 
 
 def _actuators(xp: ModuleType, nu: int, motor: np.ndarray, torques):

@@ -224,21 +224,24 @@ def cached_json(run_dir: pathlib.Path, name: str,
   return figures
 
 
-def evaluate_controls(run_dir: pathlib.Path, controls: Sequence[str],
+def evaluate_controls(run_dir: pathlib.Path,
+                      controls_of: Callable[[Any], Sequence[str]],
                       control_run: Callable[[Any, Any, str], tuple[Any, Any]],
                       engine: str = 'c', travel_share: float | None = None,
                       fresh: Callable[[dict[str, Any]], bool] = lambda _: True
                       ) -> dict[str, dict[str, Any]]:
-  """{control: ``replay_figures`` of it} for each of the run's controls
-  (names; {} if none): control_run(config, genome, control) -> (config,
-  genome) of a control, made from the run's config (its engine replaced
-  by ``engine``) and best genome f32[G]. Cached in controls.json as
-  evaluation.json is, and recomputed when a control is missing or
-  fresh(its figures) fails."""
+  """{control: ``replay_figures`` of it} for each of the run's controls,
+  controls_of(its config) (names; {} if none): control_run(config, genome,
+  control) -> (config, genome) of a control, made from the run's config
+  (its engine replaced by ``engine``) and best genome f32[G]. Cached in
+  controls.json as evaluation.json is, and recomputed when a control is
+  missing or fresh(its figures) fails."""
   from centipede import rundir
+  config = rundir.read_config(run_dir)
+  controls = controls_of(config)
   if not controls:
     return {}
-  config = rundir.read_config(run_dir).replace('body.engine', engine)
+  config = config.replace('body.engine', engine)
 
   def compute():
     import numpy as np

@@ -8,15 +8,14 @@ The ``runs`` fixture starts, at once: the straight process to 24
 generations, and two processes to 24 whose writer (process 0) is killed
 with SIGKILL after a few generations, which the other must notice. That
 pair is then resumed by two processes, the writer loading its compiled
-step from the compile cache (read from JAX's log); they must end bit-identical to the straight process: the rows the
-killed pair wrote and those the resumed pair wrote are all the straight
-run's.
+step from the compile cache (read from JAX's log); they must end
+bit-identical to the straight process: the rows the killed pair wrote and
+those the resumed pair wrote are all the straight run's.
 """
 
 import itertools
 import json
 import os
-import pathlib
 import signal
 import socket
 import subprocess
@@ -33,8 +32,8 @@ from centipede import parallel
 from centipede import rundir
 from centipede import train
 import run_files
-from run_files import (assert_same_checkpoint, build_run, signal_at_generation,
-                       without_wall_time)
+from run_files import (assert_resumed_bit_identical, build_run,
+                       signal_at_generation)
 
 # Some tests call train.main() in this process (conftest.py).
 pytestmark = pytest.mark.usefixtures('keep_xla_flags')
@@ -99,20 +98,14 @@ def runs(tmp_path_factory):
   cached = sorted(path.name.split('-')[0] for path in
                   cli.default_cache_dir(env).glob('*-cache'))
   # JAX_LOG_COMPILES makes JAX say which programs came from the cache.
-  outcomes = finish(start_processes(env, '--resume', str(killed),
-                                    writer_env={'JAX_LOG_COMPILES': '1'}))
+  pair = start_processes(env, '--resume', str(killed),
+                         writer_env={'JAX_LOG_COMPILES': '1'})
+  outcomes = finish(pair)
   return dict(single=single, killed=killed, survivor=survivor,
               resumed=[err for _, err in outcomes],
-              resumed_out=outcomes[0][0], cached=cached)
-
-
-def assert_same_run(first: pathlib.Path, second: pathlib.Path):
-  assert without_wall_time(rundir.read_log(first)) == without_wall_time(
-      rundir.read_log(second))
-  assert len(rundir.read_log(first)) == 24
-  np.testing.assert_array_equal(np.load(first / rundir.BEST_GENOME),
-                                np.load(second / rundir.BEST_GENOME))
-  assert_same_checkpoint(first, second)
+              resumed_writer=subprocess.CompletedProcess(
+                  pair[0].args, pair[0].returncode, *outcomes[0]),
+              cached=cached)
 
 
 def test_only_process_0_reports_and_writes(runs):
@@ -134,11 +127,11 @@ def test_a_killed_process_stops_the_other_with_a_message(runs):
 
 
 def test_two_processes_killed_and_resumed_end_bit_identical_to_one(runs):
-  assert_same_run(runs['single'], runs['killed'])
+  assert_resumed_bit_identical(runs['single'], runs['killed'],
+                               runs['survivor']['saved'],
+                               runs['resumed_writer'])
   with np.load(runs['killed'] / rundir.CHECKPOINT) as saved:
     assert int(saved[rundir.DEVICES]) == 2
-  writer_err = runs['resumed'][0]
-  assert f'resuming at generation {runs["survivor"]["saved"]}' in writer_err
 
 
 def test_the_resumed_run_loaded_its_compiled_step_from_the_cache(runs):
@@ -165,7 +158,7 @@ def test_run_files_hold_the_config_log_and_summary(runs):
   assert summary['replayed_fitness'] == pytest.approx(best[-1], rel=1e-5)
   assert summary['moved_toward_light_m'] == pytest.approx(
       2.0 - summary['final_distance_m'])
-  assert 'toward the light' in runs['resumed_out']
+  assert 'toward the light' in runs['resumed_writer'].stdout
 
 
 # ------------------------------------------------------ without processes

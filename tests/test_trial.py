@@ -60,12 +60,12 @@ def test_the_contact_rule_marks_geoms_in_penetrating_contacts():
 def test_the_divergence_rule_flags_each_trial_of_a_batch():
   qpos = np.zeros((3, 4))
   qvel = np.zeros((3, 5))
+  torques = np.zeros((3, 2, 2))
   qpos[1, 2] = np.nan
   qvel[2, 0] = -1000.0
-  np.testing.assert_array_equal(trial.has_diverged(qpos, qvel, 1000.0),
-                                [False, True, True])
-  assert not trial.has_diverged(qpos[0], qvel[0], 1000.0)
-  torques = np.zeros((3, 2, 2))
+  np.testing.assert_array_equal(
+      trial.has_diverged(qpos, qvel, 1000.0, torques), [False, True, True])
+  assert not trial.has_diverged(qpos[0], qvel[0], 1000.0, torques[0])
   torques[0, 1, 0] = np.nan  # a command C MuJoCo would quietly zero
   np.testing.assert_array_equal(
       trial.has_diverged(qpos, qvel, 1000.0, torques), [True, True, True])

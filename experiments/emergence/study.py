@@ -224,37 +224,44 @@ def evaluate_controls(directory: pathlib.Path) -> dict[str, dict[str, Any]]:
   """{control: ``studylib.replay_figures`` of it} for the run's CONTROLS
   (none for an oscillator without), measured as ``evaluate`` measures the
   run, in CONTROL_ENGINE; cached in controls.json like evaluation.json."""
-  from centipede import rundir
-  oscillator = rundir.read_config(directory).controller.oscillator
   return studylib.evaluate_controls(
-      directory, CONTROLS.get(oscillator, ()),
+      directory, lambda config: CONTROLS.get(config.controller.oscillator, ()),
       lambda config, genome, control: (
           config, control_genome(config, genome, control)),
       CONTROL_ENGINE, travel_share=TRAVEL_SHARE,
       fresh=_measured_while_travelling)
 
 
-# Issue 28's bar for one seed: (criterion, test of a row), in the order the
-# table names what a run misses.
-BAR = (
-    (f'stance >= {studylib.DUTY_FACTOR}',
-     lambda row: (row['duty_factor'] or 0) >= studylib.DUTY_FACTOR),
-    ('wave both sides, same direction',
-     lambda row: row['wave_L'] != 'none' and row['wave_L'] == row['wave_R']),
-    (f'consistency >= {studylib.WAVE_CONSISTENCY}',
-     lambda row: all((row[f'wave_consistency_{side}'] or 0)
-                     >= studylib.WAVE_CONSISTENCY
-                     for side in 'LR')),
-    (f'antiphase >= {studylib.ANTIPHASE}',
-     lambda row: (row['antiphase_fraction'] or 0) >= studylib.ANTIPHASE),
-    (f'torso <= {studylib.TORSO_DOWN}',
-     lambda row: (row['torso_contact_fraction'] or 0) <= studylib.TORSO_DOWN),
-    ('not dragging', lambda row: row['dragging'] is False),
-    (f'moved >= {studylib.MOVED_M} m',
-     lambda row: row['moved_m'] >= studylib.MOVED_M),
-    ('N50 waves both sides',
-     lambda row: 'none' not in (row['wave_L_N50'], row['wave_R_N50'])),
-)
+# The criteria of the bar and of the classes below: (name, test of a row).
+STANCE = (f'stance >= {studylib.DUTY_FACTOR}',
+          lambda row: (row['duty_factor'] or 0) >= studylib.DUTY_FACTOR)
+WAVE = ('wave both sides, same direction',
+        lambda row: row['wave_L'] != 'none' and row['wave_L'] == row['wave_R'])
+CONSISTENT = (f'consistency >= {studylib.WAVE_CONSISTENCY}',
+              lambda row: all((row[f'wave_consistency_{side}'] or 0)
+                              >= studylib.WAVE_CONSISTENCY
+                              for side in 'LR'))
+IN_ANTIPHASE = (f'antiphase >= {studylib.ANTIPHASE}',
+                lambda row: (row['antiphase_fraction'] or 0)
+                >= studylib.ANTIPHASE)
+FEET_UP_IN_SWING = (
+    f'forward swing on the floor <= {studylib.FORWARD_SWING_CONTACT}',
+    lambda row: row['forward_swing_contact_fraction'] is not None
+    and row['forward_swing_contact_fraction']
+    <= studylib.FORWARD_SWING_CONTACT)
+TORSO_UP = (f'torso <= {studylib.TORSO_DOWN}',
+            lambda row: (row['torso_contact_fraction'] or 0)
+            <= studylib.TORSO_DOWN)
+NOT_DRAGGING = ('not dragging', lambda row: row['dragging'] is False)
+MOVED = (f'moved >= {studylib.MOVED_M} m',
+         lambda row: row['moved_m'] >= studylib.MOVED_M)
+WAVES_N50 = ('N50 waves both sides',
+             lambda row: 'none' not in (row['wave_L_N50'], row['wave_R_N50']))
+
+# Issue 28's bar for one seed, in the order the table names what a run
+# misses.
+BAR = (STANCE, WAVE, CONSISTENT, IN_ANTIPHASE, TORSO_UP, NOT_DRAGGING, MOVED,
+       WAVES_N50)
 
 
 def bar_misses(row: dict[str, Any]) -> list[str]:
@@ -271,27 +278,11 @@ def meets_bar(row: dict[str, Any]) -> bool:
   return not bar_misses(row)
 
 
-# Issue 44's classes, apart from the bar: a coordinated stepping gait
-# (criterion, test of a row), and of those a walk or a run by the stance
-# (Hildebrand 1976: a walk's feet stand at least half the cycle).
-COORDINATED = (
-    ('wave both sides, same direction',
-     lambda row: row['wave_L'] != 'none' and row['wave_L'] == row['wave_R']),
-    (f'consistency >= {studylib.WAVE_CONSISTENCY}',
-     lambda row: all((row[f'wave_consistency_{side}'] or 0)
-                     >= studylib.WAVE_CONSISTENCY for side in 'LR')),
-    (f'antiphase >= {studylib.ANTIPHASE}',
-     lambda row: (row['antiphase_fraction'] or 0) >= studylib.ANTIPHASE),
-    (f'forward swing on the floor <= {studylib.FORWARD_SWING_CONTACT}',
-     lambda row: row['forward_swing_contact_fraction'] is not None
-     and row['forward_swing_contact_fraction']
-     <= studylib.FORWARD_SWING_CONTACT),
-    (f'torso <= {studylib.TORSO_DOWN}',
-     lambda row: (row['torso_contact_fraction'] or 0) <= studylib.TORSO_DOWN),
-    ('not dragging', lambda row: row['dragging'] is False),
-    (f'moved >= {studylib.MOVED_M} m',
-     lambda row: row['moved_m'] >= studylib.MOVED_M),
-)
+# Issue 44's classes, apart from the bar: a coordinated stepping gait, and
+# of those a walk or a run by the stance (Hildebrand 1976: a walk's feet
+# stand at least half the cycle).
+COORDINATED = (WAVE, CONSISTENT, IN_ANTIPHASE, FEET_UP_IN_SWING, TORSO_UP,
+               NOT_DRAGGING, MOVED)
 
 
 def gait_class(row: dict[str, Any]) -> str:
@@ -300,8 +291,8 @@ def gait_class(row: dict[str, Any]) -> str:
   coordinated stepping gait: it misses one of COORDINATED)."""
   if not all(met(row) for _, met in COORDINATED):
     return 'none'
-  return ('walk' if (row['duty_factor'] or 0) >= studylib.DUTY_FACTOR
-          else 'run')
+  _, stands = STANCE
+  return 'walk' if stands(row) else 'run'
 
 
 def closest_run(rows: list[dict[str, Any]]) -> dict[str, Any] | None:

@@ -90,11 +90,10 @@ def evaluate_controls(run_dir: pathlib.Path) -> dict[str, dict[str, Any]]:
   """{control: replay_figures of it} for each of CONTROLS, in CONTROL_ENGINE
   (cached in controls.json like evaluation.json); {} if the run's
   controller has no oscillator."""
-  from centipede import rundir
-  oscillator = rundir.read_config(run_dir).controller.oscillator
   return studylib.evaluate_controls(
-      run_dir, CONTROLS if oscillator != 'none' else (), control_trial,
-      CONTROL_ENGINE)
+      run_dir, lambda config: (
+          CONTROLS if config.controller.oscillator != 'none' else ()),
+      control_trial, CONTROL_ENGINE)
 
 
 # The controls of a run whose controller has an oscillator (docs/spec.md
