@@ -531,6 +531,23 @@ def clock_phases(frequency, lag, time, n_segments: int):
                       - _per_segment(lag) * segment)
 
 
+def _zero_pad(x, before: int, after: int, axis: int):
+  """x (NumPy or JAX) with before zeros ahead of it and after zeros behind
+  it along axis. (NumPy's pad spends more on its Python than the engine c's
+  physics step of a segment; a filled array holds the same numbers.)"""
+  xp = array_namespace(x)
+  axis %= x.ndim
+  if xp is not np:
+    widths = [(0, 0)] * x.ndim
+    widths[axis] = (before, after)
+    return xp.pad(x, widths)
+  shape = list(x.shape)
+  shape[axis] += before + after
+  padded = np.zeros(shape, x.dtype)
+  padded[(slice(None),) * axis + (slice(before, before + x.shape[axis]),)] = x
+  return padded
+
+
 def _per_segment(value):
   """value (...,) as (..., 1), to broadcast over segments."""
   return value[..., None]
@@ -556,8 +573,7 @@ def advance_phases(genes: Genes, spec: ControllerSpec, phases, contact,
   offset = 2 * np.pi * lag
   front = xp.sin(phases[..., :-1] - phases[..., 1:] - offset)  # seg 1..N-1
   behind = xp.sin(phases[..., 1:] - phases[..., :-1] + offset)  # 0..N-2
-  pad = ((0, 0),) * (phases.ndim - 1)
-  pull = xp.pad(front, (*pad, (1, 0))) + xp.pad(behind, (*pad, (0, 1)))
+  pull = _zero_pad(front, 1, 0, axis=-1) + _zero_pad(behind, 0, 1, axis=-1)
   contact = xp.asarray(contact, phases.dtype)
   push = (contact[..., 0] - contact[..., 1]) * xp.sin(phases)
   rate = 2 * np.pi * frequency + strength * pull - reset * push
@@ -633,7 +649,7 @@ def observations(angles, velocities,
       [xp.sin(angles), xp.cos(angles), spec.velocity_scale * velocities],
       axis=-1,
   ).reshape(*lead, n, n_hinges * N_LEG_FEATURES)
-  padded = xp.pad(features, ((0, 0),) * len(lead) + ((1, 1), (0, 0)))
+  padded = _zero_pad(features, 1, 1, axis=-2)
   return xp.concatenate([padded[..., :n, :], padded[..., 1:n + 1, :],
                          padded[..., 2:, :]], axis=-1)
 

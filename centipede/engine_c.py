@@ -1,14 +1,17 @@
-"""The engine 'c': a population's trials in C MuJoCo on a thread pool.
+"""The engine 'c': a population's trials in C MuJoCo on several threads.
 
-``BatchEngine`` gives ``centipede.trial`` C MuJoCo's physics (float64) for a
-whole population through ``mujoco.batch.Batch``: every individual's state
+``BatchEngine`` gives ``centipede.trial`` C MuJoCo's physics (float64) for
+a lockstep batch through ``mujoco.batch.Batch``: every individual's state
 is a row of MuJoCo's integration state (positions, velocities, the solver's
-warm start, the controls), the rows are stepped on a persistent thread pool,
-and the controller runs for the whole population in one NumPy call per
-control step between the physics steps. MuJoCo's batch is bit-identical to
-stepping one MjData per individual with ``mj_step`` at any thread count, so
-this engine's trials are those of the engine 'reference' (a test holds it to
-that), only faster.
+warm start, the controls), a control step's physics steps are one call
+(``Batch.rollout``, which records the velocities the hip work needs), and
+the controller runs for the whole batch in one NumPy call per control step.
+``Trials`` cuts a population into one such batch per thread, each on its
+own Python thread, so that one batch's controller runs while another's
+physics does. MuJoCo's batch is bit-identical to stepping one MjData per
+individual with ``mj_step``, so this engine's trials are those of the
+engine 'reference' at any thread count (a test holds it to that), only
+faster.
 
 Contacts are read through a contact sensor on each floor-contact geom
 (``body.compile_body(contact_sensors=True)``): whether it has contacts and
@@ -24,6 +27,7 @@ BodySpec.engine 'c').
 
 from __future__ import annotations
 
+import concurrent.futures
 import os
 import threading
 from typing import Any
@@ -85,6 +89,10 @@ class BatchEngine:
     model = self.compiled.model
     self.batch = mujoco_batch.Batch(model, nsim=n_worlds,
                                      nthread=check_threads(threads))
+    # The batch's live arrays, bound once (each attribute access binds).
+    self._ctrl, self._qvel = self.batch.bind('ctrl'), self.batch.bind('qvel')
+    self._qpos, self._xipos = self.batch.bind('qpos'), self.batch.bind('xipos')
+    self._sensed = self.batch.bind('sensordata').reshape(n_worlds, -1, 2)
     self._start_row = np.empty(mujoco.mj_stateSize(model, _STATE))
     mujoco.mj_getState(setup.compiled.model, setup.start, self._start_row,
                        _STATE)
@@ -104,23 +112,34 @@ class BatchEngine:
     return self.batch
 
   def advance(self, state, ctrl, n_steps, accumulate, total):
-    state.ctrl[:] = ctrl
+    self._ctrl[:] = ctrl
     self._reading = None
-    for _ in range(n_steps):
-      state.step()
-      total = accumulate(total, state.qvel)
+    before = state.state.copy()
+    warnings = state.warning[..., 1].sum(axis=1)
+    qvel = state.rollout(n_steps, record=('qvel',))['qvel']  # (P, S, nv)
+    # A rollout stops a world at its first MuJoCo warning, where mj_step
+    # goes on (a non-finite control is replaced by 0, a bad state reset):
+    # those worlds step again from before, one mj_step at a time.
+    warned = np.flatnonzero(state.warning[..., 1].sum(axis=1) > warnings)
+    if warned.size:
+      state.state[warned] = before[warned]
+      for substep in range(n_steps):
+        state.step(warned)
+        qvel[warned, substep] = self._qvel[warned]
+    for substep in range(n_steps):
+      total = accumulate(total, qvel[:, substep])
     self._at_start[:] = False
     return state, total
 
   def read(self, state) -> trial_lib.Reading:
     if self._reading is None:
-      sensed = state.sensordata.reshape(state.nsim, -1, 2)
+      sensed = self._sensed
       touching = np.zeros((state.nsim, self.compiled.model.ngeom), bool)
       # A geom touches when it has a contact at negative distance.
       touching[:, self.compiled.sensed_geoms] = ((sensed[..., 0] > 0)
                                                  & (sensed[..., 1] < 0))
-      reading = trial_lib.Reading(state.qpos.copy(), state.qvel.copy(),
-                                  state.xipos.copy(), touching)
+      reading = trial_lib.Reading(self._qpos.copy(), self._qvel.copy(),
+                                  self._xipos.copy(), touching)
       if self._at_start.any():
         for field, start in zip(reading, self._start_reading, strict=True):
           field[self._at_start] = start
@@ -140,12 +159,21 @@ class Trials:
   ``run(genomes f32[P, G])`` -> the Trajectory, NumPy arrays (float64 and
   bool) with leading axes (P, task.n_steps); ``fitness.score`` scores it.
 
-  One engine per population size is kept, with its thread pool; calls are
-  serialised (a lock), so ``run`` may be called from several threads.
+  On t threads the population is cut into t slices of rows, each run as
+  its own lockstep trial (a ``BatchEngine`` of one MuJoCo thread) on its
+  own Python thread: MuJoCo releases the GIL while it steps, so one slice's
+  controller and readings run while another's physics does, where one
+  batch on t threads would leave its threads idle between the physics
+  steps. Every row's trial is the same whichever slice holds it (the
+  controller works row by row), so the trials are those of one lockstep
+  batch bit for bit at any thread count.
+
+  Calls are serialised (a lock), so ``run`` may be called from several
+  threads.
 
   Attributes:
     setup: the trials' set-up.
-    threads: the pool's threads.
+    threads: the threads, and so the most slices.
   """
 
   def __init__(self, body: BodySpec = BodySpec(), task: TaskSpec = TaskSpec(),
@@ -154,21 +182,37 @@ class Trials:
     self.threads = check_threads(threads)
     self.ctrl_spec = ctrl_spec
     self.setup = trial_lib.build_setup(body, task)
-    self._engines: dict[int, BatchEngine] = {}
+    self._engines: dict[tuple[int, int], BatchEngine] = {}
+    self._pool: concurrent.futures.ThreadPoolExecutor | None = None
     self._lock = threading.Lock()
 
-  def engine(self, n_worlds: int) -> BatchEngine:
-    """The engine of n_worlds trials (built at the first use)."""
-    if n_worlds not in self._engines:
-      self._engines[n_worlds] = BatchEngine(self.setup, n_worlds,
-                                            self.threads)
-    return self._engines[n_worlds]
+  def engine(self, n_worlds: int, slice_index: int = 0) -> BatchEngine:
+    """The engine of a slice of n_worlds trials, on one MuJoCo thread
+    (built at the first use and kept)."""
+    key = (slice_index, n_worlds)
+    if key not in self._engines:
+      self._engines[key] = BatchEngine(self.setup, n_worlds, threads=1)
+    return self._engines[key]
+
+  def _run_slice(self, slice_index: int,
+                 genomes: np.ndarray) -> trial_lib.Trajectory:
+    return trial_lib.run(self.setup, self.engine(len(genomes), slice_index),
+                         self.ctrl_spec, genomes)
 
   def run(self, genomes: np.ndarray) -> trial_lib.Trajectory:
     genomes = np.asarray(genomes, np.float32)
+    slices = np.array_split(genomes, min(self.threads, len(genomes)))
     with self._lock:
-      return trial_lib.run(self.setup, self.engine(genomes.shape[0]),
-                           self.ctrl_spec, genomes)
+      if len(slices) == 1:
+        return self._run_slice(0, genomes)
+      if self._pool is None:
+        self._pool = concurrent.futures.ThreadPoolExecutor(
+            self.threads, thread_name_prefix='centipede-c')
+      parts = [self._pool.submit(self._run_slice, index, rows)
+               for index, rows in enumerate(slices)]
+      parts = [part.result() for part in parts]
+    return trial_lib.Trajectory(*(np.concatenate(field, axis=0)
+                                  for field in zip(*parts, strict=True)))
 
 
 def make_trial(body: BodySpec, task: TaskSpec, ctrl_spec: ControllerSpec,

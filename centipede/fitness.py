@@ -115,7 +115,7 @@ def make_trial(body: BodySpec = BodySpec(), task: TaskSpec = TaskSpec(),
   The Trajectory's fields have leading axes (P, task.n_steps); see
   ``trial.Trajectory``. The physics is ``body.engine``'s
   (``centipede.engines``): 'mjx', 'warp' or 'c' (threads: the engine
-  'c''s thread pool, None for one per core); the engine 'reference' runs
+  'c''s threads, None for one per core); the engine 'reference' runs
   outside JAX (``engine_reference.CReference``). Building compiles the
   MuJoCo model (milliseconds); JAX compiles on the first call.
   """

@@ -48,12 +48,14 @@ reports it) and the process's peak RSS.
 from __future__ import annotations
 
 import argparse
+import collections
 import contextlib
 import dataclasses
 import multiprocessing
 import os
 import statistics
 import tempfile
+import threading
 import time
 from typing import NamedTuple
 
@@ -266,14 +268,17 @@ def time_mjx_generation(config, mesh, n_timed: int, reload: bool = True,
 class CTiming(NamedTuple):
   """The engine c's GA generation measured over n calls: the median
   call's seconds, and the mean call split into parts that add up to it
-  (``mean_s``): MuJoCo's batch steps, the rest of the trials in Python and
-  NumPy (controller, readings, record) and the rest of the call (the GA,
-  JAX's dispatch, the callback's transfers and the scoring); the
-  population f32[P, G] and fitness f32[P] of the first call."""
+  (``mean_s``). The trials' wall time is split by what the slices' threads
+  did, averaged over the threads: MuJoCo's batch steps, the rest of the
+  trials in Python and NumPy (controller, readings, record), and waiting
+  for the slowest slice; the rest of the call is the GA, JAX's dispatch,
+  the callback's transfers and the scoring. The population f32[P, G] and
+  fitness f32[P] of the first call."""
   generation_s: float
   mean_s: float
   physics_s: float
   trials_python_s: float
+  waiting_s: float
   rest_s: float
   population: np.ndarray
   fitness: np.ndarray
@@ -282,14 +287,16 @@ class CTiming(NamedTuple):
     return {'MuJoCo physics': self.physics_s,
             "the trials' Python and NumPy (controller, readings, record)":
                 self.trials_python_s,
+            'waiting for the slowest slice': self.waiting_s,
             'the GA, JAX and the callback': self.rest_s}
 
 
 @contextlib.contextmanager
 def timed_calls(*methods: tuple[type, str]):
   """While active, each (class, method name) of methods is wrapped to add
-  its calls' wall seconds to the yielded dict, by method name."""
-  spent = dict.fromkeys((name for _, name in methods), 0.0)
+  its calls' wall seconds to the yielded dict, by method name and then by
+  the calling thread (a call's seconds count once, on its own thread)."""
+  spent = {name: collections.defaultdict(float) for _, name in methods}
   originals = [(cls, name, getattr(cls, name)) for cls, name in methods]
 
   def wrap(name, original):
@@ -298,7 +305,7 @@ def timed_calls(*methods: tuple[type, str]):
       try:
         return original(*args, **kwargs)
       finally:
-        spent[name] += time.perf_counter() - start
+        spent[name][threading.get_ident()] += time.perf_counter() - start
     return timed
 
   for cls, name, original in originals:
@@ -312,8 +319,8 @@ def timed_calls(*methods: tuple[type, str]):
 
 def time_c_engine(config, threads: int, n_timed: int) -> CTiming:
   """Times config's generation in the engine c n_timed times after a first
-  call, with MuJoCo's batch steps and the trials timed inside the same
-  calls."""
+  call, with MuJoCo's batch steps, the trials' slices and the trials timed
+  inside the same calls."""
   import jax
   from mujoco import batch as mujoco_batch
 
@@ -323,7 +330,9 @@ def time_c_engine(config, threads: int, n_timed: int) -> CTiming:
                                reload=False, threads=threads)
   run_generation, state = timing.compiled, timing.state
   times = []
-  with timed_calls((mujoco_batch.Batch, 'step'),
+  with timed_calls((mujoco_batch.Batch, 'rollout'),
+                   (mujoco_batch.Batch, 'step'),
+                   (engine_c.Trials, '_run_slice'),
                    (engine_c.Trials, 'run')) as spent:
     for _ in range(max(1, n_timed)):
       start = time.perf_counter()
@@ -332,17 +341,22 @@ def time_c_engine(config, threads: int, n_timed: int) -> CTiming:
       times.append(time.perf_counter() - start)
   n = len(times)
   mean = sum(times) / n
-  physics, trials = spent['step'] / n, spent['run'] / n
-  return CTiming(statistics.median(times), mean, physics, trials - physics,
-                 mean - trials, timing.population, timing.fitness)
+  trials = sum(spent['run'].values()) / n
+  slices = min(threads, config.ga.population_size)
+  physics = (sum(spent['rollout'].values()) + sum(spent['step'].values())
+             ) / n / slices
+  in_slices = sum(spent['_run_slice'].values()) / n / slices
+  return CTiming(statistics.median(times), mean, physics, in_slices - physics,
+                 trials - in_slices, mean - trials, timing.population,
+                 timing.fitness)
 
 
 class BareRates(NamedTuple):
-  """Physics steps per second of a trial's model stepped bare in
-  ``mujoco.batch.Batch`` (the engine's own batch, its threads), no
-  controller: with fixed controls (half of every motor's limit), and with
-  the controls an engine trial applied, step by step (the same physics
-  as the engine's, without the rest)."""
+  """Physics steps per second of a trial's model stepped bare in one
+  ``mujoco.batch.Batch`` on all the threads, one call per control step,
+  no controller: with fixed controls (half of every motor's limit), and
+  with the controls an engine trial applied, step by step (the same
+  physics as the engine's, without the rest)."""
   fixed: float
   same_controls: float
 
@@ -351,22 +365,24 @@ def bare_rates(config, threads: int, n_timed: int) -> BareRates:
   """``BareRates`` of config's body and population (medians of n_timed)."""
   from centipede import controller, engine_c
   body, task = config.body, config.task
-  trials = engine_c.Trials(body, task, config.controller, threads)
   genomes = np.random.default_rng(config.seed).uniform(
       -1, 1, (config.ga.population_size,
               controller.genome_size(config.controller, body.leg_hinges))
   ).astype(np.float32)
-  engine = trials.engine(len(genomes))
+  # The controls are recorded on one slice (the same trials at any thread
+  # count), then stepped in one batch on all the threads.
+  recorder = engine_c.Trials(body, task, config.controller, threads=1)
+  recorded = recorder.engine(len(genomes))
   applied = []
-  advance = engine.advance
+  advance = recorded.advance
 
   def recording(state, ctrl, *args):
     applied.append(np.array(ctrl))
     return advance(state, ctrl, *args)
 
-  engine.advance = recording
-  trials.run(genomes)
-  del engine.advance
+  recorded.advance = recording
+  recorder.run(genomes)
+  engine = engine_c.BatchEngine(recorder.setup, len(genomes), threads)
   fixed = 0.5 * engine.compiled.model.actuator_ctrlrange[:, 1]
 
   def median_s(controls) -> float:
@@ -376,8 +392,7 @@ def bare_rates(config, threads: int, n_timed: int) -> BareRates:
       start = time.perf_counter()
       for ctrl in controls:
         batch.ctrl[:] = ctrl
-        for _ in range(body.substeps):
-          batch.step()
+        batch.step(nstep=body.substeps)
       times.append(time.perf_counter() - start)
     return statistics.median(times)
 

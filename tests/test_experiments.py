@@ -73,8 +73,8 @@ def test_the_native_baseline_and_the_reference_score_the_same_trials():
 
 def test_the_c_engine_timing_splits_its_generation():
   """The benchmark's (e) times the engine c's GA generation with MuJoCo's
-  steps and the trials timed inside the same calls, so that the parts add
-  up to the generation; its fitness is the lockstep native population's,
+  steps, the trials' slices and the trials timed inside the same calls, so
+  that the parts add up to the generation; its fitness is the lockstep native population's,
   in float32; the bare stepping of the same model gives a rate with fixed
   controls and with the trials' own."""
   benchmark = load('benchmark')
@@ -85,6 +85,7 @@ def test_the_c_engine_timing_splits_its_generation():
   timing = benchmark.time_c_engine(config, threads=2, n_timed=2)
   assert 0 < timing.physics_s < timing.physics_s + timing.trials_python_s
   assert timing.trials_python_s > 0 and timing.rest_s > 0
+  assert timing.waiting_s >= 0
   assert sum(timing.parts().values()) == pytest.approx(timing.mean_s)
   assert timing.generation_s > 0
   expected, _ = benchmark.NativePopulation(config.body, config.task).run(
