@@ -97,6 +97,23 @@ def test_diverged_trials_hold_the_start_as_in_the_reference():
   assert not got.unstable[:, 0].all()
 
 
+def test_a_world_that_mujoco_resets_steps_as_mj_step_steps_it():
+  """Torques far past any body's make MuJoCo warn of a bad acceleration
+  and reset those worlds (no speed bound stops them first); a rollout
+  would stop them instead, so the engine steps them again with mj_step:
+  the trials stay the reference's."""
+  body = dataclasses.replace(BODY, torque_limit=1e9)
+  task = dataclasses.replace(TASK, max_speed=1e300)
+  genomes = random_genomes(ControllerSpec(), 3)
+  _, expected = NativePopulation(body, task).run(genomes)
+  trials = engine_c.Trials(body, task, threads=2)
+  got = trials.run(genomes)
+  assert_same_trajectory(got, expected)
+  warned = [engine.batch.warning[..., 1].sum()
+            for engine in trials._engines.values()]
+  assert all(count > 0 for count in warned)
+
+
 def test_a_population_of_one_replays_like_the_reference():
   genome = random_genomes(CONTACT_SPEC, 1, seed=3)[0]
   config = RunConfig(body=BODY, task=TASK, controller=CONTACT_SPEC)
