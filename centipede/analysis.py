@@ -240,6 +240,22 @@ def measure(config: RunConfig, fitness: float,
   }
 
 
+def measure_while_travelling(config: RunConfig, fitness: float,
+                             trajectory: Trajectory,
+                             share: float | None) -> dict[str, Any]:
+  """``measure`` of the part of the trial in which the head travels share
+  of the way (``while_travelling``), the figures then also recording
+  travel_share and travel_s (the seconds measured); of the whole trial if
+  share is None."""
+  if share is None:
+    return measure(config, fitness, trajectory)
+  measured, kept = while_travelling(config, trajectory, share)
+  figures = measure(measured, fitness, kept)
+  figures.update(travel_share=share,
+                 travel_s=measured.task.n_steps * config.body.control_dt)
+  return figures
+
+
 def stride_period(gait_figures: dict[str, Any]) -> float | None:
   """The mean stride period over every leg that made a stride, s (None if
   none did), from ``gait.gait_metrics``' figures."""

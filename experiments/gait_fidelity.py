@@ -53,9 +53,8 @@ def gait(config, genome, engine: str) -> dict[str, Any]:
   from centipede.replay import replay_trial
   config = config.replace('body.engine', engine)
   score, trajectory = replay_trial(genome, config)
-  measured, trajectory = analysis.while_travelling(config, trajectory,
-                                                   TRAVEL_SHARE)
-  return analysis.walking_row(analysis.measure(measured, score, trajectory))
+  return analysis.walking_row(analysis.measure_while_travelling(
+      config, score, trajectory, TRAVEL_SHARE))
 
 
 def compare(run_dir: pathlib.Path, settings: list[Setting]

@@ -277,14 +277,8 @@ def replay_figures(config, genome, travel_share: float | None = None
     if trial.body.passive_trunk and n_segments > config.body.n_segments:
       trial = trial.replace('body.engine', 'reference')
     score, trajectory = replay_trial(genome, trial)
-    measured, trajectory = (
-        (trial, trajectory) if travel_share is None else
-        analysis.while_travelling(trial, trajectory, travel_share))
-    figures[label] = analysis.measure(measured, score, trajectory)
-    if travel_share is not None:
-      figures[label].update(
-          travel_share=travel_share,
-          travel_s=measured.task.n_steps * trial.body.control_dt)
+    figures[label] = analysis.measure_while_travelling(
+        trial, score, trajectory, travel_share)
     figures[label]['engine'] = engines.label(trial.body)
   return figures
 

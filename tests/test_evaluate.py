@@ -212,7 +212,8 @@ def test_the_gait_is_measured_while_the_head_travels():
   """analysis.while_travelling cuts a trial at the first step by which the
   head has come the share of the way to its closest approach to the light
   (measure then reads that part only): share 1 ends it at the closest
-  approach; a bad share is refused."""
+  approach; a bad share is refused. measure_while_travelling measures
+  that part and says how much it measured."""
   from centipede.replay import replay_trial
   config = RunConfig(body=BodySpec(n_segments=2, engine='reference'),
                      task=TaskSpec(n_steps=60))
@@ -229,6 +230,13 @@ def test_the_gait_is_measured_while_the_head_travels():
   figures = analysis.measure(cut_config, float(score), cut)
   assert figures['n_steps'] == first
   assert figures['moved_toward_light_m'] < 0.5 * closest
+  travelling = analysis.measure_while_travelling(config, float(score),
+                                                 trajectory, 0.5)
+  assert travelling == {**figures, 'travel_share': 0.5,
+                        'travel_s': first * config.body.control_dt}
+  assert analysis.measure_while_travelling(
+      config, float(score), trajectory, None) == analysis.measure(
+          config, float(score), trajectory)
   nearest = int(np.argmin(distance))  # the first step at the minimum
   assert nearest > first
   to_closest, _ = analysis.while_travelling(config, trajectory, 1.0)

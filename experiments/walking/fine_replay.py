@@ -72,11 +72,9 @@ def replay_fine(run_dir: pathlib.Path) -> dict:
                      fine_config.controller).run(genome)
   own = study.evaluate(run_dir)['own']
   share = own.get('travel_share')
-  measured, trajectory = (
-      (fine_config, trial.trajectory) if share is None else
-      analysis.while_travelling(fine_config, trial.trajectory, share))
-  fine = analysis.walking_row(
-      analysis.measure(measured, trial.fitness, trajectory))
+  figures = analysis.measure_while_travelling(
+      fine_config, trial.fitness, trial.trajectory, share)
+  fine = analysis.walking_row(figures)
   mjx = analysis.walking_row(own)
   result = {'analysis_version': analysis.ANALYSIS_VERSION,
             'engine': 'C MuJoCo, float64',
@@ -86,7 +84,7 @@ def replay_fine(run_dir: pathlib.Path) -> dict:
     summary = json.loads((run_dir / rundir.SUMMARY).read_text())
     result['while_travelling'] = {
         'travel_share': share, 'travel_s': own['travel_s'],
-        'fine_travel_s': measured.task.n_steps * fine_config.body.control_dt,
+        'fine_travel_s': figures['travel_s'],
         'whole_trial_moved_m': {
             'fine': float(fine_config.task.light_distance
                           - trial.trajectory.light_distance[-1]),
