@@ -45,6 +45,7 @@ Genomes and observations may carry leading batch axes (..., G) and
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Callable
 from types import ModuleType
 from typing import Any, NamedTuple
@@ -363,6 +364,7 @@ def n_inputs(spec: ControllerSpec = ControllerSpec(), hinges: int = 1) -> int:
   return N_INPUTS * hinges + phase + FOOT_CONTACT[spec.foot_contact]
 
 
+@functools.lru_cache(maxsize=64)  # read at every control step
 def layout(spec: ControllerSpec = ControllerSpec(), hinges: int = 1
            ) -> tuple[tuple[str, int], ...]:
   """The genome's blocks in order, (name, gene count): w1, b1, w2, b2, then

@@ -115,13 +115,13 @@ class BatchEngine:
     self._ctrl[:] = ctrl
     self._reading = None
     before = state.state.copy()
-    warnings = state.warning[..., 1].sum(axis=1)
+    warnings = state.warning[..., 1].copy()
     qvel = state.rollout(n_steps, record=('qvel',))['qvel']  # (P, S, nv)
     # A rollout stops a world at its first MuJoCo warning, where mj_step
     # goes on (a non-finite control is replaced by 0, a bad state reset):
     # those worlds step again from before, one mj_step at a time.
-    warned = np.flatnonzero(state.warning[..., 1].sum(axis=1) > warnings)
-    if warned.size:
+    if not np.array_equal(state.warning[..., 1], warnings):
+      warned = np.flatnonzero((state.warning[..., 1] != warnings).any(axis=1))
       state.state[warned] = before[warned]
       for substep in range(n_steps):
         state.step(warned)
