@@ -65,6 +65,12 @@ def check_threads(threads: int | None) -> int:
   return threads
 
 
+def n_slices(threads: int, n_worlds: int) -> int:
+  """How many lockstep batches ``Trials`` on threads threads cuts n_worlds
+  trials into: one per thread, at most one per trial."""
+  return min(threads, n_worlds)
+
+
 class BatchEngine:
   """C MuJoCo's physics for n_worlds trials stepped together
   (``trial.Engine``), on ``threads`` threads. A state is the engine's
@@ -120,8 +126,9 @@ class BatchEngine:
     # A rollout stops a world at its first MuJoCo warning, where mj_step
     # goes on (a non-finite control is replaced by 0, a bad state reset):
     # those worlds step again from before, one mj_step at a time.
-    if not np.array_equal(state.warning[..., 1], warnings):
-      warned = np.flatnonzero((state.warning[..., 1] != warnings).any(axis=1))
+    rose = state.warning[..., 1] != warnings  # (P, warning kinds)
+    if rose.any():
+      warned = np.flatnonzero(rose.any(axis=1))
       state.state[warned] = before[warned]
       for substep in range(n_steps):
         state.step(warned)
@@ -201,7 +208,7 @@ class Trials:
 
   def run(self, genomes: np.ndarray) -> trial_lib.Trajectory:
     genomes = np.asarray(genomes, np.float32)
-    slices = np.array_split(genomes, min(self.threads, len(genomes)))
+    slices = np.array_split(genomes, n_slices(self.threads, len(genomes)))
     with self._lock:
       if len(slices) == 1:
         return self._run_slice(0, genomes)

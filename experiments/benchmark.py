@@ -342,7 +342,7 @@ def time_c_engine(config, threads: int, n_timed: int) -> CTiming:
   n = len(times)
   mean = sum(times) / n
   trials = sum(spent['run'].values()) / n
-  slices = min(threads, config.ga.population_size)
+  slices = engine_c.n_slices(threads, config.ga.population_size)
   physics = (sum(spent['rollout'].values()) + sum(spent['step'].values())
              ) / n / slices
   in_slices = sum(spent['_run_slice'].values()) / n / slices
