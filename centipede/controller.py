@@ -65,12 +65,15 @@ N_INPUTS = N_NEIGHBOURS * N_SIDES * N_LEG_FEATURES  # 18, the paper's
 Genes = dict[str, Any]  # a genome split by ``layout``: name -> (..., size)
 
 
+_HOST_ARRAYS = (np.ndarray, np.generic, int, float)
+
+
 def array_namespace(*arrays) -> ModuleType:
   """numpy if every array is a NumPy array or a number, else jax.numpy."""
-  if all(isinstance(a, (np.ndarray, np.generic, int, float))
-         for a in arrays):
-    return np
-  return jnp
+  for a in arrays:  # a loop, not all(): this runs several times a step
+    if not isinstance(a, _HOST_ARRAYS):
+      return jnp
+  return np
 
 
 class Observation(NamedTuple):

@@ -99,6 +99,7 @@ class BatchEngine:
     self._ctrl, self._qvel = self.batch.bind('ctrl'), self.batch.bind('qvel')
     self._qpos, self._xipos = self.batch.bind('qpos'), self.batch.bind('xipos')
     self._sensed = self.batch.bind('sensordata').reshape(n_worlds, -1, 2)
+    self._warnings = self.batch.warning[..., 1]  # (P, kinds), live counts
     self._start_row = np.empty(mujoco.mj_stateSize(model, _STATE))
     mujoco.mj_getState(setup.compiled.model, setup.start, self._start_row,
                        _STATE)
@@ -117,31 +118,34 @@ class BatchEngine:
     self._reading = None
     return self.batch
 
-  def advance(self, state, ctrl, n_steps, accumulate, total):
+  def advance(self, state, ctrl, n_steps, substep_work, total):
     self._ctrl[:] = ctrl
     self._reading = None
     before = state.state.copy()
-    warnings = state.warning[..., 1].copy()
+    warnings = self._warnings.copy()
     qvel = state.rollout(n_steps, record=('qvel',))['qvel']  # (P, S, nv)
     # A rollout stops a world at its first MuJoCo warning, where mj_step
     # goes on (a non-finite control is replaced by 0, a bad state reset):
     # those worlds step again from before, one mj_step at a time.
-    rose = state.warning[..., 1] != warnings  # (P, warning kinds)
+    rose = self._warnings != warnings  # (P, warning kinds)
     if rose.any():
       warned = np.flatnonzero(rose.any(axis=1))
       state.state[warned] = before[warned]
       for substep in range(n_steps):
         state.step(warned)
         qvel[warned, substep] = self._qvel[warned]
+    # One call for all the substeps, on their velocities in C order (S, P,
+    # nv): NumPy's sums then group each row's terms as on a single step's.
+    work = substep_work(np.ascontiguousarray(qvel.swapaxes(0, 1)))
     for substep in range(n_steps):
-      total = accumulate(total, qvel[:, substep])
+      total = total + work[substep]
     self._at_start[:] = False
     return state, total
 
   def read(self, state) -> trial_lib.Reading:
     if self._reading is None:
       sensed = self._sensed
-      touching = np.zeros((state.nsim, self.compiled.model.ngeom), bool)
+      touching = np.zeros((len(sensed), self.compiled.model.ngeom), bool)
       # A geom touches when it has a contact at negative distance.
       touching[:, self.compiled.sensed_geoms] = ((sensed[..., 0] > 0)
                                                  & (sensed[..., 1] < 0))

@@ -67,13 +67,13 @@ class MjxEngine:
   def start(self, world: Any = 0):
     return self.start_data, world
 
-  def advance(self, state, ctrl, n_steps, accumulate, total):
+  def advance(self, state, ctrl, n_steps, substep_work, total):
     data, world = state
 
     def substep(_, carry):
       data, total = carry
       data = mjx.step(self.model, data)
-      return data, accumulate(total, data.qvel)
+      return data, total + substep_work(data.qvel)
 
     data, total = jax.lax.fori_loop(0, n_steps, substep,
                                     (data.replace(ctrl=ctrl), total))

@@ -64,7 +64,7 @@ class CEngine:
   def _each(self, values: np.ndarray) -> np.ndarray:
     return values if self.batched else values[None]
 
-  def advance(self, state, ctrl, n_steps, accumulate, total):
+  def advance(self, state, ctrl, n_steps, substep_work, total):
     model = self.setup.compiled.model
     ctrl, total = self._each(ctrl), self._each(total)
     for data, row in zip(state, ctrl, strict=True):
@@ -75,7 +75,7 @@ class CEngine:
       for i, data in enumerate(state):
         mujoco.mj_step(model, data)
         qvel[i] = data.qvel
-      total = accumulate(total, qvel)
+      total = total + substep_work(qvel)
     return state, total if self.batched else total[0]
 
   def read(self, state) -> trial.Reading:

@@ -97,11 +97,14 @@ class Engine(Protocol):
     in a batch (an engine that batches its own worlds reads it)."""
 
   def advance(self, state: Any, ctrl: Any, n_steps: int,
-              accumulate: Callable[[Any, Any], Any], total: Any
+              substep_work: Callable[[Any], Any], total: Any
               ) -> tuple[Any, Any]:
     """n_steps physics steps with the actuators' ctrl (..., nu) held;
-    returns (state, total) with total = accumulate(total, qvel) after each
-    step."""
+    returns (state, total) with total = total + substep_work(qvel) after
+    each step, qvel (..., nv) the velocities after it. substep_work
+    broadcasts over leading axes: an engine may call it once on the
+    velocities of all the steps, (n_steps, ..., nv) -> (n_steps, ...), and
+    add its rows in order."""
 
   def read(self, state: Any) -> Reading:
     """The state's positions, velocities, centres of mass and contacts."""
@@ -247,9 +250,9 @@ def has_diverged(qpos, qvel, max_speed: float, torques):
   by 0 and steps on, so the commands are checked themselves: a NaN genome
   scores +inf in every engine.)"""
   xp = controller.array_namespace(qpos, qvel)
-  return ~(xp.all(xp.isfinite(qpos), axis=-1)
-           & xp.all(xp.abs(qvel) < max_speed, axis=-1)
-           & xp.all(xp.isfinite(torques), axis=(-2, -1)))
+  return ~(xp.isfinite(qpos).all(axis=-1)
+           & (xp.abs(qvel) < max_speed).all(axis=-1)
+           & xp.isfinite(torques).all(axis=(-2, -1)))
 
 
 def _actuators(xp: ModuleType, nu: int, motor: np.ndarray, torques):
@@ -291,9 +294,9 @@ def control_step(setup: Setup, engine: Engine, ctrl_spec: ControllerSpec,
   commands, state = controller.step(genome, ctrl_spec, state, observation)
   torques = compiled.torque_limits * commands.astype(engine.dtype)
 
-  def hip_work(total, qvel):  # positive work only: braking costs nothing
+  def hip_work(qvel):  # positive work only: braking costs nothing
     power = torques * qvel[..., compiled.joint_dof]
-    return total + xp.maximum(power, 0.0).sum(axis=(-2, -1)) * body.timestep
+    return xp.maximum(power, 0.0).sum(axis=(-2, -1)) * body.timestep
 
   physics, work = engine.advance(
       physics, _actuators(xp, compiled.model.nu, compiled.motor, torques),

@@ -225,7 +225,8 @@ ctrl = np.load(sys.argv[1])
 engine = engine_c.BatchEngine(setup, ctrl.shape[1], threads=2)
 state, readings = engine.start(), []
 for step_ctrl in ctrl:
-  state, _ = engine.advance(state, step_ctrl, 3, lambda t, qvel: t, 0.0)
+  state, _ = engine.advance(state, step_ctrl, 3,
+                            lambda qvel: np.zeros(qvel.shape[:-1]), 0.0)
   readings.append(engine.read(state))
 np.savez(sys.argv[2], **{name: np.stack(field) for name, field
                         in zip(readings[0]._fields, zip(*readings))})
