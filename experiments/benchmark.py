@@ -57,6 +57,7 @@ import statistics
 import tempfile
 import threading
 import time
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -317,10 +318,12 @@ def timed_calls(*methods: tuple[type, str]):
       setattr(cls, name, original)
 
 
-def time_c_engine(config, threads: int, n_timed: int) -> CTiming:
+def time_c_engine(config, threads: int, n_timed: int,
+                  between: Callable[[], None] | None = None) -> CTiming:
   """Times config's generation in the engine c n_timed times after a first
   call, with MuJoCo's batch steps, the trials' slices and the trials timed
-  inside the same calls."""
+  inside the same calls; between (untimed, if given) runs before each timed
+  call, so that another measurement interleaves with these."""
   import jax
   from mujoco import batch as mujoco_batch
 
@@ -335,6 +338,8 @@ def time_c_engine(config, threads: int, n_timed: int) -> CTiming:
                    (engine_c.Trials, '_run_slice'),
                    (engine_c.Trials, 'run')) as spent:
     for _ in range(max(1, n_timed)):
+      if between is not None:
+        between()
       start = time.perf_counter()
       state, _ = run_generation(state)
       jax.block_until_ready(state)
@@ -351,54 +356,59 @@ def time_c_engine(config, threads: int, n_timed: int) -> CTiming:
                  timing.fitness)
 
 
-class BareRates(NamedTuple):
-  """Physics steps per second of a trial's model stepped bare in one
-  ``mujoco.batch.Batch`` on all the threads, one call per control step,
-  no controller: with fixed controls (half of every motor's limit), and
-  with the controls an engine trial applied, step by step (the same
-  physics as the engine's, without the rest)."""
-  fixed: float
-  same_controls: float
+class BareStepping:
+  """A trial's model stepped bare in one ``mujoco.batch.Batch`` on all the
+  threads, one call per control step, no controller: with fixed controls
+  (half of every motor's limit), and with the controls an engine trial
+  applied, step by step (the same physics as the engine's, without the
+  rest). ``measure()`` times each once; ``rates()`` gives the physics steps
+  per second of the medians so far, (fixed, the trials' controls)."""
 
+  def __init__(self, config, threads: int):
+    from centipede import controller, engine_c
+    body, task = config.body, config.task
+    genomes = np.random.default_rng(config.seed).uniform(
+        -1, 1, (config.ga.population_size,
+                controller.genome_size(config.controller, body.leg_hinges))
+    ).astype(np.float32)
+    # The controls are recorded on one slice (the same trials at any thread
+    # count), then stepped in one batch on all the threads.
+    recorder = engine_c.Trials(body, task, config.controller, threads=1)
+    recorded = recorder.engine(len(genomes))
+    self._applied = []
+    advance = recorded.advance
 
-def bare_rates(config, threads: int, n_timed: int) -> BareRates:
-  """``BareRates`` of config's body and population (medians of n_timed)."""
-  from centipede import controller, engine_c
-  body, task = config.body, config.task
-  genomes = np.random.default_rng(config.seed).uniform(
-      -1, 1, (config.ga.population_size,
-              controller.genome_size(config.controller, body.leg_hinges))
-  ).astype(np.float32)
-  # The controls are recorded on one slice (the same trials at any thread
-  # count), then stepped in one batch on all the threads.
-  recorder = engine_c.Trials(body, task, config.controller, threads=1)
-  recorded = recorder.engine(len(genomes))
-  applied = []
-  advance = recorded.advance
+    def recording(state, ctrl, *args):
+      self._applied.append(np.array(ctrl))
+      return advance(state, ctrl, *args)
 
-  def recording(state, ctrl, *args):
-    applied.append(np.array(ctrl))
-    return advance(state, ctrl, *args)
+    recorded.advance = recording
+    recorder.run(genomes)
+    self._engine = engine_c.BatchEngine(recorder.setup, len(genomes), threads)
+    self._fixed = ([0.5 * self._engine.compiled.model.actuator_ctrlrange[:, 1]]
+                   * task.n_steps)
+    # Bound now, so that timed_calls' wrapping of Batch.step while the
+    # engine's generation is timed does not count these steps.
+    self._step = self._engine.batch.step
+    self._substeps = body.substeps
+    self._steps = len(genomes) * task.n_steps * body.substeps
+    self._seconds = {'fixed': [], 'same': []}
 
-  recorded.advance = recording
-  recorder.run(genomes)
-  engine = engine_c.BatchEngine(recorder.setup, len(genomes), threads)
-  fixed = 0.5 * engine.compiled.model.actuator_ctrlrange[:, 1]
+  def _time(self, controls) -> float:
+    batch = self._engine.start()
+    start = time.perf_counter()
+    for ctrl in controls:
+      batch.ctrl[:] = ctrl
+      self._step(nstep=self._substeps)
+    return time.perf_counter() - start
 
-  def median_s(controls) -> float:
-    times = []
-    for _ in range(max(1, n_timed)):
-      batch = engine.start()
-      start = time.perf_counter()
-      for ctrl in controls:
-        batch.ctrl[:] = ctrl
-        batch.step(nstep=body.substeps)
-      times.append(time.perf_counter() - start)
-    return statistics.median(times)
+  def measure(self) -> None:
+    self._seconds['fixed'].append(self._time(self._fixed))
+    self._seconds['same'].append(self._time(self._applied))
 
-  steps = len(genomes) * task.n_steps * body.substeps
-  return BareRates(steps / median_s([fixed] * task.n_steps),
-                   steps / median_s(applied))
+  def rates(self) -> tuple[float, float]:
+    return tuple(self._steps / statistics.median(self._seconds[kind])
+                 for kind in ('fixed', 'same'))
 
 
 # The bodies --c-engine holds the engine c to: the paper's, and the
@@ -425,16 +435,20 @@ def c_against_bare(args) -> None:
             if body.stepping_legs else ControllerSpec())
     config = dataclasses.replace(config, body=body, controller=ctrl)
     for threads in sorted({1, args.threads}):
-      bare = bare_rates(config, threads, args.generations)
-      timing = time_c_engine(config, threads, args.generations)
+      # Interleaved, so that a slower or faster spell of a shared machine
+      # falls on both.
+      bare = BareStepping(config, threads)
+      timing = time_c_engine(config, threads, args.generations,
+                             between=bare.measure)
+      fixed_rate, same_rate = bare.rates()
       engine_rate = _rate(config, timing.generation_s)
       split = ', '.join(f'{name} {seconds:.3f} s '
                         f'({seconds / timing.mean_s:.0%})'
                         for name, seconds in timing.parts().items())
-      print(f'{label}, {threads} thread(s): bare {bare.fixed:,.0f} (fixed '
-            f'controls), {bare.same_controls:,.0f} (the trials\' controls); '
-            f'engine {engine_rate:,.0f}: {engine_rate / bare.fixed:.2f} of '
-            f'the first, {engine_rate / bare.same_controls:.2f} of the '
+      print(f'{label}, {threads} thread(s): bare {fixed_rate:,.0f} (fixed '
+            f'controls), {same_rate:,.0f} (the trials\' controls); '
+            f'engine {engine_rate:,.0f}: {engine_rate / fixed_rate:.2f} of '
+            f'the first, {engine_rate / same_rate:.2f} of the '
             f'second; generation {timing.mean_s:.3f} s = {split}',
             flush=True)
 

@@ -75,14 +75,17 @@ def test_the_c_engine_timing_splits_its_generation():
   """The benchmark's (e) times the engine c's GA generation with MuJoCo's
   steps, the trials' slices and the trials timed inside the same calls, so
   that the parts add up to the generation; its fitness is the lockstep native population's,
-  in float32; the bare stepping of the same model gives a rate with fixed
-  controls and with the trials' own."""
+  in float32; the bare stepping of the same model, interleaved with it, gives
+  a rate with fixed controls and with the trials' own."""
   benchmark = load('benchmark')
   config = centipede.RunConfig(
       body=centipede.BodySpec(n_segments=2), task=centipede.TaskSpec(
           n_steps=20), ga=centipede.GASpec(population_size=6, parent_pool=3,
                                            n_random=1))
-  timing = benchmark.time_c_engine(config, threads=2, n_timed=2)
+  # The bare stepping interleaved, its steps not counted as the engine's.
+  bare = benchmark.BareStepping(config, threads=1)
+  timing = benchmark.time_c_engine(config, threads=2, n_timed=2,
+                                   between=bare.measure)
   assert 0 < timing.physics_s < timing.physics_s + timing.trials_python_s
   assert timing.trials_python_s > 0 and timing.rest_s > 0
   assert timing.waiting_s >= 0
@@ -91,8 +94,8 @@ def test_the_c_engine_timing_splits_its_generation():
   expected, _ = benchmark.NativePopulation(config.body, config.task).run(
       np.asarray(timing.population))
   np.testing.assert_array_equal(timing.fitness, expected.astype(np.float32))
-  rates = benchmark.bare_rates(config, threads=1, n_timed=1)
-  assert rates.fixed > 0 and rates.same_controls > 0
+  fixed, same_controls = bare.rates()
+  assert fixed > 0 and same_controls > 0
 
 
 @pytest.mark.slow
