@@ -166,8 +166,9 @@ def test_the_walking_study_runs_resumes_and_tabulates(tmp_path, monkeypatch):
   assert result['analysis_version'] == analysis.ANALYSIS_VERSION
   assert result['body']['solver'] == 'Newton'
   assert not result['body']['collision_proxies']  # rigid legs: full shapes
-  assert result['mjx']['moved_m'] == row['moved_m']
-  assert set(result['fine']) == set(result['mjx'])
+  assert result['training']['moved_m'] == row['moved_m']
+  assert result['training_engine'] == 'C MuJoCo'  # the run's own engine
+  assert set(result['fine']) == set(result['training'])
   # The flat-floor genome on a rough variant's unseen terrain (one seed).
   (tmp_path / 'variants' / 'rough.json').write_text(json.dumps({
       'task': {'terrain_amplitude': 0.02, 'terrain_feature_size': 0.05}}))
@@ -181,7 +182,7 @@ def test_the_walking_study_runs_resumes_and_tabulates(tmp_path, monkeypatch):
   assert rough['terrain_seeds'] == [101]
   assert rough['engine'] == 'C MuJoCo'  # the run's own engine
   [on_terrain] = rough['per_terrain']
-  assert set(on_terrain) == set(result['mjx'])
+  assert set(on_terrain) == set(result['training'])
   assert rough['mean']['moved_m'] == on_terrain['moved_m']
   assert on_terrain['moved_m'] != row['moved_m']  # not the flat floor
 

@@ -6,17 +6,18 @@
 Replays each run's best genome in C MuJoCo (float64) with the fine setting
 of ``experiments.physics_fidelity`` (a 1/2400 s step, 100 Newton
 iterations, 50 line-search iterations) on the run's own body, and compares
-it with the study's MJX replay (``study.evaluate``): the gait still walks
-if its duty factor stays >= 0.5 with a retrograde wave on both sides, and
-its distance stays within 25 % of the MJX distance. The reference of the
-fidelity check also uses the full collision shapes (torso box, leg
-capsule); a compliant leg's foot is the sphere that slides on its spring,
-so a body with compliant legs keeps its collision shapes and only the step
-and the solver are refined. Writes ``fine_replay.json`` in each run
-directory and prints one line per run. A run whose figures were measured
-while its head travelled (the emergence study's ``travel_share``) has the
-fine trial cut the same way, and ``fine_replay.json`` also gives both
-travel times and the whole trials' distances.
+it with the study's replay at the run's own physics (``study.evaluate``,
+in the run's engine, MJX or the engine c): the gait still walks if its
+duty factor stays >= 0.5 with a retrograde wave on both sides, and its
+distance stays within 25 % of the training physics' distance. The
+reference of the fidelity check also uses the full collision shapes (torso
+box, leg capsule); a compliant leg's foot is the sphere that slides on its
+spring, so a body with compliant legs keeps its collision shapes and only
+the step and the solver are refined. Writes ``fine_replay.json`` in each
+run directory and prints one line per run. A run whose figures were
+measured while its head travelled (the emergence study's ``travel_share``)
+has the fine trial cut the same way, and ``fine_replay.json`` also gives
+both travel times and the whole trials' distances.
 """
 
 from __future__ import annotations
@@ -49,21 +50,23 @@ def fine_body(body):
   return fine
 
 
-def still_walks(fine: dict, mjx: dict) -> list[str]:
-  """What the fine replay misses of the headline check; empty if none."""
+def still_walks(fine: dict, training: dict) -> list[str]:
+  """What the fine replay misses of the headline check against the
+  replay at the training physics; empty if none."""
   missed = []
   if fine['duty_factor'] < studylib.DUTY_FACTOR:
     missed.append(study.DUTY)
   if not fine['wave_L'] == fine['wave_R'] == 'retrograde':
     missed.append(study.RETROGRADE)
-  if abs(fine['moved_m'] - mjx['moved_m']) > (DISTANCE_TOLERANCE
-                                              * abs(mjx['moved_m'])):
-    missed.append(f'distance within {DISTANCE_TOLERANCE:.0%} of MJX')
+  if abs(fine['moved_m'] - training['moved_m']) > (
+      DISTANCE_TOLERANCE * abs(training['moved_m'])):
+    missed.append(f'distance within {DISTANCE_TOLERANCE:.0%} of the '
+                  'training physics')
   return missed
 
 
 def replay_fine(run_dir: pathlib.Path) -> dict:
-  from centipede import analysis, rundir
+  from centipede import analysis, engines, rundir
   from centipede.engine_reference import CReference
   config = rundir.read_config(run_dir)
   fine_config = dataclasses.replace(config, body=fine_body(config.body))
@@ -75,11 +78,13 @@ def replay_fine(run_dir: pathlib.Path) -> dict:
   figures = analysis.measure_while_travelling(
       fine_config, trial.fitness, trial.trajectory, share)
   fine = analysis.walking_row(figures)
-  mjx = analysis.walking_row(own)
+  training = analysis.walking_row(own)
   result = {'analysis_version': analysis.ANALYSIS_VERSION,
             'engine': 'C MuJoCo, float64',
+            'training_engine': engines.label(config.body),
             'body': dataclasses.asdict(fine_config.body),
-            'fine': fine, 'mjx': mjx, 'missed': still_walks(fine, mjx)}
+            'fine': fine, 'training': training,
+            'missed': still_walks(fine, training)}
   if share is not None:
     summary = json.loads((run_dir / rundir.SUMMARY).read_text())
     result['while_travelling'] = {
@@ -103,13 +108,16 @@ def main() -> int:
   cli.use_compile_cache()
   for run_dir in args.run_dirs:
     result = replay_fine(run_dir)
-    fine, mjx = result['fine'], result['mjx']
+    fine, training = result['fine'], result['training']
+    own = result['training_engine']
     verdict = ('still walks' if not result['missed']
                else 'misses: ' + ', '.join(result['missed']))
-    print(f"{run_dir}: fine C moved {fine['moved_m']:.2f} m (MJX "
-          f"{mjx['moved_m']:.2f}), duty factor {fine['duty_factor']:.2f} "
-          f"(MJX {mjx['duty_factor']:.2f}), waves {fine['wave_L']}/"
-          f"{fine['wave_R']} (MJX {mjx['wave_L']}/{mjx['wave_R']}), "
+    print(f"{run_dir}: fine C moved {fine['moved_m']:.2f} m ({own} "
+          f"{training['moved_m']:.2f}), duty factor "
+          f"{fine['duty_factor']:.2f} ({own} "
+          f"{training['duty_factor']:.2f}), waves {fine['wave_L']}/"
+          f"{fine['wave_R']} ({own} {training['wave_L']}/"
+          f"{training['wave_R']}), "
           f"antiphase {fine['antiphase_fraction']:.2f}, torso "
           f"{fine['torso_contact_fraction']:.3f}: {verdict}")
   return 0
