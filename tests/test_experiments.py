@@ -240,7 +240,7 @@ def test_the_fine_replay_keeps_the_sliding_foot_and_checks_the_bar():
              'wave_R': 'retrograde', 'moved_m': 1.0}
   assert fine_replay.still_walks(walking, walking) == []
   assert fine_replay.still_walks(walking, {**walking, 'moved_m': 1.4}) == [
-      'distance within 25% of MJX']
+      'distance within 25% of the training physics']
   wheeling = {**walking, 'duty_factor': 0.2, 'wave_R': 'direct'}
   assert fine_replay.still_walks(wheeling, walking) == [
       'duty factor >= 0.5', 'retrograde both sides']
