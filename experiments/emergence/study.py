@@ -86,9 +86,10 @@ PLAN = (
     # With no structure: a phase per leg, coupled to no other, pulled only
     # by its own foot (controller.oscillator 'per_leg', issue 44), on the
     # two bodies whose chain runs came closest; the weak-hip one to five
-    # seeds, its seed 1 having gone farther than either seed 0.
+    # seeds, its seed 1 having gone farther than either seed 0, and the
+    # heavy one stopped after its seed 0, which drags (0.08 m).
     ('stepping_weak_hip_lift_far_per_leg', 5),
-    ('stepping_weak_heavy_far_per_leg', 2),
+    ('stepping_weak_heavy_far_per_leg', 1),
 )
 # The search, for every variant whose file does not change it: evosax's
 # separable natural evolution strategy on twice the paper's population, 400
