@@ -109,14 +109,14 @@ def main() -> int:
   for run_dir in args.run_dirs:
     result = replay_fine(run_dir)
     fine, training = result['fine'], result['training']
-    own = result['training_engine']
+    engine = result['training_engine']
     verdict = ('still walks' if not result['missed']
                else 'misses: ' + ', '.join(result['missed']))
-    print(f"{run_dir}: fine C moved {fine['moved_m']:.2f} m ({own} "
+    print(f"{run_dir}: fine C moved {fine['moved_m']:.2f} m ({engine} "
           f"{training['moved_m']:.2f}), duty factor "
-          f"{fine['duty_factor']:.2f} ({own} "
+          f"{fine['duty_factor']:.2f} ({engine} "
           f"{training['duty_factor']:.2f}), waves {fine['wave_L']}/"
-          f"{fine['wave_R']} ({own} {training['wave_L']}/"
+          f"{fine['wave_R']} ({engine} {training['wave_L']}/"
           f"{training['wave_R']}), "
           f"antiphase {fine['antiphase_fraction']:.2f}, torso "
           f"{fine['torso_contact_fraction']:.3f}: {verdict}")
