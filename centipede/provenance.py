@@ -104,9 +104,11 @@ KERNEL_ENV = ('OPENBLAS_CORETYPE', 'NPY_DISABLE_CPU_FEATURES',
               'GLIBC_TUNABLES')
 
 
-def package_versions(with_evosax: bool) -> dict[str, str | None]:
-  """{distribution: version or None if it is not installed}."""
-  names = (*PACKAGES, EVOSAX) if with_evosax else PACKAGES
+def package_versions(with_evosax: bool, names: tuple[str, ...] = PACKAGES
+                     ) -> dict[str, str | None]:
+  """{distribution: version or None if it is not installed} of names, and
+  evosax if with_evosax."""
+  names = (*names, EVOSAX) if with_evosax else names
   versions = {}
   for name in names:
     try:

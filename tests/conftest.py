@@ -19,7 +19,7 @@ from centipede.config import BodySpec, ControllerSpec, TaskSpec
 # Fixtures that train, replay or compile an MJX trial for real: every test
 # built on one is slow, however quick its own body.
 SLOW_FIXTURES = {'runs', 'c_runs', 'evaluated', 'shots',
-                 'small_trial', 'small_result', 'tiny_scores'}
+                 'small_trial', 'small_result', 'tiny_scores', 'mapped'}
 
 
 def pytest_collection_modifyitems(items):

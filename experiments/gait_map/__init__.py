@@ -1,0 +1,1 @@
+"""The gait-map study (python -m experiments.gait_map)."""
