@@ -44,7 +44,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from centipede import analysis, engine_c, extras, provenance, rundir
+from centipede import analysis, engine_c, extras, gait, provenance, rundir
 from centipede import fitness as fitness_lib
 from centipede import trial as trial_lib
 from centipede.config import RunConfig
@@ -200,24 +200,33 @@ def judge(figures: dict[str, Any], spec: MapSpec, trial_s: float
   """The Judgement of a trial's ``analysis.measure_while_travelling``
   figures, of a trial of trial_s seconds.
 
-  A failing gait's objective is its share of the distance it had to move
-  (at most 1) minus the number of the four tests it fails (not dragging,
-  torsos up, moved far enough, travelled long enough), so in [-4, 0]:
-  below every passing gait, and higher the closer it comes to passing."""
+  A failing gait's objective is its credit on the four tests, each in
+  [0, 1] (its share of the distance it had to move, of the strides that
+  end dragging, of the trial it had to travel; 1 - its torsos' share of
+  the floor, or 1 if that is small enough), less 4: in [-4, 0], below
+  every passing gait, and higher the nearer it comes to passing on each
+  test."""
   row = analysis.walking_row(figures)
   moved = float(row['moved_m'])
   transport = row['cost_of_transport']
   values = [DESCRIPTORS[name].value(figures) for name in spec.descriptors]
-  failed = (int(row['dragging'] is not False)
-            + int(row['torso_contact_fraction'] > spec.max_torso_fraction)
-            + int(not moved >= spec.min_moved_m)
-            + int(figures['travel_s'] < spec.min_travel_share * trial_s))
-  passes = (failed == 0 and transport is not None
-            and np.isfinite(transport) and None not in values)
+  torso = row['torso_contact_fraction']
+  credits = (
+      min(max(moved, 0.0) / spec.min_moved_m, 1.0),
+      min((row['strides_per_leg'] or 0.0) / gait.DRAGGING_STRIDES, 1.0)
+      if row['dragging'] is not False else 1.0,
+      1.0 if torso <= spec.max_torso_fraction else 1.0 - torso,
+      min(figures['travel_s'] / (spec.min_travel_share * trial_s), 1.0)
+      if spec.min_travel_share > 0 else 1.0)
+  passes = (row['dragging'] is False and torso <= spec.max_torso_fraction
+            and moved >= spec.min_moved_m
+            and figures['travel_s'] >= spec.min_travel_share * trial_s
+            and transport is not None and np.isfinite(transport)
+            and None not in values)
   if passes:
     objective = 1.0 / (1.0 + transport)
   else:
-    objective = min(max(moved, 0.0) / spec.min_moved_m, 1.0) - max(failed, 1)
+    objective = min(sum(credits) - len(credits), 0.0)
   measures = np.array([0.0 if v is None or not np.isfinite(v) else v
                        for v in values])
   return Judgement(float(objective), measures, bool(passes),

@@ -4,6 +4,7 @@ best never worsens, a killed map resumes bit for bit, and bad settings
 are refused by name."""
 
 import copy
+import json
 import signal
 import subprocess
 import sys
@@ -14,7 +15,7 @@ import pytest
 
 pytest.importorskip('ribs')
 
-from centipede import analysis, engine_c, gait_map, map_gaits
+from centipede import analysis, engine_c, gait_map, map_gaits, rundir
 from centipede.config import RunConfig
 
 ASSIGNMENTS = ('body.n_segments=3', 'body.legs=stepping', 'body.engine=c',
@@ -105,6 +106,7 @@ def with_gait(figures, moved, dragging=False, torso=0.0, transport=1.0,
   changed['moved_toward_light_m'] = moved
   changed['travel_s'] = travel_s
   changed['gait']['dragging'] = dragging
+  changed['gait']['strides_per_leg'] = 0.0 if dragging else 2.0
   changed['gait']['torso_contact_fraction'] = torso
   changed['cost_of_transport'] = transport
   return changed
@@ -123,8 +125,9 @@ def test_every_passing_gait_ranks_above_every_failing_one():
       (5.0, False, 0.0, 1.0, 0.4))]
   assert not any(f.passes for f in failing)
   assert max(f.objective for f in failing) < dear.objective
-  # The nearer to passing, the higher: one miss, then three.
-  assert failing[0].objective > failing[3].objective >= -3
+  # The nearer to passing, the higher: nearly far enough, then standing,
+  # dragging with a torso down half the time.
+  assert failing[0].objective > failing[3].objective >= -4
   assert min(f.objective for f in failing) > gait_map.DIVERGED_OBJECTIVE
 
 
@@ -205,3 +208,69 @@ def test_a_finished_map_is_not_run_again(mapped):
   assert search.iterations == 10
   assert (mapped['directory'] / gait_map.CHECKPOINT).read_bytes() == before
 
+
+
+# ------------------------------------------------- the study's report
+
+
+@pytest.fixture
+def built_study(tmp_path):
+  """A gait-map study of the tiny body whose one map is built, not
+  searched: 12 random genomes told to its archive as passing, with their
+  own replayed descriptors and costs."""
+  from experiments.gait_map import study as gait_study
+  variants = tmp_path / 'variants'
+  variants.mkdir()
+  (variants / 'tiny.json').write_text(json.dumps(CONFIG.to_dict()))
+  spec = gait_map.MapSpec(**{**SPEC.to_dict(), 'evaluations': 12})
+  study = gait_study.MapStudy(tmp_path, 'tiny', variants, (('tiny', ()),),
+                              (), 120, spec)
+  config = study.config('tiny')
+  assert config == CONFIG
+  directory = study.map_dir('tiny')
+  n_genes = trials_genes()
+  search = gait_map.open_map(directory, config, spec, n_genes)
+  genomes = np.random.default_rng(1).uniform(
+      -1, 1, (12, n_genes)).astype(np.float32)
+  trials = engine_c.Trials(config.body, config.task, config.controller, 1)
+  judged = gait_map.judge_record(config, spec, trials.run(genomes))
+  costs = np.array([j.cost_of_transport if np.isfinite(j.cost_of_transport)
+                    else 10.0 + i for i, j in enumerate(judged)])
+  search.archive.add(genomes, 1 / (1 + costs),
+                     np.stack([j.measures for j in judged]),
+                     passes=np.ones(12, bool), cost_of_transport=costs,
+                     moved_m=np.array([j.moved_m for j in judged]))
+  gait_map.save(directory, gait_map.Search(
+      search.scheduler, 12, 1, [gait_map.log_row(search.archive, 0, 12, 1.0,
+                                                 0.5)]))
+  return study
+
+
+def test_the_report_replays_each_speed_columns_cheapest_elite(built_study):
+  from experiments.gait_map import study as gait_study
+  reports = gait_study.write_report(built_study)
+  found = reports['tiny']
+  elites = gait_map.elites(gait_map.load(built_study.map_dir('tiny')).archive)
+  columns = sorted(set(elites['index'][:, 0].tolist()))
+  assert len(found['speed_bins']) == len(columns)
+  for row, column in zip(found['speed_bins'], columns, strict=True):
+    mine = elites['index'][:, 0] == column
+    assert row['map_cost_of_transport'] == elites['cost_of_transport'][
+        mine].min()
+    if row['stride_frequency']:
+      assert row['stance_s'] == pytest.approx(
+          row['duty_factor'] / row['stride_frequency'])
+  fastest = found['fastest']
+  assert fastest['map_speed'] == elites['measures'][:, 0].max()
+  elite_dir = built_study.map_dir('tiny') / 'fastest'
+  np.testing.assert_array_equal(
+      np.load(elite_dir / 'best_genome.npy'),
+      elites['genome'][elites['measures'][:, 0].argmax()])
+  assert rundir.read_config(elite_dir).task.n_steps == 120
+  fine = json.loads((elite_dir / 'fine_replay.json').read_text())
+  assert fine['training']['moved_m'] == fastest['moved_m']
+  assert set(fine['fine']) >= {'moved_m', 'gait_class', 'duty_factor'}
+  for name in ('results.md', 'results.csv', 'map.png', 'speed_bins.png'):
+    assert (built_study.folder / name).stat().st_size > 0
+  assert '12 evaluations in 1 iterations' in (
+      built_study.folder / 'results.md').read_text()

@@ -5,105 +5,564 @@ which costs least?
     python -m experiments.gait_map --only chain
     python -m experiments.gait_map --report      # figures and tables only
 
-Each map (MAPS) is a ``centipede.gait_map`` search over the speed and the
-stance duty factor of the emergence study's weak-hip, weak-lift stepping
-body (``stepping_weak_hip_lift_far_per_leg``: 12 substeps, the light 10 m
-ahead), its cost of transport the objective: with the structure-free
-per-leg oscillators, and with the coupled chain beside it. Maps live in
-``maps/<name>/``, checkpointed every iteration: a killed or stopped map
-resumes where it stopped, and a finished one is skipped.
+Each map (``GAIT_MAP.maps``) is a ``centipede.gait_map`` search over the
+speed and the stance duty factor of the emergence study's weak-hip,
+weak-lift stepping body (``stepping_weak_hip_lift_far_per_leg``: 12
+substeps, the light 10 m ahead), its cost of transport the objective: with
+the structure-free per-leg oscillators, and with the coupled chain beside
+it. Maps live in ``maps/<name>/``, checkpointed every iteration: a killed
+or stopped map resumes where it stopped, and one at its budget is skipped.
+
+The report replays elites on the paper's whole trial, measured as the
+emergence study measures its runs (while the head travels): per speed
+column the cheapest passing elite (``speed_bins``), the cheapest walk and
+the fastest gait, each of those two also written as a run directory
+(``maps/<name>/<role>/``: config.json, best_genome.npy) for
+``centipede.evaluate`` and the fine reference (fine_replay.json). Cached in
+``maps/<name>/report.json`` until the archive or the measures change.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import pathlib
+import statistics
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 from experiments import studylib
 
 HERE = pathlib.Path(__file__).resolve().parent
-EMERGENCE_VARIANTS = HERE.parent / 'emergence' / 'variants'
-BODY = 'stepping_weak_hip_lift_far_per_leg'
-# A trial of 250 control steps (4.2 s, half the paper's 8.3 s): the
-# descriptors hold on the full trial (README: the elites replayed).
-TRIAL_STEPS = 250
-SETTINGS = ('body.engine=c', f'task.n_steps={TRIAL_STEPS}')
-# name -> the assignments over BODY's variant file.
-MAPS = {
-    'per_leg': (),
-    'chain': ('controller.oscillator=coupled',),
-}
-STUDY = studylib.Study('gait_map', HERE, tuple((name, 1) for name in MAPS),
-                       SETTINGS, variants_from=EMERGENCE_VARIANTS)
+# The swing time's spread over speed bins that Wilson's rule allows: the
+# ±20 % question of issue 45.
+SWING_SPREAD = 0.2
+# Walk candidates: passing elites whose duty factor on the map is at least
+# this (the whole trial may move it across 0.5), cheapest first.
+WALK_CANDIDATE_DUTY = 0.4
+TRAVEL_SHARE = 0.9   # as the emergence study measures its runs
+REPORT = 'report.json'
+ROLES = ('walk', 'fastest')
+COLUMNS = ('map', 'role', 'speed_bin', 'map_speed', 'map_duty_factor',
+           'map_cost_of_transport', 'speed', 'duty_factor',
+           'cost_of_transport', 'same_cell', 'moved_m', 'stride_frequency',
+           'stride_length', 'stance_s', 'swing_s', 'wave_lag', 'wave_L',
+           'wave_R', 'antiphase_fraction', 'torso_contact_fraction',
+           'gait_class')
 
 
-def map_spec(evaluations: int | None = None, threads: int = 1):
-  """The study's MapSpec: speed 0-0.8 body lengths/s (the fastest run so
-  far, 0.47) by stance 0-1, 20 x 20; a passing gait moves 0.15 m, keeps its
-  torsos down at most studylib.TORSO_DOWN of the time and does not drag."""
+@dataclasses.dataclass(frozen=True)
+class MapStudy:
+  """A gait-map study's static settings.
+
+  Attributes:
+    folder: where results.*, map.png, speed_bins.png and maps/ go.
+    variant: the body's variant file (in variants), over the paper's
+      defaults.
+    variants: the folder of variant files.
+    maps: (name, assignments over the variant) of each map.
+    settings: assignments under every map's (the engine, the trial).
+    full_steps: the whole trial the report replays elites on.
+    spec: the maps' MapSpec (``centipede.gait_map``).
+  """
+
+  folder: pathlib.Path
+  variant: str
+  variants: pathlib.Path
+  maps: tuple[tuple[str, tuple[str, ...]], ...]
+  settings: tuple[str, ...]
+  full_steps: int
+  spec: Any
+
+  def names(self) -> list[str]:
+    return [name for name, _ in self.maps]
+
+  def config(self, name: str):
+    """The RunConfig of map ``name``'s trials."""
+    study = studylib.Study('gait_map', self.folder, (), self.settings,
+                           variants_from=self.variants)
+    return studylib.variant_config(study, self.variant, 0,
+                                   dict(self.maps)[name])
+
+  def full_config(self, name: str):
+    """Map name's trials on the whole trial."""
+    return self.config(name).replace('task.n_steps', self.full_steps)
+
+  def map_dir(self, name: str) -> pathlib.Path:
+    return self.folder / 'maps' / name
+
+
+def study_spec(**changes):
+  """The study's MapSpec: speed 0-0.8 body lengths/s (the emergence study's
+  runs reach 0.64) by stance 0-1, 20 x 20; a passing gait moves 0.15 m,
+  travels half the trial, keeps its torsos down at most
+  studylib.TORSO_DOWN of the time and does not drag; 50,000 evaluations."""
   from centipede import gait_map
-  spec = gait_map.MapSpec(
-      ranges=((0.0, 0.8), (0.0, 1.0)), min_moved_m=0.15,
-      max_torso_fraction=studylib.TORSO_DOWN, threads=threads)
-  if evaluations is not None:
-    spec = gait_map.MapSpec(**{**spec.to_dict(), 'evaluations': evaluations})
-  return spec
+  return gait_map.MapSpec(**{
+      'ranges': ((0.0, 0.8), (0.0, 1.0)), 'min_moved_m': 0.15,
+      'min_travel_share': 0.5, 'max_torso_fraction': studylib.TORSO_DOWN,
+      **changes})
 
 
-def map_config(name: str):
-  """The RunConfig of map ``name``'s trials."""
-  return studylib.variant_config(STUDY, BODY, 0, MAPS[name])
+def _gait_map_study() -> MapStudy:
+  # A trial of 250 control steps (4.2 s, half the paper's 8.3 s): the
+  # report checks that the descriptors hold on the whole trial.
+  return MapStudy(
+      HERE, 'stepping_weak_hip_lift_far_per_leg',
+      HERE.parent / 'emergence' / 'variants',
+      (('per_leg', ()), ('chain', ('controller.oscillator=coupled',))),
+      ('body.engine=c', 'task.n_steps=250'), 500, study_spec())
 
 
-def map_dir(name: str) -> pathlib.Path:
-  return HERE / 'maps' / name
+GAIT_MAP = _gait_map_study()
 
 
-def run_map(name: str, spec) -> bool:
+def run_map(study: MapStudy, name: str, spec) -> bool:
   """Runs map ``name`` to spec's budget, or resumes it; True if it reached
   the budget, False if stopped (Ctrl-C)."""
   from centipede import evolution, gait_map, progress
 
-  def report(search):
+  def report_line(search):
     progress.message(
         f'{name}: {gait_map.describe(search.log[-1], spec.evaluations)}')
 
   with evolution.StopRequest('gait map') as stop:
-    search = gait_map.run(map_config(name), spec, map_dir(name), report, stop)
+    search = gait_map.run(study.config(name), spec, study.map_dir(name),
+                          report_line, stop)
   return search.evaluations >= spec.evaluations
+
+
+def replay_rows(config, genomes) -> list[dict[str, Any]]:
+  """``gait_row`` of each genome of genomes f32[E, G]: its trial of config
+  in the engine c, measured while the head travels."""
+  import numpy as np
+
+  from centipede import analysis, engine_c
+  from centipede import fitness as fitness_lib
+  from centipede import trial as trial_lib
+  genomes = np.asarray(genomes, np.float32)
+  if not len(genomes):
+    return []
+  record = engine_c.Trials(config.body, config.task, config.controller,
+                           1).run(genomes)
+  scores = fitness_lib.score(record, config.task, config.body.control_dt)
+  return [gait_row(analysis.measure_while_travelling(
+      config, float(score), trial_lib.Trajectory(*(f[i] for f in record)),
+      TRAVEL_SHARE)) for i, score in enumerate(scores)]
+
+
+def gait_row(figures: dict[str, Any]) -> dict[str, Any]:
+  """What the report shows of a replay's ``analysis.measure`` figures: its
+  speed (body lengths/s), stance, cost, stepping and wave, and its class
+  (the emergence study's ``gait_class``)."""
+  from centipede import analysis
+  from experiments.emergence import study as emergence
+  row = analysis.walking_row(figures)
+  row['forward_swing_contact_fraction'] = figures[
+      'forward_swing_contact_fraction']
+  steps = figures['stepping']
+  return {
+      **row, 'speed': row['body_lengths_per_s'],
+      'stride_frequency': steps['stride_frequency_hz'],
+      'stride_length': steps['stride_length_m'],
+      'stance_s': steps['stance_s'], 'swing_s': steps['swing_s'],
+      'wave_lag': steps['wave_lag'], 'gait_class': emergence.gait_class(row)}
+
+
+def is_walk(row: dict[str, Any]) -> bool:
+  """Issue 45's walk: stance >= studylib.DUTY_FACTOR with a wave on both
+  sides in the same direction (the emergence study's STANCE and WAVE)."""
+  from experiments.emergence import study as emergence
+  return all(met(row) for _, met in (emergence.STANCE, emergence.WAVE))
+
+
+def report(study: MapStudy, name: str) -> dict[str, Any]:
+  """Map name's report (see the module docstring), cached in report.json
+  until the map has more evaluations or the measures another version."""
+  import numpy as np
+
+  from centipede import gait_map
+  directory = study.map_dir(name)
+  search = gait_map.load(directory)
+  spec = gait_map.read_spec(directory)
+  archive = search.archive
+
+  def compute():
+    from centipede import analysis
+    found = gait_map.elites(archive)
+    passing = {key: value[found['passes']] for key, value in found.items()}
+    config = study.full_config(name)
+    (low, high), bins = spec.ranges[0], spec.bins[0]
+    width = (high - low) / bins
+
+    def rows_of(picks, role):
+      rows = replay_rows(config, passing['genome'][picks])
+      for pick, row in zip(picks, rows, strict=True):
+        cell = passing['index'][pick]
+        replayed = [row['speed'] or 0.0, row['duty_factor'] or 0.0]
+        row.update(
+            map=name, role=role, elite=int(pick),
+            speed_bin=f'{low + cell[0] * width:.2f}-'
+                      f'{low + (cell[0] + 1) * width:.2f}',
+            map_speed=float(passing['measures'][pick][0]),
+            map_duty_factor=float(passing['measures'][pick][1]),
+            map_cost_of_transport=float(passing['cost_of_transport'][pick]),
+            same_cell=bool(archive.index_of_single(replayed)
+                           == archive.grid_to_int_index([cell])[0]))
+      return rows
+
+    columns = passing['index'][:, 0]
+    cheapest = [int(np.flatnonzero(columns == column)[np.argmin(
+        passing['cost_of_transport'][columns == column])])
+        for column in np.unique(columns)]
+    candidates = [int(i) for i in np.argsort(passing['cost_of_transport'],
+                                             kind='stable')
+                  if passing['measures'][i][1] >= WALK_CANDIDATE_DUTY]
+    walks = [row for row in rows_of(candidates, 'walk') if is_walk(row)]
+    fastest = rows_of([int(np.argmax(passing['measures'][:, 0]))]
+                      if len(columns) else [], 'fastest')
+    return {'analysis_version': analysis.ANALYSIS_VERSION,
+            'evaluations': search.evaluations,
+            'iterations': search.iterations,
+            'wall_s': sum(row['wall_s'] for row in search.log),
+            'cells': len(archive), 'passing_cells': len(columns),
+            'speed_bins': rows_of(cheapest, 'cheapest at its speed'),
+            'walk_candidates': len(candidates),
+            'walk': min(walks, key=lambda row: row['cost_of_transport'],
+                        default=None),
+            'fastest': fastest[0] if fastest else None}
+
+  found = studylib.cached_json(
+      directory, REPORT, compute,
+      fresh=lambda cached: cached.get('evaluations') == search.evaluations)
+  for role in ROLES:
+    if found[role] is not None:
+      write_elite_dir(study, name, role,
+                      gait_map.elites(archive)['genome'][
+                          gait_map.elites(archive)['passes']][
+                              found[role]['elite']])
+  return found
+
+
+def write_elite_dir(study: MapStudy, name: str, role: str, genome) -> None:
+  """maps/<name>/<role>/ as a run directory of one genome on the whole
+  trial (config.json, best_genome.npy), for ``centipede.evaluate`` and the
+  fine replay; rewritten only when the genome changes."""
+  import numpy as np
+
+  from centipede import rundir
+  directory = study.map_dir(name) / role
+  path = directory / rundir.BEST_GENOME
+  if path.exists() and np.array_equal(np.load(path), genome):
+    return
+  directory.mkdir(parents=True, exist_ok=True)
+  for stale in ('fine_replay.json',):
+    (directory / stale).unlink(missing_ok=True)
+  rundir.write_config(directory, study.full_config(name))
+  np.save(path, np.asarray(genome, np.float32))
+
+
+def fine_replay(elite_dir: pathlib.Path, training: dict[str, Any]
+                ) -> dict[str, Any]:
+  """The elite's whole trial in the fine C reference
+  (``experiments.walking.fine_replay.fine_body``), measured as the report
+  measures it, against its training physics' row; cached in
+  fine_replay.json. 'missed': the distance off by more than
+  fine_replay.DISTANCE_TOLERANCE, or the class changed."""
+  import numpy as np
+
+  from centipede import analysis, rundir
+  from centipede.engine_reference import CReference
+  from experiments.walking import fine_replay as fine_lib
+
+  def compute():
+    config = rundir.read_config(elite_dir)
+    fine = dataclasses.replace(config, body=fine_lib.fine_body(config.body))
+    trial = CReference(fine.body, fine.task, fine.controller).run(
+        np.load(elite_dir / rundir.BEST_GENOME))
+    row = gait_row(analysis.measure_while_travelling(
+        fine, trial.fitness, trial.trajectory, TRAVEL_SHARE))
+    missed = []
+    if abs(row['moved_m'] - training['moved_m']) > (
+        fine_lib.DISTANCE_TOLERANCE * abs(training['moved_m'])):
+      missed.append(f'distance within {fine_lib.DISTANCE_TOLERANCE:.0%}')
+    if row['gait_class'] != training['gait_class']:
+      missed.append(f'class {training["gait_class"]}')
+    return {'analysis_version': analysis.ANALYSIS_VERSION,
+            'engine': 'C MuJoCo, float64',
+            'body': dataclasses.asdict(fine.body),
+            'fine': row, 'training': training, 'missed': missed}
+
+  return studylib.cached_json(elite_dir, 'fine_replay.json', compute,
+                              'fine')
+
+
+def swing_spread(rows: Sequence[dict[str, Any]]) -> float | None:
+  """The largest departure of a speed bin's swing time from their median,
+  as a share of it; None with fewer than 2 bins."""
+  swings = [row['swing_s'] for row in rows if row['swing_s'] is not None]
+  if len(swings) < 2:
+    return None
+  centre = statistics.median(swings)
+  return max(abs(value / centre - 1) for value in swings)
+
+
+def other_studies() -> list[dict[str, Any]]:
+  """The emergence and speed studies' finished runs as points of the map's
+  axes: {'study', 'oscillator', 'legs', 'speed' (body lengths/s),
+  'duty_factor'}, each on its own body and trial (the emergence study's
+  measured while the head travels, the speed study's over the whole
+  trial)."""
+  from centipede import rundir
+  from experiments.emergence import study as emergence
+  from experiments.speed import study as speed
+  points = []
+  for row in emergence.rows(emergence.EMERGENCE):
+    if row['controller'] != emergence.EVOLVED or not row['travel_s']:
+      continue
+    body = rundir.read_config(emergence.EMERGENCE.run_dir(
+        row['variant'], row['seed'])).body
+    points.append({'study': 'emergence', 'oscillator': row['oscillator'],
+                   'legs': row['legs'],
+                   'speed': row['moved_m'] / row['travel_s']
+                   / (body.n_segments * body.segment_spacing),
+                   'duty_factor': row['duty_factor']})
+  for row in speed.rows(speed.SPEED):
+    body = rundir.read_config(speed.SPEED.run_dir(
+        speed.target_name(row['target_speed']), row['seed'])).body
+    points.append({'study': 'speed', 'oscillator': None, 'legs': body.legs,
+                   'speed': row['speed']
+                   / (body.n_segments * body.segment_spacing),
+                   'duty_factor': row['duty_factor']})
+  return points
+
+
+def cost_grid(directory: pathlib.Path):
+  """(f[bins speed, bins duty]: each cell's passing elite's cost of
+  transport, NaN in cells without one; the map's MapSpec)."""
+  import numpy as np
+
+  from centipede import gait_map
+  spec = gait_map.read_spec(directory)
+  found = gait_map.elites(gait_map.load(directory).archive)
+  grid = np.full(spec.bins, np.nan)
+  for (i, j), passes, cost in zip(found['index'], found['passes'],
+                                  found['cost_of_transport'], strict=True):
+    if passes:
+      grid[i, j] = cost
+  return grid, spec
+
+
+# Markers of the other studies' runs on the map: study -> (marker, colour).
+OTHER_MARKERS = {'emergence': ('x', 'tab:red'), 'speed': ('+', 'black')}
+
+
+def write_map_figure(study: MapStudy, reports: dict[str, dict[str, Any]],
+                     points: Sequence[dict[str, Any]], caption: str) -> None:
+  """map.png: each map's cost of transport over speed x stance duty factor
+  (empty cells blank, one colour scale), its cheapest walk and fastest
+  gait marked, the other studies' runs on the same axes."""
+  import numpy as np
+  from matplotlib.colors import LogNorm
+
+  from centipede import gait_map, plots
+  plt = plots.pyplot()
+  figure, axes = plt.subplots(1, len(reports), squeeze=False,
+                              figsize=(5.6 * len(reports), 5.0),
+                              constrained_layout=True)
+  grids = {name: cost_grid(study.map_dir(name)) for name in reports}
+  costs = np.concatenate([grid[np.isfinite(grid)].ravel()
+                          for grid, _ in grids.values()])
+  norm = LogNorm(*(np.percentile(costs, [1, 99]) if len(costs) else (1, 10)))
+  image = None
+  for ax, (name, found) in zip(axes[0], reports.items(), strict=True):
+    grid, spec = grids[name]
+    (x0, x1), (y0, y1) = spec.ranges
+    image = ax.imshow(grid.T, origin='lower', extent=(x0, x1, y0, y1),
+                      aspect='auto', cmap='viridis', norm=norm)
+    for other, (marker, colour) in OTHER_MARKERS.items():
+      mine = [p for p in points if p['study'] == other]
+      ax.plot([p['speed'] for p in mine], [p['duty_factor'] for p in mine],
+              marker, color=colour, ms=6, ls='none',
+              label=f'{other} study runs')
+    for role, marker in zip(ROLES, ('*', 'D'), strict=True):
+      if found[role] is not None:
+        ax.plot(found[role]['map_speed'], found[role]['map_duty_factor'],
+                marker, color='white', mec='black', ms=11, ls='none',
+                label={'walk': 'cheapest walk', 'fastest': 'fastest'}[role])
+    ax.axhline(studylib.DUTY_FACTOR, color='grey', lw=0.8, ls='--')
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+    ax.set_xlabel(gait_map.DESCRIPTORS[spec.descriptors[0]].label)
+    ax.set_ylabel(gait_map.DESCRIPTORS[spec.descriptors[1]].label)
+    cells = int(np.isfinite(grid).sum())
+    share = cells / grid.size
+    ax.set_title(f'{name}: {cells} of {grid.size} cells ({share:.0%}), '
+                 f'{found["evaluations"]:,} evaluations', fontsize=10)
+    ax.legend(fontsize=7, loc='upper right')
+  figure.colorbar(image, ax=axes[0].tolist(), label='cost of transport')
+  figure.suptitle(caption, fontsize=9)
+  figure.savefig(study.folder / 'map.png', dpi=100)
+  plt.close(figure)
+
+
+# The panels of speed_bins.png: (columns, axis label).
+BIN_PANELS = ((('stance_s', 'swing_s'), 'stance and swing time (s)'),
+              (('duty_factor',), 'stance duty factor'),
+              (('stride_frequency',), 'stride frequency (Hz)'),
+              (('cost_of_transport',), 'cost of transport'))
+
+
+def write_bins_figure(study: MapStudy, reports: dict[str, dict[str, Any]]
+                      ) -> None:
+  """speed_bins.png: per speed bin the cheapest elite's stance and swing
+  time, duty factor, stride frequency and cost against its whole trial's
+  speed, each map a colour."""
+  from centipede import plots
+  plt = plots.pyplot()
+  figure, axes = plt.subplots(1, len(BIN_PANELS), constrained_layout=True,
+                              figsize=(4 * len(BIN_PANELS), 3.6))
+  for ax, (columns, label) in zip(axes, BIN_PANELS, strict=True):
+    for (name, found), colour in zip(reports.items(),
+                                     ('tab:blue', 'tab:orange', 'tab:green'),
+                                     strict=False):
+      for column, style in zip(columns, ('o-', 's--'), strict=False):
+        rows = sorted((row for row in found['speed_bins']
+                       if row[column] is not None and row['speed'] is not None),
+                      key=lambda row: row['speed'])
+        ax.plot([row['speed'] for row in rows], [row[column] for row in rows],
+                style, color=colour, ms=4,
+                label=f'{name} {column.removesuffix("_s")}')
+    if columns == ('duty_factor',):
+      ax.axhline(studylib.DUTY_FACTOR, color='grey', lw=0.8, ls='--')
+    ax.set_xlabel('speed (body lengths/s), whole trial')
+    ax.set_ylabel(label)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+  figure.savefig(study.folder / 'speed_bins.png', dpi=100)
+  plt.close(figure)
+
+
+def answer_lines(found: dict[str, Any]) -> list[str]:
+  """results.md's answers for one map: the swing time's spread over the
+  speed bins, how many bins' cheapest gaits stand less than half the
+  cycle, the cheapest walk and the fastest gait."""
+  bins = found['speed_bins']
+  spread = swing_spread(bins)
+  running = [row for row in bins
+             if (row['duty_factor'] or 0) < studylib.DUTY_FACTOR]
+  lines = ['Swing time over the speed bins: within '
+           + ('(too few bins)' if spread is None else f'{spread:.0%}')
+           + f" of its median (Wilson's rule: {SWING_SPREAD:.0%}); "
+           f"{len(running)} of {len(bins)} bins' cheapest gaits stand on a "
+           'foot less than half the cycle.', '']
+  for role in ROLES:
+    row = found[role]
+    what = ({'walk': 'The cheapest walk (stance >= 0.5, a wave on both '
+                     f'sides; of {found["walk_candidates"]} candidates)',
+             'fastest': 'The fastest passing gait'}[role])
+    lines.append(f'{what}: ' + ('none.' if row is None else
+                 f'speed {row["speed"]:.3g} body lengths/s, stance '
+                 f'{row["duty_factor"]:.3g}, cost of transport '
+                 f'{row["cost_of_transport"]:.3g}, waves {row["wave_L"]}/'
+                 f'{row["wave_R"]}, class {row["gait_class"]}.'))
+  return lines
+
+
+def write_results(study: MapStudy, reports: dict[str, dict[str, Any]]
+                  ) -> None:
+  """results.csv (every replayed elite's row of COLUMNS) and results.md
+  (per map its counts, its speed bins and its answers)."""
+  rows = [row for found in reports.values()
+          for row in (*found['speed_bins'],
+                      *(found[role] for role in ROLES))
+          if row is not None]
+  studylib.write_csv(study.folder / 'results.csv', COLUMNS,
+                     [{column: row.get(column) for column in COLUMNS}
+                      for row in rows])
+  shown = COLUMNS[2:]
+  lines = ['# Gait-map study: results', '']
+  for name, found in reports.items():
+    lines += [f'## {name}', '',
+              f'{found["evaluations"]:,} evaluations in '
+              f'{found["iterations"]} iterations '
+              f'({found["wall_s"] / 3600:.1f} h of search); '
+              f'{found["cells"]} cells held, {found["passing_cells"]} by a '
+              'passing gait. Each row is the cheapest passing elite of its '
+              f'speed column on the whole {study.full_steps}-step trial '
+              "(map_*: on the map's trial; same_cell: the whole trial's "
+              'descriptors name the same cell).', '',
+              *studylib.table_lines(shown, (
+                  [studylib.cell(row.get(column)) for column in shown]
+                  for row in found['speed_bins'])), '',
+              *answer_lines(found), '']
+  (study.folder / 'results.md').write_text('\n'.join(lines))
+
+
+def write_report(study: MapStudy) -> dict[str, dict[str, Any]]:
+  """Every map's report (of the maps with a checkpoint) with its tables and
+  figures; {name: report}."""
+  from centipede import gait_map, provenance
+  reports = {name: report(study, name) for name in study.names()
+             if (study.map_dir(name) / gait_map.CHECKPOINT).exists()}
+  if not reports:
+    return reports
+  for name, found in reports.items():
+    for role in ROLES:
+      if found[role] is not None:
+        fine_replay(study.map_dir(name) / role, found[role])
+  searched = sorted({f'{entry["cpu"]}, {entry["time"][:10]}'
+                     for name in reports
+                     for entry in provenance.read(study.map_dir(name))})
+  caption = (f'Searched on {"; ".join(searched) or "(no record)"}. Each '
+             "cell: its passing elite's cost of transport on the map's "
+             'trial; blank: no passing gait')
+  write_results(study, reports)
+  write_map_figure(study, reports, other_studies(), caption)
+  write_bins_figure(study, reports)
+  return reports
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
   parser = argparse.ArgumentParser(prog='python -m experiments.gait_map',
                                    description=__doc__.split('\n\n')[0])
-  parser.add_argument('--only', nargs='+', choices=tuple(MAPS),
+  parser.add_argument('--only', nargs='+', choices=GAIT_MAP.names(),
                       help='these maps only (default: all)')
   parser.add_argument('--report', action='store_true',
                       help='figures and tables of the maps as they stand; '
                            'map nothing')
   parser.add_argument('--evaluations', type=int, metavar='N',
-                      help='the budget (default: the MapSpec\'s, 50,000)')
+                      help="the budget (default: the study's, "
+                           f'{GAIT_MAP.spec.evaluations:,})')
   parser.add_argument('--threads', type=int, default=1,
                       help="the engine c's threads (1: one map per core)")
   return parser.parse_args(argv)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def main(argv: Sequence[str] | None = None,
+         study: MapStudy = GAIT_MAP) -> int:
   args = parse_args(argv)
-  from centipede import cli, gait_map
+  from centipede import cli, gait_map, rundir
+  prog = 'experiments.gait_map'
   try:
-    spec = map_spec(args.evaluations, args.threads)
+    spec = gait_map.MapSpec(**{
+        **study.spec.to_dict(), 'threads': args.threads,
+        **({} if args.evaluations is None
+           else {'evaluations': args.evaluations})})
   except ValueError as error:
-    return cli.usage_error('experiments.gait_map', error)
+    return cli.usage_error(prog, error)
   if not args.report:
-    for name in args.only or MAPS:
+    for name in args.only or study.names():
       try:
-        if not run_map(name, spec):
+        if not run_map(study, name, spec):
           print('gait map: stopped; run it again to continue',
                 file=sys.stderr)
           return 130
-      except (gait_map.MapError, cli.UsageError) as error:
-        return cli.usage_error('experiments.gait_map', error)
+      except (gait_map.MapError, rundir.RunDirError, cli.UsageError) as error:
+        return cli.usage_error(prog, error)
+  for name, found in write_report(study).items():
+    print(f'{name}: {found["evaluations"]:,} evaluations, '
+          f'{found["passing_cells"]} passing cells, walk '
+          f'{"none" if found["walk"] is None else "found"}')
   return 0
