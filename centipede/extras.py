@@ -1,8 +1,9 @@
 """The optional libraries, imported on demand with one install hint: the
 ``viz`` extra (pictures and video), the ``warp`` extra (MJX's Warp
-implementation, the engine 'warp') and the ``evosax`` extra (evosax's
-algorithms). The hint names the extra both ways the package is installed:
-from a checkout, and as the distribution ``centipede-evo`` (a wheel)."""
+implementation, the engine 'warp'), the ``evosax`` extra (evosax's
+algorithms) and the ``qd`` extra (pyribs, for gait maps). The hint names
+the extra both ways the package is installed: from a checkout, and as the
+distribution ``centipede-evo`` (a wheel)."""
 
 from __future__ import annotations
 

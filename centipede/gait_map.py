@@ -276,25 +276,23 @@ def new_search(n_genes: int, spec: MapSpec) -> Search:
   """A map's first state: an empty GridArchive over spec's descriptors
   (float32 genomes, with the fields passes, cost_of_transport and moved_m)
   and spec.emitters CMA-ME emitters, each from its own mean."""
-  ribs = extras.require('ribs', 'a gait map', extra='qd')
-  from ribs.archives import GridArchive
-  from ribs.emitters import EvolutionStrategyEmitter
-  from ribs.schedulers import Scheduler
+  archives, emitters, schedulers = (
+      extras.require(f'ribs.{module}', 'a gait map', extra='qd')
+      for module in ('archives', 'emitters', 'schedulers'))
   seeds = np.random.SeedSequence(spec.seed).generate_state(spec.emitters + 2)
   means = np.random.default_rng(seeds[0]).uniform(
       -spec.init_range, spec.init_range, (spec.emitters, n_genes))
-  archive = GridArchive(
+  archive = archives.GridArchive(
       solution_dim=n_genes, dims=spec.bins, ranges=spec.ranges,
       seed=int(seeds[1]), solution_dtype=np.float32,
       extra_fields={'passes': ((), np.bool_),
                     'cost_of_transport': ((), np.float64),
                     'moved_m': ((), np.float64)})
-  emitters = [EvolutionStrategyEmitter(
+  searchers = [emitters.EvolutionStrategyEmitter(
       archive, x0=mean, sigma0=spec.sigma0, ranker='2imp', es='sep_cma_es',
       batch_size=spec.batch_size, seed=int(seed))
       for mean, seed in zip(means, seeds[2:], strict=True)]
-  del ribs
-  return Search(Scheduler(archive, emitters), 0, 0, [])
+  return Search(schedulers.Scheduler(archive, searchers), 0, 0, [])
 
 
 def iterate(search: Search, trials: engine_c.Trials, config: RunConfig,
@@ -377,8 +375,7 @@ def elites(archive) -> dict[str, np.ndarray]:
   data = archive.data()
   return {'genome': data['solution'], 'objective': data['objective'],
           'measures': data['measures'],
-          'index': np.stack(archive.int_to_grid_index(data['index']))
-          .reshape(-1, 2) if len(data['index']) else np.zeros((0, 2), int),
+          'index': archive.int_to_grid_index(data['index']),
           'passes': data['passes'],
           'cost_of_transport': data['cost_of_transport'],
           'moved_m': data['moved_m']}

@@ -274,3 +274,12 @@ def test_the_report_replays_each_speed_columns_cheapest_elite(built_study):
     assert (built_study.folder / name).stat().st_size > 0
   assert '12 evaluations in 1 iterations' in (
       built_study.folder / 'results.md').read_text()
+
+
+def test_without_pyribs_the_command_names_the_extra(tmp_path, capsys,
+                                                    monkeypatch):
+  monkeypatch.setitem(sys.modules, 'ribs.archives', None)
+  status = map_gaits.main([str(tmp_path / 'm'), *FLAGS])
+  assert status == 2
+  err = capsys.readouterr().err
+  assert "a gait map needs ribs: pip install -e '.[qd]'" in err

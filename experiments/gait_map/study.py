@@ -452,7 +452,16 @@ def answer_lines(found: dict[str, Any]) -> list[str]:
   spread = swing_spread(bins)
   running = [row for row in bins
              if (row['duty_factor'] or 0) < studylib.DUTY_FACTOR]
-  lines = ['Swing time over the speed bins: within '
+  held = [row for row in bins if row['same_cell']]
+  speed_shift = [abs(row['speed'] - row['map_speed']) for row in bins]
+  duty_shift = [abs((row['duty_factor'] or 0) - row['map_duty_factor'])
+                for row in bins]
+  lines = [f'The whole trial keeps {len(held)} of {len(bins)} of these '
+           'elites in their cell; their speed moves by a median of '
+           + (f'{statistics.median(speed_shift):.3f} body lengths/s and '
+              f'their stance by {statistics.median(duty_shift):.3f}.'
+              if bins else '(none).'), '',
+           'Swing time over the speed bins: within '
            + ('(too few bins)' if spread is None else f'{spread:.0%}')
            + f" of its median (Wilson's rule: {SWING_SPREAD:.0%}); "
            f"{len(running)} of {len(bins)} bins' cheapest gaits stand on a "
