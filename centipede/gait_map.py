@@ -455,6 +455,7 @@ def run(config: RunConfig, spec: MapSpec, directory: str | os.PathLike,
     The Search it ended with.
   """
   from centipede import controller
+  extras.require('ribs.archives', 'a gait map', extra='qd')  # before writing
   directory = pathlib.Path(directory)
   n_genes = controller.genome_size(config.controller, config.body.leg_hinges)
   search = open_map(directory, config, spec, n_genes)

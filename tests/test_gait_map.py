@@ -283,3 +283,4 @@ def test_without_pyribs_the_command_names_the_extra(tmp_path, capsys,
   assert status == 2
   err = capsys.readouterr().err
   assert "a gait map needs ribs: pip install -e '.[qd]'" in err
+  assert not (tmp_path / 'm').exists()
