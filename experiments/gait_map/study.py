@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import pathlib
+import shutil
 import statistics
 import sys
 from collections.abc import Sequence
@@ -96,12 +97,15 @@ class MapStudy:
 def study_spec(**changes):
   """The study's MapSpec: speed 0-0.8 body lengths/s (the emergence study's
   runs reach 0.64) by stance 0-1, 20 x 20; a passing gait moves 0.15 m,
-  travels half the trial, keeps its torsos down at most
-  studylib.TORSO_DOWN of the time and does not drag; 50,000 evaluations."""
+  keeps its torsos down at most studylib.TORSO_DOWN of the time, does not
+  drag, and is still on its way at 0.8 of the trial (a head that keeps a
+  steady speed comes 90 % of its way at 0.9 of the trial; one that lurches
+  forward and stops, as the first passing gaits of a map at 0.5 did, at
+  a third of it); 50,000 evaluations."""
   from centipede import gait_map
   return gait_map.MapSpec(**{
       'ranges': ((0.0, 0.8), (0.0, 1.0)), 'min_moved_m': 0.15,
-      'min_travel_share': 0.5, 'max_torso_fraction': studylib.TORSO_DOWN,
+      'min_travel_share': 0.8, 'max_torso_fraction': studylib.TORSO_DOWN,
       **changes})
 
 
@@ -257,8 +261,9 @@ def write_elite_dir(study: MapStudy, name: str, role: str, genome) -> None:
   if path.exists() and np.array_equal(np.load(path), genome):
     return
   directory.mkdir(parents=True, exist_ok=True)
-  for stale in ('fine_replay.json',):
-    (directory / stale).unlink(missing_ok=True)
+  # What was made of another genome: its fine replay and its figures.
+  (directory / 'fine_replay.json').unlink(missing_ok=True)
+  shutil.rmtree(directory / 'eval', ignore_errors=True)
   rundir.write_config(directory, study.full_config(name))
   np.save(path, np.asarray(genome, np.float32))
 
@@ -310,7 +315,7 @@ def swing_spread(rows: Sequence[dict[str, Any]]) -> float | None:
 
 def other_studies() -> list[dict[str, Any]]:
   """The emergence and speed studies' finished runs as points of the map's
-  axes: {'study', 'oscillator', 'legs', 'speed' (body lengths/s),
+  axes: {'study', 'variant', 'oscillator', 'legs', 'speed' (body lengths/s),
   'duty_factor'}, each on its own body and trial (the emergence study's
   measured while the head travels, the speed study's over the whole
   trial)."""
@@ -323,7 +328,8 @@ def other_studies() -> list[dict[str, Any]]:
       continue
     body = rundir.read_config(emergence.EMERGENCE.run_dir(
         row['variant'], row['seed'])).body
-    points.append({'study': 'emergence', 'oscillator': row['oscillator'],
+    points.append({'study': 'emergence', 'variant': row['variant'],
+                   'oscillator': row['oscillator'],
                    'legs': row['legs'],
                    'speed': row['moved_m'] / row['travel_s']
                    / (body.n_segments * body.segment_spacing),
@@ -331,7 +337,8 @@ def other_studies() -> list[dict[str, Any]]:
   for row in speed.rows(speed.SPEED):
     body = rundir.read_config(speed.SPEED.run_dir(
         speed.target_name(row['target_speed']), row['seed'])).body
-    points.append({'study': 'speed', 'oscillator': None, 'legs': body.legs,
+    points.append({'study': 'speed', 'variant': row['variant'],
+                   'oscillator': None, 'legs': body.legs,
                    'speed': row['speed']
                    / (body.n_segments * body.segment_spacing),
                    'duty_factor': row['duty_factor']})
@@ -382,10 +389,15 @@ def write_map_figure(study: MapStudy, reports: dict[str, dict[str, Any]],
     image = ax.imshow(grid.T, origin='lower', extent=(x0, x1, y0, y1),
                       aspect='auto', cmap='viridis', norm=norm)
     for other, (marker, colour) in OTHER_MARKERS.items():
-      mine = [p for p in points if p['study'] == other]
+      mine = [p for p in points if p['study'] == other
+              and p['variant'] != study.variant]
       ax.plot([p['speed'] for p in mine], [p['duty_factor'] for p in mine],
               marker, color=colour, ms=6, ls='none',
               label=f'{other} study runs')
+    mine = [p for p in points if p['variant'] == study.variant]
+    ax.plot([p['speed'] for p in mine], [p['duty_factor'] for p in mine],
+            'o', mfc='none', mec='tab:red', ms=8, ls='none',
+            label=f'{study.variant} (8.3 s)')
     for role, marker in zip(ROLES, ('*', 'D'), strict=True):
       if found[role] is not None:
         ax.plot(found[role]['map_speed'], found[role]['map_duty_factor'],
