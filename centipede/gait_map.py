@@ -94,7 +94,9 @@ class MapSpec:
       edge cell (pyribs clips it).
     min_moved_m: a passing gait moves at least this far toward the light
       while it travels, m,
-    min_travel_share: ... travels for at least this share of the trial,
+    min_travel_share: ... is still on its way after this share of the
+      trial (``analysis.while_travelling``'s travel_s; a steady walker's is
+      about travel_share of the trial),
     max_torso_fraction: ... and has a torso on the floor in at most this
       share of those steps (and is not dragging: ``gait.DRAGGING_STRIDES``).
     travel_share: the gait is measured until the head has come this share
@@ -115,7 +117,7 @@ class MapSpec:
   ranges: tuple[tuple[float, float], tuple[float, float]] = (
       (0.0, 0.8), (0.0, 1.0))
   min_moved_m: float = 0.15
-  min_travel_share: float = 0.5
+  min_travel_share: float = 0.8
   max_torso_fraction: float = 0.05
   travel_share: float = 0.9
   emitters: int = 5
