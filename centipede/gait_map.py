@@ -347,12 +347,7 @@ class MapError(ValueError):
 
 
 def _write_atomically(path: pathlib.Path, data: bytes) -> None:
-  temporary = path.with_name(f'.{path.name}.tmp')
-  with open(temporary, 'wb') as file:
-    file.write(data)
-    file.flush()
-    os.fsync(file.fileno())
-  os.replace(temporary, path)
+  rundir.write_atomically(path, lambda file: file.write(data))
 
 
 def save(directory: pathlib.Path, search: Search) -> None:

@@ -53,8 +53,10 @@ RUN_FILES = (CONFIG, LOG, BEST_GENOME, CHECKPOINT, SUMMARY)
 LOG_COLUMNS = ('generation', 'best', 'mean', 'worst', 'unstable', 'wall_s')
 
 
-def _write_atomically(path: pathlib.Path,
-                      write: Callable[[io.BufferedWriter], None]) -> None:
+def write_atomically(path: pathlib.Path,
+                     write: Callable[[io.BufferedWriter], None]) -> None:
+  """Writes path whole or not at all: write(file) into a temporary file
+  beside it, synced, then renamed over it (a kill leaves the old one)."""
   temporary = path.with_name(f'.{path.name}.tmp')
   with open(temporary, 'wb') as file:
     write(file)
@@ -64,7 +66,7 @@ def _write_atomically(path: pathlib.Path,
 
 
 def _write_text(path: pathlib.Path, text: str) -> None:
-  _write_atomically(path, lambda file: file.write(text.encode()))
+  write_atomically(path, lambda file: file.write(text.encode()))
 
 
 def _number(value: Any) -> str:
@@ -131,7 +133,7 @@ def save_checkpoint(run_dir: pathlib.Path, state: GAState,
     arrays[f'{STRATEGY}{index}'] = np.asarray(leaf)
   if n_devices is not None:
     arrays[DEVICES] = np.array(n_devices, np.int64)
-  _write_atomically(run_dir / CHECKPOINT,
+  write_atomically(run_dir / CHECKPOINT,
                     lambda file: np.savez(file, **arrays))
 
 
@@ -256,7 +258,7 @@ def checkpoint_generation(run_dir: pathlib.Path) -> int | None:
 
 
 def save_best_genome(run_dir: pathlib.Path, genome: jax.Array) -> None:
-  _write_atomically(run_dir / BEST_GENOME,
+  write_atomically(run_dir / BEST_GENOME,
                     lambda file: np.save(file, np.asarray(genome, np.float32)))
 
 
