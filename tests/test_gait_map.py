@@ -257,6 +257,13 @@ def test_the_report_replays_each_speed_columns_cheapest_elite(built_study):
     mine = elites['index'][:, 0] == column
     assert row['map_cost_of_transport'] == elites['cost_of_transport'][
         mine].min()
+    replayed = [int(np.clip(np.floor((value - low) / (high - low) * bins),
+                            0, bins - 1))
+                for value, (low, high), bins in zip(
+                    (row['speed'], row['duty_factor']), SPEC.ranges,
+                    SPEC.bins, strict=True)]
+    cell = elites['index'][mine][np.argmin(elites['cost_of_transport'][mine])]
+    assert row['cell_shift'] == np.abs(np.array(replayed) - cell).max()
     if row['stride_frequency']:
       assert row['stance_s'] == pytest.approx(
           row['duty_factor'] / row['stride_frequency'])

@@ -47,7 +47,7 @@ REPORT = 'report.json'
 ROLES = ('walk', 'fastest')
 COLUMNS = ('map', 'role', 'speed_bin', 'map_speed', 'map_duty_factor',
            'map_cost_of_transport', 'speed', 'duty_factor',
-           'cost_of_transport', 'same_cell', 'moved_m', 'stride_frequency',
+           'cost_of_transport', 'cell_shift', 'moved_m', 'stride_frequency',
            'stride_length', 'stance_s', 'swing_s', 'wave_lag', 'wave_L',
            'wave_R', 'antiphase_fraction', 'torso_contact_fraction',
            'gait_class')
@@ -204,7 +204,8 @@ def report(study: MapStudy, name: str) -> dict[str, Any]:
       rows = replay_rows(config, passing['genome'][picks])
       for pick, row in zip(picks, rows, strict=True):
         cell = passing['index'][pick]
-        replayed = [row['speed'] or 0.0, row['duty_factor'] or 0.0]
+        replayed = archive.int_to_grid_index([archive.index_of_single(
+            [row['speed'] or 0.0, row['duty_factor'] or 0.0])])[0]
         row.update(
             map=name, role=role, elite=int(pick),
             speed_bin=f'{low + cell[0] * width:.2f}-'
@@ -212,8 +213,7 @@ def report(study: MapStudy, name: str) -> dict[str, Any]:
             map_speed=float(passing['measures'][pick][0]),
             map_duty_factor=float(passing['measures'][pick][1]),
             map_cost_of_transport=float(passing['cost_of_transport'][pick]),
-            same_cell=bool(archive.index_of_single(replayed)
-                           == archive.grid_to_int_index([cell])[0]))
+            cell_shift=int(np.abs(replayed - cell).max()))
       return rows
 
     columns = passing['index'][:, 0]
@@ -464,12 +464,14 @@ def answer_lines(found: dict[str, Any]) -> list[str]:
   spread = swing_spread(bins)
   running = [row for row in bins
              if (row['duty_factor'] or 0) < studylib.DUTY_FACTOR]
-  held = [row for row in bins if row['same_cell']]
+  held = [row for row in bins if row['cell_shift'] == 0]
+  near = [row for row in bins if row['cell_shift'] <= 1]
   speed_shift = [abs(row['speed'] - row['map_speed']) for row in bins]
   duty_shift = [abs((row['duty_factor'] or 0) - row['map_duty_factor'])
                 for row in bins]
   lines = [f'The whole trial keeps {len(held)} of {len(bins)} of these '
-           'elites in their cell; their speed moves by a median of '
+           f'elites in their cell and {len(near)} within one cell of it; '
+           'their speed moves by a median of '
            + (f'{statistics.median(speed_shift):.3f} body lengths/s and '
               f'their stance by {statistics.median(duty_shift):.3f}.'
               if bins else '(none).'), '',
@@ -512,8 +514,9 @@ def write_results(study: MapStudy, reports: dict[str, dict[str, Any]]
               f'{found["cells"]} cells held, {found["passing_cells"]} by a '
               'passing gait. Each row is the cheapest passing elite of its '
               f'speed column on the whole {study.full_steps}-step trial '
-              "(map_*: on the map's trial; same_cell: the whole trial's "
-              'descriptors name the same cell).', '',
+              "(map_*: on the map's trial; cell_shift: how many cells "
+              "away the whole trial's descriptors fall, along the axis "
+              'that moves more).', '',
               *studylib.table_lines(shown, (
                   [studylib.cell(row.get(column)) for column in shown]
                   for row in found['speed_bins'])), '',
