@@ -213,16 +213,18 @@ def judge(figures: dict[str, Any], spec: MapSpec, trial_s: float
   transport = row['cost_of_transport']
   values = [DESCRIPTORS[name].value(figures) for name in spec.descriptors]
   torso = row['torso_contact_fraction']
-  credits = (
-      min(max(moved, 0.0) / spec.min_moved_m, 1.0),
-      min((row['strides_per_leg'] or 0.0) / gait.DRAGGING_STRIDES, 1.0)
-      if row['dragging'] is not False else 1.0,
-      1.0 if torso <= spec.max_torso_fraction else 1.0 - torso,
-      min(figures['travel_s'] / (spec.min_travel_share * trial_s), 1.0)
-      if spec.min_travel_share > 0 else 1.0)
-  passes = (row['dragging'] is False and torso <= spec.max_torso_fraction
-            and moved >= spec.min_moved_m
-            and figures['travel_s'] >= spec.min_travel_share * trial_s
+  needed_s = spec.min_travel_share * trial_s
+  # The four tests, each with its partial credit when it fails.
+  tests = ((moved >= spec.min_moved_m,
+            max(moved, 0.0) / spec.min_moved_m),
+           (row['dragging'] is False,
+            min((row['strides_per_leg'] or 0.0) / gait.DRAGGING_STRIDES,
+                1.0)),
+           (torso <= spec.max_torso_fraction, 1.0 - torso),
+           (figures['travel_s'] >= needed_s, figures['travel_s'] / needed_s
+            if needed_s > 0 else 1.0))
+  credits = [1.0 if passed else min(credit, 1.0) for passed, credit in tests]
+  passes = (all(passed for passed, _ in tests)
             and transport is not None and np.isfinite(transport)
             and None not in values)
   if passes:
@@ -394,6 +396,11 @@ def load(directory: str | os.PathLike) -> Search:
   return Search(*data['search'])
 
 
+def write_spec(directory: pathlib.Path, spec: MapSpec) -> None:
+  _write_atomically(directory / SPEC,
+                    json.dumps(spec.to_dict(), indent=1).encode())
+
+
 def read_spec(directory: str | os.PathLike) -> MapSpec:
   return MapSpec.from_dict(json.loads(
       (pathlib.Path(directory) / SPEC).read_text()))
@@ -420,15 +427,13 @@ def open_map(directory: pathlib.Path, config: RunConfig, spec: MapSpec,
                      f'{getattr(spec, changed[0])!r}); only evaluations and '
                      'threads may change on a resume')
     if (directory / CHECKPOINT).exists():
-      _write_atomically(directory / SPEC,
-                        json.dumps(spec.to_dict(), indent=1).encode())
+      write_spec(directory, spec)
       return load(directory)
   elif any(directory.iterdir()):
     raise MapError(f'{directory}: holds other files and no map; map into '
                    'an empty or new directory')
   rundir.write_config(directory, config)
-  _write_atomically(directory / SPEC,
-                    json.dumps(spec.to_dict(), indent=1).encode())
+  write_spec(directory, spec)
   return new_search(n_genes, spec)
 
 

@@ -134,7 +134,7 @@ def save_checkpoint(run_dir: pathlib.Path, state: GAState,
   if n_devices is not None:
     arrays[DEVICES] = np.array(n_devices, np.int64)
   write_atomically(run_dir / CHECKPOINT,
-                    lambda file: np.savez(file, **arrays))
+                   lambda file: np.savez(file, **arrays))
 
 
 def read_checkpoint(run_dir: pathlib.Path,
@@ -259,7 +259,7 @@ def checkpoint_generation(run_dir: pathlib.Path) -> int | None:
 
 def save_best_genome(run_dir: pathlib.Path, genome: jax.Array) -> None:
   write_atomically(run_dir / BEST_GENOME,
-                    lambda file: np.save(file, np.asarray(genome, np.float32)))
+                   lambda file: np.save(file, np.asarray(genome, np.float32)))
 
 
 def log_row(metrics: Metrics, wall_s: float) -> dict[str, str]:

@@ -191,11 +191,10 @@ def report(study: MapStudy, name: str) -> dict[str, Any]:
   search = gait_map.load(directory)
   spec = gait_map.read_spec(directory)
   archive = search.archive
+  passing = passing_elites(archive)
 
   def compute():
     from centipede import analysis
-    found = gait_map.elites(archive)
-    passing = {key: value[found['passes']] for key, value in found.items()}
     config = study.full_config(name)
     (low, high), bins = spec.ranges[0], spec.bins[0]
     width = (high - low) / bins
@@ -243,10 +242,15 @@ def report(study: MapStudy, name: str) -> dict[str, Any]:
   for role in ROLES:
     if found[role] is not None:
       write_elite_dir(study, name, role,
-                      gait_map.elites(archive)['genome'][
-                          gait_map.elites(archive)['passes']][
-                              found[role]['elite']])
+                      passing['genome'][found[role]['elite']])
   return found
+
+
+def passing_elites(archive) -> dict[str, Any]:
+  """``gait_map.elites`` of the archive's passing gaits only."""
+  from centipede import gait_map
+  found = gait_map.elites(archive)
+  return {key: value[found['passes']] for key, value in found.items()}
 
 
 def write_elite_dir(study: MapStudy, name: str, role: str, genome) -> None:
@@ -352,12 +356,9 @@ def cost_grid(directory: pathlib.Path):
 
   from centipede import gait_map
   spec = gait_map.read_spec(directory)
-  found = gait_map.elites(gait_map.load(directory).archive)
+  found = passing_elites(gait_map.load(directory).archive)
   grid = np.full(spec.bins, np.nan)
-  for (i, j), passes, cost in zip(found['index'], found['passes'],
-                                  found['cost_of_transport'], strict=True):
-    if passes:
-      grid[i, j] = cost
+  grid[tuple(found['index'].T)] = found['cost_of_transport']
   return grid, spec
 
 
