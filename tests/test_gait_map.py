@@ -144,7 +144,7 @@ def command(*flags):
   return [sys.executable, '-m', 'centipede.map_gaits', *flags]
 
 
-def test_a_killed_map_resumes_bit_identical(mapped, tmp_path):
+def test_a_killed_map_resumes_bit_identical(mapped, tmp_path, capsys):
   killed = tmp_path / 'killed'
   process = subprocess.Popen(command(str(killed), *FLAGS),
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -153,24 +153,26 @@ def test_a_killed_map_resumes_bit_identical(mapped, tmp_path):
   log = killed / gait_map.LOG
   while time.monotonic() < deadline:
     assert process.poll() is None, process.communicate()
-    if log.exists() and len(log.read_text().splitlines()) > 3:
+    if log.exists() and len(log.read_text().splitlines()) > 2:
       process.send_signal(signal.SIGKILL)
       break
     time.sleep(0.002)
   process.communicate(timeout=60)
   assert process.returncode == -signal.SIGKILL
   done = gait_map.load(killed).iterations
-  assert 3 <= done < 10
-  resumed = subprocess.run(command(str(killed), '--threads', '2'),
-                           capture_output=True, text=True, timeout=600)
-  assert resumed.returncode == 0, resumed.stderr
-  assert f'iteration {done}: ' in resumed.stderr
-  assert 'iteration 9: 120/120 evaluations' in resumed.stderr
-  straight = np.load(mapped['directory'] / gait_map.ELITES)
-  again = np.load(killed / gait_map.ELITES)
-  assert straight.files == again.files
-  for name in straight.files:
-    np.testing.assert_array_equal(straight[name], again[name], err_msg=name)
+  assert 2 <= done < 10
+  # The resume runs the command in this process: its start is not what is
+  # tested, and a second process costs a cold start.
+  assert map_gaits.main([str(killed), '--threads', '2']) == 0
+  progress = capsys.readouterr().err
+  assert f'iteration {done}: ' in progress
+  assert 'iteration 9: 120/120 evaluations' in progress
+  with (np.load(mapped['directory'] / gait_map.ELITES) as straight,
+        np.load(killed / gait_map.ELITES) as again):
+    assert straight.files == again.files
+    for name in straight.files:
+      np.testing.assert_array_equal(straight[name], again[name],
+                                    err_msg=name)
   ours, theirs = (gait_map.load(d).scheduler for d in (mapped['directory'],
                                                         killed))
   for mine, other in zip(ours.emitters, theirs.emitters, strict=True):

@@ -282,20 +282,17 @@ def fine_replay(elite_dir: pathlib.Path, training: dict[str, Any]
   import numpy as np
 
   from centipede import analysis, rundir
-  from centipede.engine_reference import CReference
   from experiments.walking import fine_replay as fine_lib
 
   def compute():
-    config = rundir.read_config(elite_dir)
-    fine = dataclasses.replace(config, body=fine_lib.fine_body(config.body))
-    trial = CReference(fine.body, fine.task, fine.controller).run(
+    fine, trial = fine_lib.fine_trial(
+        rundir.read_config(elite_dir),
         np.load(elite_dir / rundir.BEST_GENOME))
     row = gait_row(analysis.measure_while_travelling(
         fine, trial.fitness, trial.trajectory, TRAVEL_SHARE))
     missed = []
-    if abs(row['moved_m'] - training['moved_m']) > (
-        fine_lib.DISTANCE_TOLERANCE * abs(training['moved_m'])):
-      missed.append(f'distance within {fine_lib.DISTANCE_TOLERANCE:.0%}')
+    if fine_lib.distance_missed(row['moved_m'], training['moved_m']):
+      missed.append(fine_lib.DISTANCE_MISSED)
     if row['gait_class'] != training['gait_class']:
       missed.append(f'class {training["gait_class"]}')
     return {'analysis_version': analysis.ANALYSIS_VERSION,

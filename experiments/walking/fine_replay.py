@@ -35,6 +35,8 @@ from experiments.physics_fidelity import REFERENCE
 from experiments.walking import study
 
 DISTANCE_TOLERANCE = 0.25
+DISTANCE_MISSED = (f'distance within {DISTANCE_TOLERANCE:.0%} of the '
+                   'training physics')
 
 
 def fine_body(body):
@@ -58,21 +60,33 @@ def still_walks(fine: dict, training: dict) -> list[str]:
     missed.append(study.DUTY)
   if not fine['wave_L'] == fine['wave_R'] == 'retrograde':
     missed.append(study.RETROGRADE)
-  if abs(fine['moved_m'] - training['moved_m']) > (
-      DISTANCE_TOLERANCE * abs(training['moved_m'])):
-    missed.append(f'distance within {DISTANCE_TOLERANCE:.0%} of the '
-                  'training physics')
+  if distance_missed(fine['moved_m'], training['moved_m']):
+    missed.append(DISTANCE_MISSED)
   return missed
+
+
+def distance_missed(fine_m: float, training_m: float) -> bool:
+  """Whether the fine replay's distance is more than DISTANCE_TOLERANCE
+  of the training physics' distance away from it (False where either is
+  NaN)."""
+  return abs(fine_m - training_m) > DISTANCE_TOLERANCE * abs(training_m)
+
+
+def fine_trial(config, genome):
+  """One genome's trial in the fine C reference on ``fine_body`` of the
+  config's body: (the fine config, its ``CReference`` trial)."""
+  from centipede.engine_reference import CReference
+  fine_config = dataclasses.replace(config, body=fine_body(config.body))
+  trial = CReference(fine_config.body, fine_config.task,
+                     fine_config.controller).run(genome)
+  return fine_config, trial
 
 
 def replay_fine(run_dir: pathlib.Path) -> dict:
   from centipede import analysis, engines, rundir
-  from centipede.engine_reference import CReference
   config = rundir.read_config(run_dir)
-  fine_config = dataclasses.replace(config, body=fine_body(config.body))
-  genome = np.load(run_dir / rundir.BEST_GENOME)
-  trial = CReference(fine_config.body, fine_config.task,
-                     fine_config.controller).run(genome)
+  fine_config, trial = fine_trial(config,
+                                  np.load(run_dir / rundir.BEST_GENOME))
   own = study.evaluate(run_dir)['own']
   share = own.get('travel_share')
   figures = analysis.measure_while_travelling(
