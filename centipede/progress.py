@@ -41,17 +41,20 @@ def columns(stream: TextIO) -> int:
     return DEFAULT_COLUMNS
 
 
-def end_line(stream: TextIO = sys.stderr) -> None:
-  """Ends the bar's line on stream if one is open, so that what follows
-  starts a line of its own."""
+def end_line(stream: TextIO | None = None) -> None:
+  """Ends the bar's line on stream (sys.stderr as it is now when None) if
+  one is open, so that what follows starts a line of its own."""
+  stream = sys.stderr if stream is None else stream
   if id(stream) in _OPEN:
     _OPEN.discard(id(stream))
     stream.write('\n')
     stream.flush()
 
 
-def message(text: str, stream: TextIO = sys.stderr) -> None:
-  """Prints text on a line of its own, below an open bar."""
+def message(text: str, stream: TextIO | None = None) -> None:
+  """Prints text on a line of its own, below an open bar, on stream
+  (sys.stderr as it is now when None, so a redirected stderr gets it)."""
+  stream = sys.stderr if stream is None else stream
   end_line(stream)
   print(text, file=stream, flush=True)
 
@@ -71,10 +74,10 @@ class Progress:
   """The progress line (an ``on_generation`` callback of
   ``evolution.run``) for a run of n_generations, on stream."""
 
-  def __init__(self, n_generations: int, stream: TextIO = sys.stderr):
+  def __init__(self, n_generations: int, stream: TextIO | None = None):
     self.n_generations = n_generations
-    self.stream = stream
-    self.is_tty = stream.isatty()
+    self.stream = sys.stderr if stream is None else stream
+    self.is_tty = self.stream.isatty()
     self.times: list[float] = []
 
   def __call__(self, state, metrics, seconds: float) -> None:

@@ -83,3 +83,13 @@ def test_a_log_gets_a_line_per_twentieth_numbered_as_the_log():
 def test_durations_read_in_minutes_and_seconds():
   assert progress.duration(42.4) == '42 s'
   assert progress.duration(187) == '3 min 07 s'
+
+
+def test_messages_go_to_stderr_as_it_is_when_they_are_written():
+  # A default bound at import would write to the stderr of that moment.
+  import contextlib
+  redirected = io.StringIO()
+  with contextlib.redirect_stderr(redirected):
+    progress.message('stopping')
+    progress.Progress(10).stream.write('bar')
+  assert redirected.getvalue() == 'stopping\nbar'
