@@ -26,6 +26,7 @@ them:
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import mujoco
@@ -309,6 +310,16 @@ class CompiledBody:
   torso_geoms: np.ndarray
   floor_geom: int
   sensed_geoms: np.ndarray
+
+  @functools.cached_property
+  def motor_order(self) -> np.ndarray | None:
+    """(nu,): where each actuator's command sits among the legs' commands
+    (N, 2 H) flattened, so that ctrl = commands.reshape(N * 2 H)[order];
+    None if some actuator drives no leg."""
+    ids = self.motor.ravel()
+    if not np.array_equal(np.sort(ids), np.arange(self.model.nu)):
+      return None
+    return np.argsort(ids)
 
   def head_position(self, xipos):
     """Head segment's centre of mass (..., 3) from the bodies' centres of

@@ -403,20 +403,27 @@ def split_genes(genome, spec: ControllerSpec, hinges: int = 1) -> Genes:
   """genome (..., genome_size(spec, hinges)) split by ``layout``: the
   network's blocks (..., size) and each single gene (...,); ValueError
   naming the options if the length is wrong."""
-  blocks = layout(spec, hinges)
-  size = sum(n for _, n in blocks)
+  size, slices = _gene_slices(spec, hinges)
   if genome.shape[-1:] != (size,):
     raise ValueError(
         f'genome must have shape ({size},) for {spec.n_hidden} hidden '
         f'units, {hinges} hinge(s) a leg, oscillator {spec.oscillator!r}, '
         f'foot_contact {spec.foot_contact}, sides {spec.sides!r} and '
         f'phase_input {spec.phase_input!r}, got {genome.shape}')
-  genes, start = {}, 0
-  for name, n in blocks:
-    genes[name] = (genome[..., start:start + n] if name in _NETWORK
-                   else genome[..., start])
+  return {name: genome[..., index] for name, index in slices}
+
+
+@functools.lru_cache(maxsize=64)  # read at every control step
+def _gene_slices(spec: ControllerSpec, hinges: int):
+  """(genome_size, ((name, index), ...)): where ``split_genes`` takes each
+  block of ``layout(spec, hinges)`` from, a slice for the network's blocks
+  and an integer for the single genes."""
+  slices, start = [], 0
+  for name, n in layout(spec, hinges):
+    slices.append((name, slice(start, start + n) if name in _NETWORK
+                   else start))
     start += n
-  return genes
+  return start, tuple(slices)
 
 
 def _xp(genes: Genes) -> ModuleType:
@@ -650,11 +657,21 @@ def observations(angles, velocities,
   """
   xp = array_namespace(angles, velocities)
   *lead, n, n_hinges = angles.shape
-  features = xp.stack(
-      [xp.sin(angles), xp.cos(angles), spec.velocity_scale * velocities],
-      axis=-1,
-  ).reshape(*lead, n, n_hinges * N_LEG_FEATURES)
-  padded = _zero_pad(features, 1, 1, axis=-2)
+  width = n_hinges * N_LEG_FEATURES
+  if xp is np:  # the same numbers, written in place: fewer NumPy calls
+    padded = np.zeros((*lead, n + 2, n_hinges, N_LEG_FEATURES),
+                      np.result_type(angles, velocities, np.float32))
+    np.sin(angles, out=padded[..., 1:n + 1, :, 0])
+    np.cos(angles, out=padded[..., 1:n + 1, :, 1])
+    np.multiply(spec.velocity_scale, velocities,
+                out=padded[..., 1:n + 1, :, 2])
+    padded = padded.reshape(*lead, n + 2, width)
+  else:
+    features = xp.stack(
+        [xp.sin(angles), xp.cos(angles), spec.velocity_scale * velocities],
+        axis=-1,
+    ).reshape(*lead, n, width)
+    padded = _zero_pad(features, 1, 1, axis=-2)
   return xp.concatenate([padded[..., :n, :], padded[..., 1:n + 1, :],
                          padded[..., 2:, :]], axis=-1)
 
@@ -663,6 +680,12 @@ def mlp(params: MLPParams, inputs):
   """tanh(tanh(inputs @ w1 + b1) @ w2 + b2): (..., N, I) -> (..., N, O)
   for weights with the same leading axes (...)."""
   xp = array_namespace(inputs, *params)
+  if xp is np:  # the same numbers, in place: fewer arrays made a step
+    hidden = inputs @ params.w1
+    hidden += params.b1[..., None, :]
+    outputs = np.tanh(hidden, out=hidden) @ params.w2
+    outputs += params.b2[..., None, :]
+    return np.tanh(outputs, out=outputs)
   hidden = xp.tanh(inputs @ params.w1 + params.b1[..., None, :])
   return xp.tanh(hidden @ params.w2 + params.b2[..., None, :])
 

@@ -42,7 +42,7 @@ from centipede import body as body_lib
 from centipede import controller
 from centipede import fitness as fitness_lib
 from centipede import trial as trial_lib
-from centipede.config import BodySpec, ControllerSpec, TaskSpec
+from centipede.config import BodySpec, ControllerSpec, TaskSpec, check_legs
 
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 
@@ -88,8 +88,13 @@ class BatchEngine:
   dtype = np.float64
 
   def __init__(self, setup: trial_lib.Setup, n_worlds: int,
-               threads: int | None = None):
+               threads: int | None = None,
+               turn: threading.Lock | None = None):
+    """turn: a lock that the caller holds while this batch's trial runs,
+    released here only while the physics steps (``Trials``' slices take
+    turns with it), or None."""
     self.setup = setup
+    self._turn = turn
     self.compiled = body_lib.compile_body(setup.body, setup.task,
                                           contact_sensors=True)
     model = self.compiled.model
@@ -107,14 +112,15 @@ class BatchEngine:
     self._start_reading = trial_lib.Reading(
         start.qpos.copy(), start.qvel.copy(), start.xipos.copy(),
         trial_lib.c_touching(setup.compiled.model, start))
-    # Worlds whose row was just set to the start: MuJoCo's derived fields
-    # (centres of mass, sensors) are another state's until they next step.
+    # Worlds whose row was just set to the start (bool (P,), None for none):
+    # MuJoCo's derived fields (centres of mass, sensors) are another
+    # state's until they next step.
     self._at_start = np.ones(n_worlds, bool)
     self._reading = None  # the state's Reading until the state changes
 
   def start(self, world: Any = 0) -> mujoco_batch.Batch:
     self.batch.state[:] = self._start_row
-    self._at_start[:] = True
+    self._at_start = np.ones(self.batch.nsim, bool)
     self._reading = None
     return self.batch
 
@@ -123,7 +129,7 @@ class BatchEngine:
     self._reading = None
     before = state.state.copy()
     warnings = self._warnings.copy()
-    qvel = state.rollout(n_steps, record=('qvel',))['qvel']  # (P, S, nv)
+    qvel = self._physics(state, n_steps)  # (P, S, nv)
     # A rollout stops a world at its first MuJoCo warning, where mj_step
     # goes on (a non-finite control is replaced by 0, a bad state reset):
     # those worlds step again from before, one mj_step at a time.
@@ -139,8 +145,19 @@ class BatchEngine:
     work = substep_work(np.ascontiguousarray(qvel.swapaxes(0, 1)))
     for substep in range(n_steps):
       total = total + work[substep]
-    self._at_start[:] = False
+    self._at_start = None
     return state, total
+
+  def _physics(self, state: mujoco_batch.Batch, n_steps: int) -> np.ndarray:
+    """n_steps physics steps of every world: their velocities after each,
+    (P, n_steps, nv); the turn is released while they run."""
+    if self._turn is None:
+      return state.rollout(n_steps, record=('qvel',))['qvel']
+    self._turn.release()
+    try:
+      return state.rollout(n_steps, record=('qvel',))['qvel']
+    finally:
+      self._turn.acquire()
 
   def read(self, state) -> trial_lib.Reading:
     if self._reading is None:
@@ -151,7 +168,7 @@ class BatchEngine:
                                                  & (sensed[..., 1] < 0))
       reading = trial_lib.Reading(self._qpos.copy(), self._qvel.copy(),
                                   self._xipos.copy(), touching)
-      if self._at_start.any():
+      if self._at_start is not None:
         for field, start in zip(reading, self._start_reading, strict=True):
           field[self._at_start] = start
       self._reading = reading
@@ -160,7 +177,8 @@ class BatchEngine:
   def hold(self, diverged, state):
     if diverged.any():
       state.state[diverged] = self._start_row
-      self._at_start |= diverged
+      self._at_start = (diverged.copy() if self._at_start is None
+                        else self._at_start | diverged)
       self._reading = None
     return state
 
@@ -175,9 +193,13 @@ class Trials:
   own Python thread: MuJoCo releases the GIL while it steps, so one slice's
   controller and readings run while another's physics does, where one
   batch on t threads would leave its threads idle between the physics
-  steps. Every row's trial is the same whichever slice holds it (the
-  controller works row by row), so the trials are those of one lockstep
-  batch bit for bit at any thread count.
+  steps. The slices' Python takes turns, a whole control step's at a time
+  (a lock released only while a slice's physics steps): Python runs one
+  thread at a time anyway, and without the turns two slices' steps
+  interleave wherever NumPy lets go of the GIL, so that both finish late
+  and each hand-over costs a wake-up. Every row's trial is the same
+  whichever slice holds it (the controller works row by row), so the
+  trials are those of one lockstep batch bit for bit at any thread count.
 
   Calls are serialised (a lock), so ``run`` may be called from several
   threads.
@@ -191,24 +213,28 @@ class Trials:
                ctrl_spec: ControllerSpec = ControllerSpec(),
                threads: int | None = None):
     self.threads = check_threads(threads)
+    check_legs(body, ctrl_spec)
     self.ctrl_spec = ctrl_spec
     self.setup = trial_lib.build_setup(body, task)
     self._engines: dict[tuple[int, int], BatchEngine] = {}
     self._pool: concurrent.futures.ThreadPoolExecutor | None = None
     self._lock = threading.Lock()
+    self._turn = threading.Lock()  # held by the slice whose Python runs
 
   def engine(self, n_worlds: int, slice_index: int = 0) -> BatchEngine:
     """The engine of a slice of n_worlds trials, on one MuJoCo thread
     (built at the first use and kept)."""
     key = (slice_index, n_worlds)
     if key not in self._engines:
-      self._engines[key] = BatchEngine(self.setup, n_worlds, threads=1)
+      self._engines[key] = BatchEngine(self.setup, n_worlds, threads=1,
+                                       turn=self._turn)
     return self._engines[key]
 
   def _run_slice(self, slice_index: int,
                  genomes: np.ndarray) -> trial_lib.Trajectory:
-    return trial_lib.run(self.setup, self.engine(len(genomes), slice_index),
-                         self.ctrl_spec, genomes)
+    engine = self.engine(len(genomes), slice_index)
+    with self._turn:
+      return trial_lib.run(self.setup, engine, self.ctrl_spec, genomes)
 
   def run(self, genomes: np.ndarray) -> trial_lib.Trajectory:
     genomes = np.asarray(genomes, np.float32)

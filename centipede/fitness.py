@@ -27,7 +27,7 @@ import jax.numpy as jnp
 from centipede import controller
 from centipede import engines
 from centipede import trial as trial_lib
-from centipede.config import BodySpec, ControllerSpec, TaskSpec
+from centipede.config import BodySpec, ControllerSpec, TaskSpec, check_legs
 
 # fitness(genomes f32[P, G]) -> f32[P], lower is better: what make_fitness
 # builds and what the GA (and any other optimiser) calls.
@@ -118,7 +118,10 @@ def make_trial(body: BodySpec = BodySpec(), task: TaskSpec = TaskSpec(),
   'c''s threads, None for one per core); the engine 'reference' runs
   outside JAX (``engine_reference.CReference``). Building compiles the
   MuJoCo model (milliseconds); JAX compiles on the first call.
+  ValueError for a controller the body's legs cannot run
+  (``config.check_legs``).
   """
+  check_legs(body, ctrl_spec)
   return engines.get(body.engine).make_trial(body, task, ctrl_spec, threads)
 
 

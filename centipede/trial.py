@@ -255,21 +255,63 @@ def has_diverged(qpos, qvel, max_speed: float, torques):
            & xp.isfinite(torques).all(axis=(-2, -1)))
 
 
-def _actuators(xp: ModuleType, nu: int, motor: np.ndarray, torques):
-  """ctrl (..., nu) with the legs' torques (..., N, 2 H) at the motors'
-  ids (N, 2 H)."""
+def _actuators(xp: ModuleType, compiled: body_lib.CompiledBody, torques):
+  """ctrl (..., nu) with the legs' torques (..., N, 2 H) at their motors'
+  ids (``CompiledBody.motor``), 0 for any other actuator."""
+  lead, nu = torques.shape[:-2], compiled.model.nu
   if xp is np:
-    ctrl = np.zeros((*torques.shape[:-2], nu))
-    ctrl[..., motor] = torques
+    if compiled.motor_order is not None:  # one gather, the same numbers
+      return torques.reshape(*lead, -1)[..., compiled.motor_order]
+    ctrl = np.zeros((*lead, nu))
+    ctrl[..., compiled.motor] = torques
     return ctrl
-  return jnp.zeros((*torques.shape[:-2], nu)).at[..., motor].set(torques)
+  return jnp.zeros((*lead, nu)).at[..., compiled.motor].set(torques)
+
+
+class Row(NamedTuple):
+  """What a control step keeps of the state after it (leading batch axes
+  allowed), from which ``record`` makes its row of the Trajectory.
+
+  Attributes:
+    qpos: (..., nq) generalised positions.
+    head_position: (..., 3) the head segment's centre of mass, m.
+    leg_contact: (..., N, 2) bool, the feet touching the floor.
+    torso_contact: (..., N) bool, the torsos touching it.
+    hip_work: (...,) the step's positive motor work, J.
+    unstable: (...,) bool, whether the trial has diverged.
+  """
+
+  qpos: Any
+  head_position: Any
+  leg_contact: Any
+  torso_contact: Any
+  hip_work: Any
+  unstable: Any
+
+
+def record(setup: Setup, row: Row, dtype) -> Trajectory:
+  """The Trajectory of a step's Row, or of a whole trial's rows stacked
+  (every field with the same extra axes); dtype: the engine's float type.
+  NumPy or JAX."""
+  xp = controller.array_namespace(row.qpos, row.head_position)
+  light = setup.light_position.astype(dtype)
+  return Trajectory(
+      head_position=row.head_position,
+      light_distance=xp.linalg.norm(row.head_position - light, axis=-1),
+      leg_angles=row.qpos[..., setup.compiled.hip_qpos],
+      leg_contact=row.leg_contact,
+      torso_contact=row.torso_contact,
+      hip_work=row.hip_work,
+      unstable=row.unstable,
+      qpos=row.qpos,
+  )
 
 
 Carry = tuple[Any, Any, Any, controller.State]  # physics, unstable, contact
 
 
 def control_step(setup: Setup, engine: Engine, ctrl_spec: ControllerSpec,
-                 genome, carry: Carry, step) -> tuple[Carry, Trajectory]:
+                 genome, carry: Carry, step) -> tuple[Carry, Row]:
   """One control step of BodySpec.control_dt.
 
   Args:
@@ -282,7 +324,7 @@ def control_step(setup: Setup, engine: Engine, ctrl_spec: ControllerSpec,
     step: the control step's index (the clock's time is step * control_dt).
 
   Returns:
-    (the carry after the step, this step's row of the Trajectory).
+    (the carry after the step, this step's Row).
   """
   physics, unstable, contact, state = carry
   compiled, body, xp = setup.compiled, setup.body, engine.xp
@@ -299,7 +341,7 @@ def control_step(setup: Setup, engine: Engine, ctrl_spec: ControllerSpec,
     return xp.maximum(power, 0.0).sum(axis=(-2, -1)) * body.timestep
 
   physics, work = engine.advance(
-      physics, _actuators(xp, compiled.model.nu, compiled.motor, torques),
+      physics, _actuators(xp, compiled, torques),
       body.substeps, hip_work, xp.zeros(unstable.shape, engine.dtype))
   reading = engine.read(physics)
   unstable = unstable | has_diverged(reading.qpos, reading.qvel,
@@ -309,19 +351,9 @@ def control_step(setup: Setup, engine: Engine, ctrl_spec: ControllerSpec,
   physics = engine.hold(unstable, physics)
   reading = engine.read(physics)
   leg_contact, torso_contact = floor_contacts(compiled, reading.touching)
-  head = compiled.head_position(reading.xipos)
-  light = setup.light_position.astype(engine.dtype)
-  record = Trajectory(
-      head_position=head,
-      light_distance=xp.linalg.norm(head - light, axis=-1),
-      leg_angles=reading.qpos[..., compiled.hip_qpos],
-      leg_contact=leg_contact,
-      torso_contact=torso_contact,
-      hip_work=work,
-      unstable=unstable,
-      qpos=reading.qpos,
-  )
-  return (physics, unstable, leg_contact, state), record
+  return ((physics, unstable, leg_contact, state),
+          Row(reading.qpos, compiled.head_position(reading.xipos), leg_contact,
+              torso_contact, work, unstable))
 
 
 def run(setup: Setup, engine: Engine, ctrl_spec: ControllerSpec, genome,
@@ -354,12 +386,19 @@ def run(setup: Setup, engine: Engine, ctrl_spec: ControllerSpec, genome,
 
   n_steps = setup.task.n_steps
   if xp is jnp:
-    _, trajectory = jax.lax.scan(scan_body, carry,
+    def recorded_step(carry, step):
+      carry, row = scan_body(carry, step)
+      return carry, record(setup, row, engine.dtype)
+
+    _, trajectory = jax.lax.scan(recorded_step, carry,
                                  jnp.arange(n_steps, dtype=jnp.int32))
     return trajectory
-  records = []
+  # In NumPy the record is made once, of the whole trial's rows: the same
+  # numbers as step by step, for a few NumPy calls instead of a few a step.
+  rows = []
   for step in range(n_steps):
-    carry, record = scan_body(carry, step)
-    records.append(record)
-  return Trajectory(*(np.stack(field, axis=len(lead))
-                      for field in zip(*records, strict=True)))
+    carry, row = scan_body(carry, step)
+    rows.append(row)
+  return record(setup, Row(*(np.stack(field, axis=len(lead))
+                             for field in zip(*rows, strict=True))),
+                engine.dtype)

@@ -271,14 +271,17 @@ class CTiming(NamedTuple):
   call's seconds, and the mean call split into parts that add up to it
   (``mean_s``). The trials' wall time is split by what the slices' threads
   did, averaged over the threads: MuJoCo's batch steps, the rest of the
-  trials in Python and NumPy (controller, readings, record), and waiting
-  for the slowest slice; the rest of the call is the GA, JAX's dispatch,
+  trials in Python and NumPy (controller, readings, record), waiting for
+  the turn to run that Python after the physics (while another slice's
+  runs), and waiting for the slowest slice; the rest of the call is the
+  GA, JAX's dispatch,
   the callback's transfers and the scoring. The population f32[P, G] and
   fitness f32[P] of the first call."""
   generation_s: float
   mean_s: float
   physics_s: float
   trials_python_s: float
+  turn_s: float
   waiting_s: float
   rest_s: float
   population: np.ndarray
@@ -288,6 +291,7 @@ class CTiming(NamedTuple):
     return {'MuJoCo physics': self.physics_s,
             "the trials' Python and NumPy (controller, readings, record)":
                 self.trials_python_s,
+            "waiting for the turn to run it": self.turn_s,
             'waiting for the slowest slice': self.waiting_s,
             'the GA, JAX and the callback': self.rest_s}
 
@@ -319,11 +323,13 @@ def timed_calls(*methods: tuple[type, str]):
 
 
 def time_c_engine(config, threads: int, n_timed: int,
-                  between: Callable[[], None] | None = None) -> CTiming:
+                  after: Callable[[np.ndarray], None] | None = None
+                  ) -> CTiming:
   """Times config's generation in the engine c n_timed times after a first
   call, with MuJoCo's batch steps, the trials' slices and the trials timed
-  inside the same calls; between (untimed, if given) runs before each timed
-  call, so that another measurement interleaves with these."""
+  inside the same calls; after (untimed, if given) runs after each timed
+  call with the population f32[P, G] that call evaluated, so that another
+  measurement of the same trials interleaves with these."""
   import jax
   from mujoco import batch as mujoco_batch
 
@@ -335,46 +341,59 @@ def time_c_engine(config, threads: int, n_timed: int,
   times = []
   with timed_calls((mujoco_batch.Batch, 'rollout'),
                    (mujoco_batch.Batch, 'step'),
+                   (engine_c.BatchEngine, '_physics'),
                    (engine_c.Trials, '_run_slice'),
                    (engine_c.Trials, 'run')) as spent:
     for _ in range(max(1, n_timed)):
-      if between is not None:
-        between()
       start = time.perf_counter()
       state, _ = run_generation(state)
       jax.block_until_ready(state)
       times.append(time.perf_counter() - start)
+      if after is not None:
+        with paused(spent):
+          after(np.asarray(state.population))
   n = len(times)
   mean = sum(times) / n
   trials = sum(spent['run'].values()) / n
   slices = engine_c.n_slices(threads, config.ga.population_size)
-  physics = (sum(spent['rollout'].values()) + sum(spent['step'].values())
-             ) / n / slices
+  rollout = sum(spent['rollout'].values()) / n / slices
+  physics = rollout + sum(spent['step'].values()) / n / slices
+  turn = sum(spent['_physics'].values()) / n / slices - rollout
   in_slices = sum(spent['_run_slice'].values()) / n / slices
-  return CTiming(statistics.median(times), mean, physics, in_slices - physics,
-                 trials - in_slices, mean - trials, timing.population,
-                 timing.fitness)
+  return CTiming(statistics.median(times), mean, physics,
+                 in_slices - physics - turn, turn, trials - in_slices,
+                 mean - trials, timing.population, timing.fitness)
+
+
+@contextlib.contextmanager
+def paused(spent: dict[str, dict[int, float]]):
+  """While active, the calls that ``timed_calls`` times add nothing to
+  spent (its totals are kept and restored)."""
+  kept = {name: dict(by_thread) for name, by_thread in spent.items()}
+  try:
+    yield
+  finally:
+    for name, by_thread in kept.items():
+      spent[name].clear()
+      spent[name].update(by_thread)
 
 
 class BareStepping:
   """A trial's model stepped bare in one ``mujoco.batch.Batch`` on all the
   threads, one call per control step, no controller: with fixed controls
-  (half of every motor's limit), and with the controls an engine trial
-  applied, step by step (the same physics as the engine's, without the
-  rest). ``measure()`` times each once; ``rates()`` gives the physics steps
-  per second of the medians so far, (fixed, the trials' controls)."""
+  (half of every motor's limit), and with the controls that the engine's
+  trials of a population apply, step by step (the same physics as the
+  engine's, without the rest). ``measure(genomes)`` times each once, for
+  the trials of genomes f32[P, G]; ``rates()`` gives the physics steps per
+  second of the medians so far, (fixed, the trials' controls)."""
 
   def __init__(self, config, threads: int):
-    from centipede import controller, engine_c
+    from centipede import engine_c
     body, task = config.body, config.task
-    genomes = np.random.default_rng(config.seed).uniform(
-        -1, 1, (config.ga.population_size,
-                controller.genome_size(config.controller, body.leg_hinges))
-    ).astype(np.float32)
     # The controls are recorded on one slice (the same trials at any thread
     # count), then stepped in one batch on all the threads.
-    recorder = engine_c.Trials(body, task, config.controller, threads=1)
-    recorded = recorder.engine(len(genomes))
+    self._recorder = engine_c.Trials(body, task, config.controller, threads=1)
+    recorded = self._recorder.engine(config.ga.population_size)
     self._applied = []
     advance = recorded.advance
 
@@ -383,15 +402,15 @@ class BareStepping:
       return advance(state, ctrl, *args)
 
     recorded.advance = recording
-    recorder.run(genomes)
-    self._engine = engine_c.BatchEngine(recorder.setup, len(genomes), threads)
+    self._engine = engine_c.BatchEngine(self._recorder.setup,
+                                        config.ga.population_size, threads)
     self._fixed = ([0.5 * self._engine.compiled.model.actuator_ctrlrange[:, 1]]
                    * task.n_steps)
     # Bound now, so that timed_calls' wrapping of Batch.step while the
     # engine's generation is timed does not count these steps.
     self._step = self._engine.batch.step
     self._substeps = body.substeps
-    self._steps = len(genomes) * task.n_steps * body.substeps
+    self._steps = config.ga.population_size * task.n_steps * body.substeps
     self._seconds = {'fixed': [], 'same': []}
 
   def _time(self, controls) -> float:
@@ -402,7 +421,9 @@ class BareStepping:
       self._step(nstep=self._substeps)
     return time.perf_counter() - start
 
-  def measure(self) -> None:
+  def measure(self, genomes: np.ndarray) -> None:
+    self._applied.clear()
+    self._recorder.run(genomes)
     self._seconds['fixed'].append(self._time(self._fixed))
     self._seconds['same'].append(self._time(self._applied))
 
@@ -435,11 +456,11 @@ def c_against_bare(args) -> None:
             if body.stepping_legs else ControllerSpec())
     config = dataclasses.replace(config, body=body, controller=ctrl)
     for threads in sorted({1, args.threads}):
-      # Interleaved, so that a slower or faster spell of a shared machine
-      # falls on both.
+      # Interleaved, generation by generation on the same trials, so that
+      # a slower or faster spell of a shared machine falls on both.
       bare = BareStepping(config, threads)
       timing = time_c_engine(config, threads, args.generations,
-                             between=bare.measure)
+                             after=bare.measure)
       fixed_rate, same_rate = bare.rates()
       engine_rate = _rate(config, timing.generation_s)
       split = ', '.join(f'{name} {seconds:.3f} s '

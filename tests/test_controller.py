@@ -121,6 +121,34 @@ def test_numpy_inputs_run_the_same_controller_in_numpy():
   np.testing.assert_allclose(in_numpy, in_jax, rtol=1e-5, atol=1e-6)
 
 
+@pytest.mark.parametrize('hinges', [1, 2])
+@pytest.mark.parametrize('n_segments', [1, 4])
+def test_numpy_builds_the_inputs_and_outputs_of_the_plain_formulas(
+    hinges, n_segments):
+  """In NumPy the observations are written into one array and the network
+  computes in place: the numbers of the plain formulas, bit for bit, for a
+  batch, any body length and stepping legs' hinges."""
+  spec = ControllerSpec()
+  rng = np.random.default_rng(2)
+  angles, velocities = (rng.normal(size=(3, n_segments, 2 * hinges))
+                        .astype(np.float32) for _ in range(2))
+  features = np.stack([np.sin(angles), np.cos(angles),
+                       spec.velocity_scale * velocities], axis=-1
+                      ).reshape(3, n_segments, 6 * hinges)
+  padded = np.pad(features, ((0, 0), (1, 1), (0, 0)))
+  expected = np.concatenate([padded[:, :-2], padded[:, 1:-1], padded[:, 2:]],
+                            axis=-1)
+  inputs = controller.observations(angles, velocities, spec)
+  assert inputs.dtype == np.float32
+  np.testing.assert_array_equal(inputs, expected)
+  genomes = rng.normal(size=(3, controller.genome_size(spec, hinges))
+                       ).astype(np.float32)
+  p = controller.unpack(genomes, spec, hinges)
+  hidden = np.tanh(inputs @ p.w1 + p.b1[:, None, :])
+  np.testing.assert_array_equal(controller.mlp(p, inputs),
+                                np.tanh(hidden @ p.w2 + p.b2[:, None, :]))
+
+
 def test_bad_controller_spec():
   with pytest.raises(ValueError, match=r'ControllerSpec\.n_hidden .*0'):
     ControllerSpec(n_hidden=0)

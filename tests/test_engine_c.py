@@ -8,6 +8,7 @@ import dataclasses
 import os
 import subprocess
 import sys
+import time
 
 import jax
 import jax.numpy as jnp
@@ -114,6 +115,29 @@ def test_a_world_that_mujoco_resets_steps_as_mj_step_steps_it():
   assert all(count > 0 for count in warned)
 
 
+def test_the_slices_python_takes_turns(monkeypatch):
+  """On two threads, one slice's controller runs while the other's physics
+  steps, never while the other's controller runs: the controller here lets
+  go of the GIL (a sleep, as NumPy may), and still no two run at once. The
+  trials are the same as without the turns."""
+  genomes = random_genomes(ControllerSpec(), 4, seed=6)
+  expected = engine_c.Trials(BODY, TASK, threads=1).run(genomes)
+  running, most = [0], [0]
+  step = controller.step
+
+  def slow_step(*args):
+    running[0] += 1
+    most[0] = max(most[0], running[0])
+    time.sleep(1e-4)
+    running[0] -= 1
+    return step(*args)
+
+  monkeypatch.setattr(controller, 'step', slow_step)
+  got = engine_c.Trials(BODY, TASK, threads=2).run(genomes)
+  assert most[0] == 1
+  assert_same_trajectory(got, expected)
+
+
 def test_a_population_of_one_replays_like_the_reference():
   genome = random_genomes(CONTACT_SPEC, 1, seed=3)[0]
   config = RunConfig(body=BODY, task=TASK, controller=CONTACT_SPEC)
@@ -185,6 +209,20 @@ def test_bad_genomes_and_threads_are_named(c_fitness):
   with pytest.raises(ValueError, match='threads must be an integer >= 1, '
                                        'got 0'):
     engine_c.Trials(BODY, TASK, threads=0)
+
+
+def test_a_controller_the_legs_cannot_run_is_named_before_any_trial():
+  """Without a RunConfig to check them, the library's trial builders refuse
+  a phase-reading controller on stepping legs in one line (not a broadcast
+  error from inside the first control step)."""
+  spec = ControllerSpec(oscillator='clock', phase_input='relative')
+  stepping = BODIES['stepping legs']
+  message = "ControllerSpec.phase_input must be 'absolute' with stepping legs"
+  with pytest.raises(ValueError, match=message):
+    engine_c.Trials(stepping, TASK, spec)
+  with pytest.raises(ValueError, match=message):
+    fitness_lib.make_trial(dataclasses.replace(stepping, engine='mjx'), TASK,
+                           spec)
 
 
 def test_a_generation_over_several_devices_is_refused():

@@ -75,8 +75,9 @@ def test_the_c_engine_timing_splits_its_generation():
   """The benchmark's (e) times the engine c's GA generation with MuJoCo's
   steps, the trials' slices and the trials timed inside the same calls, so
   that the parts add up to the generation; its fitness is the lockstep native population's,
-  in float32; the bare stepping of the same model, interleaved with it, gives
-  a rate with fixed controls and with the trials' own."""
+  in float32; the bare stepping of the same model, interleaved with it on
+  each timed generation's population, gives a rate with fixed controls and
+  with the trials' own."""
   benchmark = load('benchmark')
   config = centipede.RunConfig(
       body=centipede.BodySpec(n_segments=2), task=centipede.TaskSpec(
@@ -84,16 +85,27 @@ def test_the_c_engine_timing_splits_its_generation():
                                            n_random=1))
   # The bare stepping interleaved, its steps not counted as the engine's.
   bare = benchmark.BareStepping(config, threads=1)
+  evaluated = []
+
+  def measure(genomes):
+    evaluated.append(genomes)
+    bare.measure(genomes)
+
   timing = benchmark.time_c_engine(config, threads=2, n_timed=2,
-                                   between=bare.measure)
+                                   after=measure)
   assert 0 < timing.physics_s < timing.physics_s + timing.trials_python_s
   assert timing.trials_python_s > 0 and timing.rest_s > 0
-  assert timing.waiting_s >= 0
+  assert timing.waiting_s >= 0 and timing.turn_s >= 0
   assert sum(timing.parts().values()) == pytest.approx(timing.mean_s)
   assert timing.generation_s > 0
   expected, _ = benchmark.NativePopulation(config.body, config.task).run(
       np.asarray(timing.population))
   np.testing.assert_array_equal(timing.fitness, expected.astype(np.float32))
+  # Each timed generation's own population (bred anew each time) is
+  # stepped bare, with the controls its trials applied.
+  assert len(evaluated) == 2 and not np.array_equal(*evaluated)
+  assert evaluated[0].shape == timing.population.shape
+  assert len(bare._applied) == config.task.n_steps
   fixed, same_controls = bare.rates()
   assert fixed > 0 and same_controls > 0
 

@@ -70,3 +70,39 @@ def test_the_divergence_rule_flags_each_trial_of_a_batch():
   np.testing.assert_array_equal(
       trial.has_diverged(qpos, qvel, 1000.0, torques), [True, True, True])
   assert not trial.has_diverged(qpos[0], qvel[0], 1000.0, torques[1])
+
+
+@pytest.mark.parametrize('legs', ['crank', 'stepping'])
+def test_the_record_of_a_whole_trial_is_its_steps_records(legs):
+  """A NumPy trial makes its Trajectory once, of all its steps' Rows: the
+  same numbers, bit for bit, as a record made step by step."""
+  setup = trial.build_setup(BodySpec(n_segments=3, legs=legs))
+  rng = np.random.default_rng(0)
+  steps = 6
+  rows = trial.Row(qpos=rng.normal(size=(4, steps, setup.compiled.model.nq)),
+                   head_position=rng.normal(size=(4, steps, 3)),
+                   leg_contact=rng.random((4, steps, 3, 2)) < 0.5,
+                   torso_contact=rng.random((4, steps, 3)) < 0.5,
+                   hip_work=rng.random((4, steps)),
+                   unstable=rng.random((4, steps)) < 0.5)
+  whole = trial.record(setup, rows, np.float64)
+  for step in range(steps):
+    alone = trial.record(setup, trial.Row(*(field[:, step] for field in rows)),
+                         np.float64)
+    for name, at_once, by_step in zip(whole._fields, whole, alone,
+                                      strict=True):
+      np.testing.assert_array_equal(at_once[:, step], by_step, err_msg=name)
+
+
+@pytest.mark.parametrize('legs', ['crank', 'stepping'])
+def test_the_motors_commands_gather_as_they_scatter(legs):
+  """``CompiledBody.motor_order`` puts each leg's torque (N, 2 H) on its
+  motor's actuator, as writing them at ``motor`` does."""
+  compiled = trial.build_setup(BodySpec(n_segments=3, legs=legs)).compiled
+  torques = np.random.default_rng(1).normal(size=(5, *compiled.motor.shape))
+  scattered = np.zeros((5, compiled.model.nu))
+  scattered[:, compiled.motor] = torques
+  gathered = torques.reshape(5, -1)[:, compiled.motor_order]
+  np.testing.assert_array_equal(gathered, scattered)
+  assert legs == 'crank' or not np.array_equal(
+      compiled.motor_order, np.arange(compiled.model.nu))
