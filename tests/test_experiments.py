@@ -13,6 +13,8 @@ import pytest
 
 import centipede
 from centipede import analysis
+from centipede import controller
+from centipede import engine_c
 from centipede.replay import replay_trial
 
 from experiments import studylib
@@ -395,7 +397,6 @@ def test_the_emergence_table_names_what_an_oscillator_builds_in():
   antiphase (its reset); the per-leg oscillators and no oscillator build
   neither. The controls change only the gene they name."""
   emergence = load('emergence/study')
-  from centipede import controller
   config = emergence.EMERGENCE.config('stepping_weak_far_oscillator', 0)
   assert emergence.structure(config) == (
       'wave by coupling, antiphase by reset')
@@ -664,3 +665,24 @@ def test_the_gait_fidelity_check_compares_a_genome_with_the_fine_reference(
                                         'slip_fraction': None})
   with pytest.raises(Exception, match='SUBSTEPS:ITERATIONS'):
     gait_fidelity.parse_setting('twelve')
+
+
+def test_the_python_between_physics_stand_ins_replace_the_physics():
+  """Each stand-in for the engine's physics returns the velocities' shape
+  (P, S, nv) without stepping, so that a trial through it stands still."""
+  between = load('python_between_physics')
+  body = centipede.BodySpec(n_segments=2, engine='c')
+  task = centipede.TaskSpec(n_steps=5)
+  trials = engine_c.Trials(body, task, threads=1)
+  genomes = np.ones((3, controller.genome_size()), np.float32)
+  engine = trials.engine(3)
+  stand_ins = between.physics_stand_ins(engine, 3)
+  assert list(stand_ins) == ['none'] + [f'a {mb} MB sweep'
+                                        for mb in between.SWEEPS_MB]
+  for physics in stand_ins.values():
+    engine._physics = physics
+    trajectory = trials.run(genomes)
+    np.testing.assert_array_equal(trajectory.qpos,
+                                  np.broadcast_to(trajectory.qpos[:, :1],
+                                                  trajectory.qpos.shape))
+    assert physics(engine.batch, 4).shape == (3, 4, engine.compiled.model.nv)
