@@ -274,9 +274,8 @@ class CTiming(NamedTuple):
   trials in Python and NumPy (controller, readings, record), waiting for
   the turn to run that Python after the physics (while another slice's
   runs), and waiting for the slowest slice; the rest of the call is the
-  GA, JAX's dispatch,
-  the callback's transfers and the scoring. The population f32[P, G] and
-  fitness f32[P] of the first call."""
+  GA, JAX's dispatch, the callback's transfers and the scoring. The
+  population f32[P, G] and fitness f32[P] of the first call."""
   generation_s: float
   mean_s: float
   physics_s: float
