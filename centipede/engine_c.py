@@ -291,6 +291,19 @@ def make_trial(body: BodySpec, task: TaskSpec, ctrl_spec: ControllerSpec,
   return trial
 
 
+def population_trials(body: BodySpec, task: TaskSpec,
+                      ctrl_spec: ControllerSpec, threads: int | None = None):
+  """``engines.Engine.population_trials`` in this engine: ``Trials`` on
+  threads (None: one per core), scored in float64."""
+  trials = Trials(body, task, ctrl_spec, threads)
+
+  def run(genomes: np.ndarray) -> tuple[np.ndarray, trial_lib.Trajectory]:
+    record = trials.run(genomes)
+    return fitness_lib.score(record, task, body.control_dt), record
+
+  return run
+
+
 def replay(genome: np.ndarray, config) -> tuple[float, trial_lib.Trajectory]:
   """(fitness, Trajectory of NumPy arrays with leading axis T) of the
   genome f32[G]'s trial of config (a RunConfig): a population of one, on

@@ -196,6 +196,20 @@ def jitted_trial(body: BodySpec, task: TaskSpec,
                  compiler_options=trial_lib.compiler_options(body))
 
 
+def population_trials(body: BodySpec, task: TaskSpec,
+                      ctrl_spec: ControllerSpec, threads: int | None = None):
+  """``engines.Engine.population_trials`` in the engine body.engine, 'mjx'
+  or 'warp': make_trial jitted (compiled at the first call of each
+  population size), its results brought to the host (threads: ignored)."""
+  trial = jax.jit(make_trial(body, task, ctrl_spec),
+                  compiler_options=trial_lib.compiler_options(body))
+
+  def run(genomes: np.ndarray) -> tuple[np.ndarray, trial_lib.Trajectory]:
+    return jax.device_get(trial(jnp.asarray(genomes, jnp.float32)))
+
+  return run
+
+
 def replay(genome: jax.Array, config) -> tuple[float, trial_lib.Trajectory]:
   """One genome's trial of config (a RunConfig), f32[G] -> (fitness,
   Trajectory of NumPy arrays with leading axis T). The batch-of-one trial

@@ -139,6 +139,21 @@ def replay(genome: np.ndarray, config) -> tuple[float, trial.Trajectory]:
   return run.fitness, run.trajectory
 
 
+def population_trials(body: BodySpec, task: TaskSpec,
+                      ctrl_spec: ControllerSpec, threads: int | None = None):
+  """``engines.Engine.population_trials`` in this engine: one ``CReference``
+  running the genomes one after another (threads: ignored)."""
+  reference = CReference(body, task, ctrl_spec)
+
+  def run(genomes: np.ndarray) -> tuple[np.ndarray, trial.Trajectory]:
+    runs = [reference.run(genome) for genome in np.asarray(genomes)]
+    return (np.array([one.fitness for one in runs]),
+            trial.Trajectory(*(np.stack(field) for field in zip(
+                *(one.trajectory for one in runs), strict=True))))
+
+  return run
+
+
 def make_trial(body, task, ctrl_spec, threads=None):
   """The engine 'reference' runs outside JAX: a ValueError that names the
   engines that run inside it."""

@@ -4,10 +4,12 @@
     trial = engine.make_trial(body, task, ctrl_spec, threads)   # JAX
     fitness, trajectory = engine.replay(genome, config)          # NumPy
 
-Each engine is one module of the package (``engine_<name>``) with two
+Each engine is one module of the package (``engine_<name>``) with three
 functions: ``make_trial(body, task, ctrl_spec, threads)``, the population's
 trial as a JAX function (``fitness.make_trial``'s contract; an engine that
-runs outside JAX raises ValueError), and ``replay(genome, config)``, one
+runs outside JAX raises ValueError), ``population_trials(body, task,
+ctrl_spec, threads)``, the same trial as a NumPy function for a search
+that runs outside JAX (a gait map), and ``replay(genome, config)``, one
 genome's trial as NumPy arrays. Every caller asks this table: adding an
 engine is one module and one entry of ``ENGINES``.
 
@@ -65,6 +67,13 @@ class Engine:
     """trial(genomes f32[P, G]) -> (fitness f32[P], Trajectory) in this
     engine (``fitness.make_trial``)."""
     return self.load().make_trial(body, task, ctrl_spec, threads)
+
+  def population_trials(self, body, task, ctrl_spec,
+                        threads: int | None = None):
+    """run(genomes f32[P, G]) -> (fitness f[P], Trajectory of NumPy arrays
+    with leading axes (P, task.n_steps)) in this engine, called from plain
+    Python: each call is one population's trials."""
+    return self.load().population_trials(body, task, ctrl_spec, threads)
 
   def replay(self, genome, config):
     """(fitness, Trajectory of NumPy arrays with leading axis T) of the

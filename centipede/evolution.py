@@ -183,12 +183,14 @@ def summarise(config: RunConfig, state: ga.GAState,
 
 class StopRequest:
   """While active, the first SIGINT (Ctrl-C) asks the run to stop after
-  the generation in progress; a second one interrupts at once. Only the
-  main thread can take signals; elsewhere this does nothing. Call the
-  instance (or read ``requested``) to know whether a stop was asked."""
+  the step in progress (a generation, or what ``unit`` names); a second
+  one interrupts at once (KeyboardInterrupt, which the commands catch).
+  Only the main thread can take signals; elsewhere this does nothing.
+  Call the instance (or read ``requested``) to know whether a stop was
+  asked."""
 
-  def __init__(self, name: str = 'centipede'):
-    self.name = name
+  def __init__(self, name: str = 'centipede', unit: str = 'generation'):
+    self.name, self.unit = name, unit
     self.requested = False
     self._previous = None
 
@@ -208,5 +210,5 @@ class StopRequest:
     if self.requested:
       raise KeyboardInterrupt
     self.requested = True
-    progress.message(f'{self.name}: stopping after the generation in '
+    progress.message(f'{self.name}: stopping after the {self.unit} in '
                      'progress (Ctrl-C again to stop at once)')

@@ -7,9 +7,13 @@ two gait descriptors (``centipede.gait_map``; the ``qd`` extra).
     python -m centipede.map_gaits maps/stepping --evaluations 80000
 
 The trials are the config's (--config, --set, as centipede.train takes
-them), run in the engine c. A directory that holds a map resumes it with
-its own config and settings; only --evaluations and --threads may change
-then. Ctrl-C stops after the iteration in progress.
+them), run in its engine (body.engine). A directory that holds a map
+resumes it with its own config and settings; only --evaluations (not
+below the evaluations done) and --threads may change then. A directory
+that cannot serve is refused in one line (exit status 2) before any file
+is written. Ctrl-C stops after the iteration in progress (exit status
+130), a second Ctrl-C at once; either way the map resumes from its last
+checkpoint.
 """
 
 from __future__ import annotations
@@ -24,8 +28,9 @@ from centipede.config import RunConfig
 PROG = 'centipede.map_gaits'
 # Flags that set a MapSpec field (flag -> field).
 SPEC_FLAGS = {'descriptors': 'descriptors', 'bins': 'bins',
-              'min_moved': 'min_moved_m', 'emitters': 'emitters',
-              'batch_size': 'batch_size', 'sigma0': 'sigma0',
+              'min_moved': 'min_moved_m', 'algorithm': 'algorithm',
+              'emitters': 'emitters', 'batch_size': 'batch_size',
+              'sigma0': 'sigma0', 'learning_rate': 'learning_rate',
               'evaluations': 'evaluations', 'seed': 'seed',
               'threads': 'threads'}
 RESUMABLE = ('evaluations', 'threads')
@@ -49,36 +54,55 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
       help='each descriptor\'s range (default 0 0.8 0 1)')
   add('--min-moved', type=float, metavar='M',
       help='metres a passing gait moves toward the light (default 0.15)')
+  add('--algorithm', metavar='NAME',
+      help=f'the search, one of {", ".join(gait_map.ALGORITHMS)} '
+           '(default cma_me)')
   add('--emitters', type=cli.at_least(1), metavar='E',
-      help='CMA-ME emitters (default 5)')
+      help='emitters (default 5)')
   add('--batch-size', type=cli.at_least(1), metavar='B',
       help='genomes per emitter per iteration (default 20)')
-  add('--sigma0', type=float, help="the emitters' initial std (default 0.1)")
+  add('--sigma0', type=float,
+      help="the emitters' initial std, or MAP-Elites' mutation std "
+           '(default 0.1)')
+  add('--learning-rate', type=float, metavar='A',
+      help="CMA-MAE's archive learning rate (default 0.01)")
   add('--evaluations', type=cli.at_least(1), metavar='N',
-      help='the budget (default 50000)')
+      help='the budget (default 50000); the map stops at the first '
+           'iteration that reaches it')
   add('--seed', type=cli.at_least(0), help='the search seed (default 0)')
   add('--threads', type=cli.at_least(1), metavar='T',
-      help="the engine c's threads (default 1)")
+      help="the engine c's threads (default 1); the trials are the same at "
+           'any count')
+  add('--tensorboard', action='store_true',
+      help="also write each iteration's figures for TensorBoard, in "
+           'DIR/tensorboard (the tensorboard extra)')
+  add('--convert-pickle', action='store_true',
+      help="rewrite the map's checkpoint.pkl (the layout before version 2) "
+           'as checkpoint.npz, and exit; it unpickles the file, so only for '
+           'a map you trust')
   return parser.parse_args(argv)
 
 
 def resolve(args: argparse.Namespace):
   """(RunConfig, MapSpec) of the command line: a map's own, with its
-  resumable fields changed, when args.out holds one; UsageError naming
-  the flag that is bad or may not change."""
-  from centipede import gait_map, rundir
+  resumable fields changed, when args.out holds one (a config.json);
+  UsageError naming the flag that is bad or may not change, MapError for
+  a map's file that is missing or bad."""
+  from centipede import gait_map
   given = {field: getattr(args, flag) for flag, field in SPEC_FLAGS.items()
            if getattr(args, flag) is not None}
   if args.ranges is not None:
     given['ranges'] = (tuple(args.ranges[:2]), tuple(args.ranges[2:]))
-  if (args.out / gait_map.SPEC).exists():
+  if (args.out / gait_map.CONFIG).exists():
     fixed = sorted(set(given) - set(RESUMABLE))
     if fixed or args.config is not None or args.set:
-      what = (f'--{fixed[0].replace("_", "-")}' if fixed
+      flag = next((f for f, field in SPEC_FLAGS.items() if field == fixed[0]),
+                  'ranges') if fixed else None
+      what = (f'--{flag.replace("_", "-")}' if fixed
               else '--config or --set')
       raise cli.UsageError(f'{args.out} holds a map: {what} may not change '
                            f'on a resume (only {", ".join(RESUMABLE)})')
-    config = rundir.read_config(args.out)
+    config = gait_map.read_config(args.out)
     data = {**gait_map.read_spec(args.out).to_dict(), **given}
   else:
     config = cli.apply_config_flags(args, RunConfig())
@@ -89,24 +113,84 @@ def resolve(args: argparse.Namespace):
     raise cli.UsageError(str(error)) from None
 
 
+def announce(config: RunConfig, spec, directory: pathlib.Path) -> None:
+  """The map's line before its first iteration: what it searches, how
+  far, where (and the exact stop, where the budget is not a whole number
+  of iterations)."""
+  from centipede import engines, gait_map
+  done = gait_map.saved_evaluations(directory) or 0
+  end = spec.n_iterations * spec.per_iteration
+  stop = (f'{end} evaluations' if end == spec.evaluations else
+          f'{end} evaluations (--evaluations {spec.evaluations} is not a '
+          f'whole number of iterations of {spec.per_iteration}: it stops at '
+          'the first that reaches it)')
+  where = engines.label(config.body)
+  if engines.runs_on_host(config.body):
+    where += f' on {spec.threads} thread(s)'
+  print(f'{PROG}: {spec.algorithm}, {spec.emitters} x {spec.batch_size} '
+        f'genomes an iteration over {" x ".join(spec.descriptors)} '
+        f'({spec.bins[0]} x {spec.bins[1]} cells), to {stop}, '
+        f'{config.body.n_segments} segments, {where} -> {directory}'
+        + (f' (resuming at {done} evaluations)' if done else ''),
+        file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
-  from centipede import evolution, gait_map, progress, rundir
+  """The command; returns the exit status (2: bad usage or a map directory
+  that cannot serve, 130: interrupted)."""
+  from centipede import engines, evolution, gait_map, progress, rundir
+  from centipede import tensorboard
   try:
     args = parse_args(argv)
+    if args.convert_pickle:
+      search = gait_map.convert_pickle_checkpoint(args.out)
+      print(f'{args.out}: {gait_map.CHECKPOINT} written ({search.iterations} '
+            f'iterations, {search.evaluations} evaluations); '
+            f'{gait_map.PICKLE_CHECKPOINT} removed')
+      return 0
     config, spec = resolve(args)
-    with evolution.StopRequest(PROG) as stop:
-      search = gait_map.run(
-          config, spec, args.out,
-          lambda s: progress.message(gait_map.describe(s.log[-1],
-                                                       spec.evaluations)),
-          stop)
+    gait_map.require()
+    engines.get(config.body.engine).check_installed()
+    if args.tensorboard:
+      tensorboard.require()
+    gait_map.check_map(args.out, config, spec)
   except (cli.UsageError, gait_map.MapError, rundir.RunDirError,
           ImportError) as error:
     return cli.usage_error(PROG, error)
-  if search.evaluations < spec.evaluations:
-    print(f'{PROG}: stopped; run it again to continue', file=sys.stderr)
+  announce(config, spec, args.out)
+  board = None
+
+  def record(search, row, seconds):
+    nonlocal board
+    if board is None:
+      board = tensorboard.TensorBoardLog(args.out)
+    board.iteration(search, row, seconds)
+
+  search = None
+  try:
+    with evolution.StopRequest(PROG, 'iteration') as stop:
+      search = gait_map.run(config, spec, args.out,
+                            gait_map.progress_bar(config, spec), stop,
+                            record if args.tensorboard else None)
+  except (gait_map.MapError, rundir.RunDirError, ImportError) as error:
+    progress.end_line()  # another process took the map in between
+    return cli.usage_error(PROG, error)
+  except KeyboardInterrupt:
+    pass
+  progress.end_line()
+  if board is not None:
+    board.close()
+  end = spec.n_iterations * spec.per_iteration
+  if search is None or search.evaluations < end:
+    done = gait_map.saved_evaluations(args.out) or 0
+    print(f'{PROG}: interrupted with {done} of {end} evaluations saved in '
+          f'{args.out}; continue with: python -m {PROG} {args.out}',
+          file=sys.stderr)
     return 130
-  print(f'{args.out}: {len(search.archive)} cells after '
+  figures = gait_map.archive_figures(search.archive)
+  print(f'{args.out}: {figures["passing_cells"]} cells hold a passing gait '
+        f'({figures["coverage"]:.1%} coverage, QD score '
+        f'{figures["qd_score"]:.2f}; {figures["cells"]} cells held) after '
         f'{search.evaluations} evaluations')
   return 0
 

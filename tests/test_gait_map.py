@@ -1,11 +1,16 @@
 """The gait map (centipede.gait_map, centipede.map_gaits) on a tiny body in
 the engine c: elites sit in the cells their descriptors name, a cell's
-best never worsens, a killed map resumes bit for bit, and bad settings
-are refused by name."""
+best never worsens, a killed or interrupted map resumes bit for bit from
+its own checkpoint format, every damaged or missing file is refused in
+one line with no file changed, and bad settings are refused by name."""
 
 import copy
+import hashlib
 import json
+import os
+import pickle
 import signal
+import threading
 import subprocess
 import sys
 import time
@@ -40,7 +45,8 @@ def mapped(tmp_path_factory):
   snapshots = []
   search = gait_map.run(
       CONFIG, SPEC, directory,
-      lambda s: snapshots.append(gait_map.elites(s.archive)))
+      lambda s, row, seconds: snapshots.append(
+          (gait_map.elites(s.archive), row)))
   return dict(directory=directory, search=search, snapshots=snapshots)
 
 
@@ -76,7 +82,7 @@ def test_elites_sit_in_the_cells_their_replayed_descriptors_name(mapped):
 
 def test_a_cells_best_never_worsens(mapped):
   best = {}
-  for snapshot in mapped['snapshots']:
+  for snapshot, _ in mapped['snapshots']:
     cells = {tuple(i): o for i, o in zip(snapshot['index'],
                                          snapshot['objective'], strict=True)}
     assert set(best) <= set(cells)
@@ -159,14 +165,14 @@ def test_a_killed_map_resumes_bit_identical(mapped, tmp_path, capsys):
     time.sleep(0.002)
   process.communicate(timeout=60)
   assert process.returncode == -signal.SIGKILL
-  done = gait_map.load(killed).iterations
-  assert 2 <= done < 10
+  done = gait_map.load(killed).iterations  # log.csv is written first
+  assert 1 <= done < 10
   # The resume runs the command in this process: its start is not what is
   # tested, and a second process costs a cold start.
   assert map_gaits.main([str(killed), '--threads', '2']) == 0
   progress = capsys.readouterr().err
-  assert f'iteration {done}: ' in progress
-  assert 'iteration 9: 120/120 evaluations' in progress
+  assert f'iteration {done} ({done + 1}/10)' in progress
+  assert 'iteration 9 (10/10)' in progress and '120 evaluations' in progress
   with (np.load(mapped['directory'] / gait_map.ELITES) as straight,
         np.load(killed / gait_map.ELITES) as again):
     assert straight.files == again.files
@@ -231,7 +237,7 @@ def built_study(tmp_path):
   assert config == CONFIG
   directory = study.map_dir('tiny')
   n_genes = trials_genes()
-  search = gait_map.open_map(directory, config, spec, n_genes)
+  search, _ = gait_map.open_map(directory, config, spec, n_genes)
   genomes = np.random.default_rng(1).uniform(
       -1, 1, (12, n_genes)).astype(np.float32)
   trials = engine_c.Trials(config.body, config.task, config.controller, 1)
@@ -244,7 +250,7 @@ def built_study(tmp_path):
                      moved_m=np.array([j.moved_m for j in judged]))
   gait_map.save(directory, gait_map.Search(
       search.scheduler, 12, 1, [gait_map.log_row(search.archive, 0, 12, 1.0,
-                                                 0.5)]))
+                                                 0.5)]), config, spec)
   return study
 
 
@@ -281,8 +287,12 @@ def test_the_report_replays_each_speed_columns_cheapest_elite(built_study):
   assert set(fine['fine']) >= {'moved_m', 'gait_class', 'duty_factor'}
   for name in ('results.md', 'results.csv', 'map.png', 'speed_bins.png'):
     assert (built_study.folder / name).stat().st_size > 0
-  assert '12 evaluations in 1 iterations' in (
-      built_study.folder / 'results.md').read_text()
+  results = (built_study.folder / 'results.md').read_text()
+  assert '12 evaluations in 1 iterations' in results
+  figures = gait_map.archive_figures(gait_map.load(
+      built_study.map_dir('tiny')).archive)
+  assert f'QD score {figures["qd_score"]:.2f}' in results
+  assert f'coverage {figures["coverage"]:.1%}' in results
 
 
 def test_without_pyribs_the_command_names_the_extra(tmp_path, capsys,
@@ -293,3 +303,262 @@ def test_without_pyribs_the_command_names_the_extra(tmp_path, capsys,
   err = capsys.readouterr().err
   assert "a gait map needs ribs: pip install -e '.[qd]'" in err
   assert not (tmp_path / 'm').exists()
+
+
+# ------------------------------------------- the map's files and faults
+
+
+def tree_digest(directory):
+  """Each file under directory (its relative path) -> its bytes' digest."""
+  return {str(path.relative_to(directory)): hashlib.sha256(
+      path.read_bytes()).hexdigest()
+      for path in sorted(directory.rglob('*')) if path.is_file()}
+
+
+@pytest.fixture
+def copied(mapped, tmp_path):
+  """A copy of the finished tiny map, to damage."""
+  import shutil
+  directory = tmp_path / 'copy'
+  shutil.copytree(mapped['directory'], directory)
+  return directory
+
+
+def refused(directory, capsys, *flags):
+  """The command's stderr on directory (checked to exit 2, in one line,
+  with no file changed)."""
+  before = tree_digest(directory)
+  status = map_gaits.main([str(directory), '--evaluations', '144', *flags])
+  err = capsys.readouterr().err
+  assert status == 2, err
+  assert len(err.strip().splitlines()) == 1, err
+  assert err.startswith('centipede.map_gaits: error: ')
+  assert tree_digest(directory) == before
+  return err
+
+
+@pytest.mark.parametrize('damage, message', [
+    (lambda p: p.write_bytes(p.read_bytes()[:1000]), 'unreadable'),
+    (lambda p: p.write_bytes(b''), 'unreadable'),
+    (lambda p: p.write_bytes(os.urandom(5000)),
+     'unreadable (not an npz archive'),
+    (lambda p: p.write_bytes(p.read_bytes()[:-300]), 'unreadable'),
+])
+def test_a_damaged_checkpoint_is_refused_in_one_line(copied, capsys, damage,
+                                                     message):
+  damage(copied / gait_map.CHECKPOINT)
+  err = refused(copied, capsys)
+  assert f'{gait_map.CHECKPOINT}: {message}' in err
+
+
+@pytest.mark.parametrize('name, message', [
+    (gait_map.CHECKPOINT, 'holds log.csv with 10 iterations but no '
+                          'checkpoint.npz'),
+    (gait_map.SPEC, 'map.json: missing'),
+    (gait_map.CONFIG, 'holds checkpoint.npz but no config.json'),
+])
+def test_a_missing_file_is_refused_in_one_line(copied, capsys, name, message):
+  (copied / name).unlink()
+  assert message in refused(copied, capsys)
+
+
+def test_a_bad_map_json_or_config_is_refused(copied, capsys):
+  (copied / gait_map.SPEC).write_text('{"bins": [')
+  assert 'map.json: Expecting value' in refused(copied, capsys)
+  (copied / gait_map.SPEC).write_text('{"bins": [5, 4], "wobble": 1}')
+  assert "MapSpec has no field 'wobble'" in refused(copied, capsys)
+  (copied / gait_map.CONFIG).write_text('[1]')
+  assert 'bad config.json' in refused(copied, capsys)
+
+
+def test_a_checkpoint_of_another_map_or_layout_is_refused(copied, mapped,
+                                                          capsys):
+  path = copied / gait_map.CHECKPOINT
+  with np.load(path, allow_pickle=False) as saved:
+    arrays = {name: saved[name] for name in saved.files}
+  meta = json.loads(str(arrays['meta']))
+
+  def write(**changes):
+    np.savez(path, **{**arrays, 'meta': np.array(json.dumps(
+        {**meta, **changes}))})
+
+  write(version=1)
+  assert 'another layout (version 1' in refused(copied, capsys)
+  write(spec={**meta['spec'], 'sigma0': 0.3})
+  assert 'made for another MapSpec' in refused(copied, capsys)
+  write(iterations=9)
+  assert 'counts do not agree' in refused(copied, capsys)
+  scheduler = copy.deepcopy(meta['scheduler'])
+  emitter = scheduler['v']['_emitters']['v'][0]
+  emitter['class'] = 'ribs.emitters.SomethingElse'
+  write(scheduler=scheduler)
+  assert 'does not fit pyribs' in refused(copied, capsys)
+
+
+def test_fewer_evaluations_than_done_are_refused_and_an_inexact_stop_said(
+    copied, capsys):
+  err = refused(copied, capsys, '--evaluations', '60')
+  assert 'has done 120 evaluations, more than the 60 asked for' in err
+  assert map_gaits.main([str(copied), '--evaluations', '125']) == 0
+  err = capsys.readouterr().err
+  assert ('--evaluations 125 is not a whole number of iterations of 12: it '
+          'stops at the first that reaches it') in err
+  assert gait_map.load(copied).evaluations == 132
+  assert gait_map.read_spec(copied).evaluations == 125
+
+
+def test_the_checkpoint_is_arrays_and_json_and_restores_exactly(mapped,
+                                                                tmp_path):
+  path = mapped['directory'] / gait_map.CHECKPOINT
+  with np.load(path, allow_pickle=False) as saved:
+    assert all(saved[name].dtype != object for name in saved.files)
+    meta = json.loads(str(saved['meta']))
+  assert meta['version'] == gait_map.CHECKPOINT_VERSION
+  assert meta['ribs'] and meta['iterations'] == 10
+  search = gait_map.load(mapped['directory'])
+  # Saved again, it is the same checkpoint.
+  (tmp_path / 'again').mkdir()
+  gait_map.save(tmp_path / 'again', search, CONFIG, SPEC)
+  with (np.load(path) as first,
+        np.load(tmp_path / 'again' / gait_map.CHECKPOINT) as second):
+    assert first.files == second.files
+    for name in first.files:
+      np.testing.assert_array_equal(first[name], second[name], err_msg=name)
+
+
+def test_a_pickle_checkpoint_converts_to_the_same_search(mapped, copied,
+                                                         capsys):
+  search = gait_map.load(copied)
+  (copied / gait_map.CHECKPOINT).unlink()
+  (copied / gait_map.PICKLE_CHECKPOINT).write_bytes(pickle.dumps(
+      {'version': 1, 'search': tuple(search)}))
+  assert 'is a pickle of the layout before version 2' in refused(copied,
+                                                                  capsys)
+  assert map_gaits.main([str(copied), '--convert-pickle']) == 0
+  assert not (copied / gait_map.PICKLE_CHECKPOINT).exists()
+  with (np.load(mapped['directory'] / gait_map.CHECKPOINT) as first,
+        np.load(copied / gait_map.CHECKPOINT) as second):
+    for name in first.files:
+      np.testing.assert_array_equal(first[name], second[name], err_msg=name)
+
+
+def test_the_log_holds_qd_score_and_coverage(mapped, built_study):
+  # On an archive of 12 passing gaits (the built study's map) ...
+  archive = gait_map.load(built_study.map_dir('tiny')).archive
+  found = gait_map.elites(archive)
+  figures = gait_map.archive_figures(archive)
+  assert found['passes'].all() and len(found['passes']) >= 2
+  assert figures['passing_cells'] == len(found['passes'])
+  assert figures['coverage'] == len(found['passes']) / (5 * 4)
+  assert figures['qd_score'] == pytest.approx(
+      np.sum(1 / (1 + found['cost_of_transport'])), rel=1e-12)
+  # ... and on the searched map's, after every iteration.
+  for found, row in mapped['snapshots']:
+    passing = found['passes']
+    assert row['passing_cells'] == passing.sum()
+    assert row['coverage'] == passing.sum() / (5 * 4)
+    assert row['qd_score'] == pytest.approx(
+        np.sum(1 / (1 + found['cost_of_transport'][passing])), rel=1e-12)
+  lines = (mapped['directory'] / gait_map.LOG).read_text().splitlines()
+  last = dict(zip(lines[0].split(','), lines[-1].split(','), strict=True))
+  assert float(last['qd_score']) == mapped['snapshots'][-1][1]['qd_score']
+  assert float(last['coverage']) == mapped['snapshots'][-1][1]['coverage']
+
+
+def test_the_heatmap_shows_each_passing_elites_cost(built_study):
+  from centipede import plots
+  archive = gait_map.load(built_study.map_dir('tiny')).archive
+  grid = gait_map.cost_grid(archive, SPEC)
+  found = gait_map.elites(archive)
+  assert grid.shape == SPEC.bins
+  assert np.isfinite(grid).sum() == found['passes'].sum() >= 2
+  for index, cost, passes in zip(found['index'], found['cost_of_transport'],
+                                 found['passes'], strict=True):
+    assert (grid[tuple(index)] == cost) if passes else np.isnan(
+        grid[tuple(index)])
+  plt = plots.pyplot()
+  figure, ax = plt.subplots()
+  image = gait_map.heatmap(ax, grid, SPEC)
+  np.testing.assert_array_equal(image.get_array().filled(np.nan), grid.T)
+  assert ax.get_xlabel() == gait_map.DESCRIPTORS['speed'].label
+  plt.close(figure)
+
+
+def interrupt_during(monkeypatch, iteration, times):
+  """Sends this process SIGINT `times` times while the map's iteration
+  `iteration` runs (as Ctrl-C at a terminal would)."""
+  real = gait_map.iterate
+
+  def iterate(search, *args):
+    if search.iterations == iteration:
+      for _ in range(times):
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.05)  # the handler runs between bytecodes
+    return real(search, *args)
+
+  monkeypatch.setattr(gait_map, 'iterate', iterate)
+
+
+main_thread_only = pytest.mark.skipif(
+    threading.current_thread() is not threading.main_thread(),
+    reason='signals reach the main thread only')
+
+
+@main_thread_only
+@pytest.mark.parametrize('times, saved', [(1, 48), (2, 36)])
+def test_ctrl_c_stops_as_train_does_and_the_map_resumes(
+    mapped, tmp_path, capsys, monkeypatch, times, saved):
+  directory = tmp_path / 'interrupted'
+  interrupt_during(monkeypatch, 3, times)
+  assert map_gaits.main([str(directory), *FLAGS]) == 130
+  err = capsys.readouterr().err
+  assert ('stopping after the iteration in progress (Ctrl-C again to stop '
+          'at once)') in err
+  assert 'Traceback' not in err
+  assert (f'interrupted with {saved} of 120 evaluations saved in '
+          f'{directory}; continue with: python -m centipede.map_gaits '
+          f'{directory}') in err
+  assert gait_map.load(directory).evaluations == saved
+  monkeypatch.undo()
+  assert map_gaits.main([str(directory)]) == 0
+  with (np.load(mapped['directory'] / gait_map.ELITES) as straight,
+        np.load(directory / gait_map.ELITES) as again):
+    for name in straight.files:
+      np.testing.assert_array_equal(straight[name], again[name],
+                                    err_msg=name)
+
+
+def test_the_map_runs_in_the_configs_engine(monkeypatch, tmp_path):
+  from centipede import engine_reference
+  calls = []
+  real = engine_reference.population_trials
+
+  def spy(*args):
+    calls.append(args[0].engine)
+    return real(*args)
+
+  monkeypatch.setattr(engine_reference, 'population_trials', spy)
+  config = CONFIG.replace('body.engine', 'reference')
+  spec = gait_map.MapSpec(**{**SPEC.to_dict(), 'batch_size': 2,
+                             'evaluations': 4})
+  search = gait_map.run(config, spec, tmp_path / 'reference')
+  assert calls == ['reference'] and search.evaluations == 4
+  assert json.loads((tmp_path / 'reference' / gait_map.CONFIG).read_text(
+      ))['body']['engine'] == 'reference'
+
+
+@pytest.mark.parametrize('algorithm', gait_map.ALGORITHMS)
+def test_each_algorithm_maps_and_resumes_bit_for_bit(algorithm, tmp_path):
+  spec = gait_map.MapSpec(**{**SPEC.to_dict(), 'algorithm': algorithm,
+                             'evaluations': 36})
+  straight = gait_map.run(CONFIG, spec, tmp_path / 'straight')
+  halted = gait_map.MapSpec(**{**spec.to_dict(), 'evaluations': 12})
+  gait_map.run(CONFIG, halted, tmp_path / 'resumed')
+  resumed = gait_map.run(CONFIG, spec, tmp_path / 'resumed')
+  assert straight.evaluations == resumed.evaluations == 36
+  ours, theirs = (gait_map.elites(s.archive) for s in (straight, resumed))
+  for name in ours:
+    np.testing.assert_array_equal(ours[name], theirs[name], err_msg=name)
+  assert len(ours['genome']) >= 1
+  np.testing.assert_array_equal(straight.scheduler.ask(),
+                                resumed.scheduler.ask())

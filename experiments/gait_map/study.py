@@ -123,34 +123,37 @@ GAIT_MAP = _gait_map_study()
 
 
 def run_map(study: MapStudy, name: str, spec) -> bool:
-  """Runs map ``name`` to spec's budget, or resumes it; True if it reached
-  the budget, False if stopped (Ctrl-C)."""
+  """Runs map ``name`` to spec's budget, or resumes it, with its progress
+  bar; True if it reached the budget, False if stopped (Ctrl-C, once or
+  twice)."""
   from centipede import evolution, gait_map, progress
-
-  def report_line(search):
-    progress.message(
-        f'{name}: {gait_map.describe(search.log[-1], spec.evaluations)}')
-
-  with evolution.StopRequest('gait map') as stop:
-    search = gait_map.run(study.config(name), spec, study.map_dir(name),
-                          report_line, stop)
+  config = study.config(name)
+  progress.message(f'gait map {name}: {spec.algorithm} to '
+                   f'{spec.n_iterations * spec.per_iteration:,} evaluations '
+                   f'-> {study.map_dir(name)}')
+  try:
+    with evolution.StopRequest(f'gait map {name}', 'iteration') as stop:
+      search = gait_map.run(config, spec, study.map_dir(name),
+                            gait_map.progress_bar(config, spec), stop)
+  except KeyboardInterrupt:
+    progress.end_line()
+    return False
+  progress.end_line()
   return search.evaluations >= spec.evaluations
 
 
 def replay_rows(config, genomes) -> list[dict[str, Any]]:
   """``gait_row`` of each genome of genomes f32[E, G]: its trial of config
-  in the engine c, measured while the head travels."""
+  in its engine, measured while the head travels."""
   import numpy as np
 
-  from centipede import analysis, engine_c
-  from centipede import fitness as fitness_lib
+  from centipede import analysis, engines
   from centipede import trial as trial_lib
   genomes = np.asarray(genomes, np.float32)
   if not len(genomes):
     return []
-  record = engine_c.Trials(config.body, config.task, config.controller,
-                           1).run(genomes)
-  scores = fitness_lib.score(record, config.task, config.body.control_dt)
+  scores, record = engines.get(config.body.engine).population_trials(
+      config.body, config.task, config.controller, 1)(genomes)
   return [gait_row(analysis.measure_while_travelling(
       config, float(score), trial_lib.Trajectory(*(f[i] for f in record)),
       TRAVEL_SHARE)) for i, score in enumerate(scores)]
@@ -239,6 +242,9 @@ def report(study: MapStudy, name: str) -> dict[str, Any]:
   found = studylib.cached_json(
       directory, REPORT, compute,
       fresh=lambda cached: cached.get('evaluations') == search.evaluations)
+  figures = gait_map.archive_figures(archive)
+  found = {**found, 'qd_score': figures['qd_score'],
+           'coverage': figures['coverage']}
   for role in ROLES:
     if found[role] is not None:
       write_elite_dir(study, name, role,
@@ -347,16 +353,10 @@ def other_studies() -> list[dict[str, Any]]:
 
 
 def cost_grid(directory: pathlib.Path):
-  """(f[bins speed, bins duty]: each cell's passing elite's cost of
-  transport, NaN in cells without one; the map's MapSpec)."""
-  import numpy as np
-
+  """(``gait_map.cost_grid`` of the map in directory, its MapSpec)."""
   from centipede import gait_map
   spec = gait_map.read_spec(directory)
-  found = passing_elites(gait_map.load(directory).archive)
-  grid = np.full(spec.bins, np.nan)
-  grid[tuple(found['index'].T)] = found['cost_of_transport']
-  return grid, spec
+  return gait_map.cost_grid(gait_map.load(directory).archive, spec), spec
 
 
 # Markers of the other studies' runs on the map: study -> (marker, colour).
@@ -384,8 +384,7 @@ def write_map_figure(study: MapStudy, reports: dict[str, dict[str, Any]],
   for ax, (name, found) in zip(axes[0], reports.items(), strict=True):
     grid, spec = grids[name]
     (x0, x1), (y0, y1) = spec.ranges
-    image = ax.imshow(grid.T, origin='lower', extent=(x0, x1, y0, y1),
-                      aspect='auto', cmap='viridis', norm=norm)
+    image = gait_map.heatmap(ax, grid, spec, norm=norm)
     for other, (marker, colour) in OTHER_MARKERS.items():
       mine = [p for p in points if p['study'] == other
               and p['variant'] != study.variant]
@@ -404,14 +403,12 @@ def write_map_figure(study: MapStudy, reports: dict[str, dict[str, Any]],
     ax.axhline(studylib.DUTY_FACTOR, color='grey', lw=0.8, ls='--')
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
-    ax.set_xlabel(gait_map.DESCRIPTORS[spec.descriptors[0]].label)
-    ax.set_ylabel(gait_map.DESCRIPTORS[spec.descriptors[1]].label)
     cells = int(np.isfinite(grid).sum())
     share = cells / grid.size
     ax.set_title(f'{name}: {cells} of {grid.size} cells ({share:.0%}), '
                  f'{found["evaluations"]:,} evaluations', fontsize=10)
     ax.legend(fontsize=7, loc='upper right')
-  figure.colorbar(image, ax=axes[0].tolist(), label='cost of transport')
+  figure.colorbar(image, ax=axes[0].tolist(), label=gait_map.HEATMAP_LABEL)
   figure.suptitle(caption, fontsize=9)
   figure.savefig(study.folder / 'map.png', dpi=100)
   plt.close(figure)
@@ -510,9 +507,12 @@ def write_results(study: MapStudy, reports: dict[str, dict[str, Any]]
               f'{found["iterations"]} iterations '
               f'({found["wall_s"] / 3600:.1f} h of search); '
               f'{found["cells"]} cells held, {found["passing_cells"]} by a '
-              'passing gait. Each row is the cheapest passing elite of its '
-              f'speed column on the whole {study.full_steps}-step trial '
-              "(map_*: on the map's trial; cell_shift: how many cells "
+              f'passing gait (coverage {found["coverage"]:.1%}, QD score '
+              f'{found["qd_score"]:.2f}: the sum of 1 / (1 + cost of '
+              'transport) over them). Each row is the cheapest passing '
+              'elite of its speed column on the whole '
+              f"{study.full_steps}-step trial (map_*: on the map's trial; "
+              'cell_shift: how many cells '
               "away the whole trial's descriptors fall, along the axis "
               'that moves more).', '',
               *studylib.table_lines(shown, (
