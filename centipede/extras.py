@@ -3,7 +3,8 @@
 implementation, the engine 'warp'), the ``evosax`` extra (evosax's
 algorithms) and the ``qd`` extra (pyribs, for gait maps). The hint names
 the extra both ways the package is installed: from a checkout, and as the
-distribution ``centipede-evo`` (a wheel)."""
+distribution ``centipede-evo`` built from it (a wheel: ``python -m build``;
+it is not on the package index, whose ``centipede`` is another project)."""
 
 from __future__ import annotations
 
@@ -15,9 +16,11 @@ DISTRIBUTION = 'centipede-evo'
 
 
 def install_hint(extra: str) -> str:
-  """The commands that install an extra, from a checkout or a wheel."""
-  return (f"pip install -e '.[{extra}]' in the centipede checkout, or pip "
-          f"install '{DISTRIBUTION}[{extra}]'")
+  """The commands that install an extra, from a checkout or a wheel built
+  from it."""
+  return (f"pip install -e '.[{extra}]' in the centipede checkout (or, from "
+          f"a wheel built there, pip install '<the {DISTRIBUTION} wheel>"
+          f"[{extra}]')")
 
 
 def require(module: str, what: str, extra: str = 'viz') -> types.ModuleType:

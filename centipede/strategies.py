@@ -12,8 +12,8 @@ checkpoint), and ``ga.tell`` keeps the best and the metrics as for the GA:
     step = jax.jit(strategies.make_step(fitness, spec, n_genes))
     state, metrics = step(ga.generation_key(state), state)
 
-evosax is an optional extra (``evosax``, also of the distribution
-``centipede-evo``); it is imported only when a strategy other than 'paper'
+evosax is an optional extra (``evosax``: ``pip install -e '.[evosax]'`` in
+the checkout); it is imported only when a strategy other than 'paper'
 is asked for.
 
 Fitness is minimised, as evosax does. Non-finite fitness (a diverged

@@ -157,7 +157,7 @@ def test_without_evosax_train_names_the_extra(tmp_path, monkeypatch, capsys):
   assert status == 2
   assert len(error) == 1
   assert ("needs evosax: pip install -e '.[evosax]' in the centipede "
-          "checkout, or pip install 'centipede-evo[evosax]'" in error[0])
+          "checkout (or, from a wheel built there, pip install '<the centipede-evo wheel>[evosax]')" in error[0])
   with pytest.raises(ValueError, match=r'needs evosax: .*centipede-evo'):
     strategies.make_step(sphere, GASpec(strategy='SNES'), N_GENES)
   assert not out.exists()  # nothing written before the refusal

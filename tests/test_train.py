@@ -282,8 +282,8 @@ def test_the_warp_engine_without_mujoco_warp_names_the_extra(
                      '--out', str(out)]) == 2
   assert capsys.readouterr().err == (
       "centipede.train: error: BodySpec.engine 'warp' needs mujoco_warp: "
-      "pip install -e '.[warp]' in the centipede checkout, or pip install "
-      "'centipede-evo[warp]'\n")
+      "pip install -e '.[warp]' in the centipede checkout (or, from a wheel "
+      "built there, pip install '<the centipede-evo wheel>[warp]')\n")
   assert not out.exists()  # nothing written: the same command may run later
 
 
