@@ -142,6 +142,7 @@ def main(argv: list[str] | None = None) -> int:
   from centipede import tensorboard
   try:
     args = parse_args(argv)
+    gait_map.require()
     if args.convert_pickle:
       search = gait_map.convert_pickle_checkpoint(args.out)
       print(f'{args.out}: {gait_map.CHECKPOINT} written ({search.iterations} '
@@ -149,7 +150,6 @@ def main(argv: list[str] | None = None) -> int:
             f'{gait_map.PICKLE_CHECKPOINT} removed')
       return 0
     config, spec = resolve(args)
-    gait_map.require()
     engines.get(config.body.engine).check_installed()
     if args.tensorboard:
       tensorboard.require()

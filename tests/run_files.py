@@ -147,3 +147,23 @@ def build_run(run_dir: pathlib.Path, config: RunConfig, generations: int,
     rundir.write_json(run_dir, rundir.SUMMARY, {
         'best_fitness': 100.0 - generations + 1, 'generations': generations})
   return run_dir
+
+
+def tensorboard_scalars(run_dir: pathlib.Path) -> list[tuple[str, int, float]]:
+  """(tag, step, value) of every scalar in run_dir's TensorBoard event
+  files, oldest file first: TFRecords (length, its CRC, an Event, its CRC)
+  read with tensorboardX's protobuf classes."""
+  from tensorboardX.proto import event_pb2
+  scalars = []
+  from centipede import tensorboard
+  for path in sorted((run_dir / tensorboard.FOLDER).iterdir()):
+    data = path.read_bytes()
+    offset = 0
+    while offset < len(data):
+      length = int.from_bytes(data[offset:offset + 8], 'little')
+      event = event_pb2.Event.FromString(
+          data[offset + 12:offset + 12 + length])
+      offset += 12 + length + 4
+      scalars += [(value.tag, event.step, value.simple_value)
+                  for value in event.summary.value]
+  return scalars

@@ -148,7 +148,10 @@ def test_every_committed_run_config_still_loads():
             for path in sorted(EXPERIMENTS.rglob('config.json'))]
   for path in sorted(EXPERIMENTS.rglob('checkpoint.npz')):
     with np.load(path) as saved:
-      stored.append(json.loads(str(saved['config'])))
+      if 'config' in saved.files:  # a training run's
+        stored.append(json.loads(str(saved['config'])))
+      else:  # a gait map's (centipede.gait_map)
+        stored.append(json.loads(str(saved['meta']))['config'])
   assert len(stored) >= 4
   for data in stored:
     assert RunConfig.from_dict(data).body.n_segments >= 1

@@ -562,3 +562,20 @@ def test_each_algorithm_maps_and_resumes_bit_for_bit(algorithm, tmp_path):
   assert len(ours['genome']) >= 1
   np.testing.assert_array_equal(straight.scheduler.ask(),
                                 resumed.scheduler.ask())
+
+
+def test_tensorboard_gets_each_iterations_figures(tmp_path, capsys):
+  from run_files import tensorboard_scalars
+  directory = tmp_path / 'board'
+  flags = ['36' if flag == '120' else flag for flag in FLAGS]  # 3 iterations
+  assert map_gaits.main([str(directory), *flags, '--tensorboard']) == 0
+  scalars = tensorboard_scalars(directory)
+  rows = (directory / gait_map.LOG).read_text().splitlines()
+  header = rows[0].split(',')
+  for line in rows[1:]:
+    row = dict(zip(header, line.split(','), strict=True))
+    step = int(row['iteration'])
+    for name in ('qd_score', 'coverage', 'cells', 'passing_cells'):
+      assert (f'map/{name}', step, pytest.approx(float(row[name]))) in (
+          scalars), name
+  assert {s for _, s, _ in scalars} == {0, 1, 2}

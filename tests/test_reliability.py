@@ -39,7 +39,7 @@ from centipede.fitness import make_fitness
 from run_files import (GENERATIONS, TINY, TINY_CONFIG, assert_resumed_bit_identical,
                        assert_same_checkpoint, build_run, command,
                        holds_strategy, signal_at_generation,
-                       without_wall_time)
+                       tensorboard_scalars, without_wall_time)
 
 # Some tests call train.main() in this process (conftest.py).
 pytestmark = pytest.mark.usefixtures('keep_xla_flags')
@@ -147,25 +147,6 @@ def test_a_killed_c_run_resumes_bit_identical_on_other_threads(c_runs):
   assert summary['replayed_fitness'] == pytest.approx(
       summary['best_fitness'], rel=1e-6)
   assert holds_strategy(c_runs['killed'])
-
-
-def tensorboard_scalars(run_dir: pathlib.Path) -> list[tuple[str, int, float]]:
-  """(tag, step, value) of every scalar in run_dir's TensorBoard event
-  files, oldest file first: TFRecords (length, its CRC, an Event, its CRC)
-  read with tensorboardX's protobuf classes."""
-  from tensorboardX.proto import event_pb2
-  scalars = []
-  for path in sorted((run_dir / tensorboard.FOLDER).iterdir()):
-    data = path.read_bytes()
-    offset = 0
-    while offset < len(data):
-      length = int.from_bytes(data[offset:offset + 8], 'little')
-      event = event_pb2.Event.FromString(
-          data[offset + 12:offset + 12 + length])
-      offset += 12 + length + 4
-      scalars += [(value.tag, event.step, value.simple_value)
-                  for value in event.summary.value]
-  return scalars
 
 
 def test_each_start_and_resume_records_its_software_and_machine(c_runs):
