@@ -109,6 +109,13 @@ def print_whole(text: str) -> None:
     os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
 
 
+def first_line(error: Exception) -> str:
+  """The first line of an error's message (its type's name if it has
+  none), for a one-line report."""
+  text = str(error).strip()
+  return text.splitlines()[0] if text else type(error).__name__
+
+
 def usage_error(command: str, error) -> int:
   """Prints ``<command>: error: <error>`` to stderr; returns the status 2."""
   print(f'{command}: error: {error}', file=sys.stderr)

@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import functools
 import io
 import json
 import os
@@ -53,7 +54,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from centipede import analysis, engines, extras, gait, provenance, rundir
+from centipede import analysis, cli, engines, extras, gait, provenance
+from centipede import rundir
 from centipede import fitness as fitness_lib
 from centipede import progress as progress_lib
 from centipede import snapshot
@@ -350,6 +352,13 @@ EXTRA_FIELDS = {'passes': ((), np.bool_),
                 'moved_m': ((), np.float64)}
 
 
+@functools.cache
+def ribs_version() -> str | None:
+  """The installed pyribs release (None without one), as checkpoints and
+  provenance record it."""
+  return provenance.package_versions(False, ('ribs',))['ribs']
+
+
 def require() -> None:
   """ImportError in one line, with the install hint, without pyribs (cheap:
   call it before anything is written)."""
@@ -495,7 +504,7 @@ def write_log(directory: pathlib.Path, rows: list[dict[str, Any]]) -> None:
   """log.csv of these rows (a figure a row lacks, or None, left empty)."""
   text = io.StringIO()
   writer = csv.DictWriter(text, LOG_COLUMNS, restval='',
-                          extrasaction='ignore', lineterminator='\n')
+                          lineterminator='\n')
   writer.writeheader()
   writer.writerows({key: '' if value is None else value
                     for key, value in row.items()} for row in rows)
@@ -513,7 +522,7 @@ def save(directory: pathlib.Path, search: Search, config: RunConfig,
   _write_atomically(directory / ELITES, buffer.getvalue())
   tree, arrays = snapshot.capture(search.scheduler)
   meta = {'version': CHECKPOINT_VERSION,
-          'ribs': provenance.package_versions(False, ('ribs',))['ribs'],
+          'ribs': ribs_version(),
           'config': config.to_dict(), 'spec': spec.search_fields(),
           'evaluations': search.evaluations, 'iterations': search.iterations,
           'log': search.log, 'scheduler': tree}
@@ -577,7 +586,7 @@ def _read_meta(path: pathlib.Path) -> tuple[dict[str, Any],
       arrays = {name: saved[name] for name in saved.files}  # reads, CRC-checks
   except (OSError, ValueError, EOFError, KeyError,
           zipfile.BadZipFile) as error:
-    raise MapError(f'{path}: unreadable ({_one_line(error)})') from None
+    raise MapError(f'{path}: unreadable ({cli.first_line(error)})') from None
   if META not in arrays:
     raise MapError(f'{path}: not a gait map checkpoint (no {META})')
   try:
@@ -591,11 +600,6 @@ def _read_meta(path: pathlib.Path) -> tuple[dict[str, Any],
   state = {name[len(STATE_PREFIX):]: array for name, array in arrays.items()
            if name.startswith(STATE_PREFIX)}
   return meta, state
-
-
-def _one_line(error: Exception) -> str:
-  text = str(error).strip()
-  return text.splitlines()[0] if text else type(error).__name__
 
 
 def read_checkpoint(directory: pathlib.Path, config: RunConfig,
@@ -628,9 +632,9 @@ def read_checkpoint(directory: pathlib.Path, config: RunConfig,
   try:
     snapshot.restore(meta.get('scheduler'), state, search.scheduler)
   except snapshot.SnapshotError as error:
-    here = provenance.package_versions(False, ('ribs',))['ribs']
     raise MapError(f'{path}: its search state (pyribs {meta.get("ribs")}) '
-                   f'does not fit pyribs {here}\'s: {error}') from None
+                   f'does not fit pyribs {ribs_version()}\'s: {error}'
+                   ) from None
   return Search(search.scheduler, evaluations, iterations, log)
 
 
@@ -657,9 +661,9 @@ def read_spec(directory: str | os.PathLike) -> MapSpec:
     raise MapError(f'{path}: missing (a map directory holds {CONFIG} and '
                    f'{SPEC})') from None
   except (OSError, UnicodeDecodeError) as error:
-    raise MapError(f'{path}: unreadable ({_one_line(error)})') from None
+    raise MapError(f'{path}: unreadable ({cli.first_line(error)})') from None
   except ValueError as error:
-    raise MapError(f'{path}: {_one_line(error)}') from None
+    raise MapError(f'{path}: {cli.first_line(error)}') from None
 
 
 def read_config(directory: str | os.PathLike) -> RunConfig:
@@ -784,7 +788,7 @@ def convert_pickle_checkpoint(directory: str | os.PathLike) -> Search:
   except FileNotFoundError:
     raise MapError(f'{path}: missing') from None
   except Exception as error:  # anything unpickling can raise
-    raise MapError(f'{path}: not a map checkpoint ({_one_line(error)})'
+    raise MapError(f'{path}: not a map checkpoint ({cli.first_line(error)})'
                    ) from None
   if data.get('version') != 1:
     raise MapError(f'{path}: version {data.get("version")!r}, not 1')
@@ -838,8 +842,7 @@ def run(config: RunConfig, spec: MapSpec, directory: str | os.PathLike,
   n_genes = controller.genome_size(config.controller, config.body.leg_hinges)
   search, resumed = open_map(directory, config, spec, n_genes)
   entry = provenance.record('resume' if resumed else 'start', config)
-  entry['packages']['ribs'] = provenance.package_versions(False, ('ribs',)
-                                                          )['ribs']
+  entry['packages']['ribs'] = ribs_version()
   provenance.append(directory, entry)
   trials = engine.population_trials(config.body, config.task,
                                     config.controller, spec.threads)

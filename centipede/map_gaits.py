@@ -96,10 +96,9 @@ def resolve(args: argparse.Namespace):
   if (args.out / gait_map.CONFIG).exists():
     fixed = sorted(set(given) - set(RESUMABLE))
     if fixed or args.config is not None or args.set:
-      flag = next((f for f, field in SPEC_FLAGS.items() if field == fixed[0]),
-                  'ranges') if fixed else None
-      what = (f'--{flag.replace("_", "-")}' if fixed
-              else '--config or --set')
+      flags = {field: flag for flag, field in SPEC_FLAGS.items()}
+      what = (f'--{flags.get(fixed[0], fixed[0]).replace("_", "-")}'
+              if fixed else '--config or --set')
       raise cli.UsageError(f'{args.out} holds a map: {what} may not change '
                            f'on a resume (only {", ".join(RESUMABLE)})')
     config = gait_map.read_config(args.out)
@@ -113,12 +112,12 @@ def resolve(args: argparse.Namespace):
     raise cli.UsageError(str(error)) from None
 
 
-def announce(config: RunConfig, spec, directory: pathlib.Path) -> None:
+def announce(config: RunConfig, spec, directory: pathlib.Path,
+             done: int) -> None:
   """The map's line before its first iteration: what it searches, how
-  far, where (and the exact stop, where the budget is not a whole number
-  of iterations)."""
-  from centipede import engines, gait_map
-  done = gait_map.saved_evaluations(directory) or 0
+  far, where, from how many evaluations done (and the exact stop, where
+  the budget is not a whole number of iterations)."""
+  from centipede import engines
   end = spec.n_iterations * spec.per_iteration
   stop = (f'{end} evaluations' if end == spec.evaluations else
           f'{end} evaluations (--evaluations {spec.evaluations} is not a '
@@ -153,11 +152,11 @@ def main(argv: list[str] | None = None) -> int:
     engines.get(config.body.engine).check_installed()
     if args.tensorboard:
       tensorboard.require()
-    gait_map.check_map(args.out, config, spec)
+    found, _ = gait_map.check_map(args.out, config, spec)
   except (cli.UsageError, gait_map.MapError, rundir.RunDirError,
           ImportError) as error:
     return cli.usage_error(PROG, error)
-  announce(config, spec, args.out)
+  announce(config, spec, args.out, 0 if found is None else found.evaluations)
   board = None
 
   def record(search, row, seconds):

@@ -308,7 +308,7 @@ def open_multi(args: argparse.Namespace):
     raise cli.UsageError(
         f'cannot join the multi-process run '
         f'({args.cluster.coordinator or "from the cluster launcher"}): '
-        f'{_first_line(error)}') from None
+        f'{cli.first_line(error)}') from None
   mesh = parallel.population_mesh()
   refusal = config = start = None
   if distributed.is_writer():
@@ -392,16 +392,11 @@ def main(argv: list[str] | None = None) -> int:
   return 0
 
 
-def _first_line(error: Exception) -> str:
-  text = str(error).strip()
-  return text.splitlines()[0] if text else type(error).__name__
-
-
 def _lost_process(start: rundir.Start, error: Exception) -> NoReturn:
   """Reports that a multi-process run broke off, and ends this process at
   once with status 1 (JAX's orderly shutdown would wait for the lost
   process)."""
-  reason = _first_line(error)
+  reason = cli.first_line(error)
   saved = rundir.checkpoint_generation(start.run_dir) if start.writes else None
   where = (f'; {saved} generations are saved in {start.run_dir}'
            if saved is not None else '')
