@@ -64,7 +64,7 @@ def chain(node: ast.AST) -> list[str] | None:
   return None
 
 
-@pytest.mark.parametrize('source', blocks())
+@pytest.mark.parametrize('source', list(blocks()))
 def test_a_documents_block_imports_and_names_what_exists(source):
   tree = ast.parse(source)
   names = imported_names(tree)
