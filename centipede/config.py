@@ -77,7 +77,7 @@ OSCILLATORS = ('none', 'clock', 'coupled', 'per_leg')
 WAVES = ('free', 'retrograde')
 SIDES = ('independent', 'antiphase')
 PHASE_INPUTS = ('absolute', 'relative', 'buehler')
-LAWS = ('network', 'tracking')
+LAWS = ('network', 'tracking', 'designed')
 TRUNKS = ('rigid', 'passive')
 # sqrt(k / m) * dt of a foot spring must stay below this (explicit Euler).
 SPRING_STABILITY = 1.5
@@ -356,11 +356,25 @@ class ControllerSpec:
       Needs an oscillator.
     phase_input: 'absolute', 'relative' or 'buehler': what the network sees
       of the phase. Needs an oscillator.
-    law: 'network' (the evolved network drives the legs) or 'tracking' (a
+    law: 'network' (the evolved network drives the legs), 'tracking' (a
       fixed law drives each leg toward the angle its phase stands for, and
       the network's genes are ignored: the walking study's control of
-      what evolving the network adds). Needs an oscillator.
+      what evolving the network adds) or 'designed' (no network: each
+      hinge of a stepping leg follows a periodic target of seven genes
+      through a PD law, the gait maps' designed baseline). Needs an
+      oscillator; 'designed' needs oscillator 'clock', wave 'free', sides
+      'independent', phase_input 'absolute', no foot_contact and stepping
+      legs.
     tracking_gain: the tracking law's gain k on sin of a leg's lead.
+    designed_kp: the designed law's stiffness, the share of a motor's
+      torque limit per rad of error.
+    designed_kd: its damping, the share of the torque limit per rad/s.
+    designed_sweep_max_deg: the largest hip sweep its gene gives, deg
+      (either side of the leg pointing straight out).
+    designed_lift_max_deg: the largest foot lift its gene gives, deg.
+    designed_press_max_deg: the largest stance press (the lift hinge's
+      target below its rest angle while the foot stands) its gene gives,
+      deg.
   """
 
   n_hidden: int = 20
@@ -376,12 +390,20 @@ class ControllerSpec:
   phase_input: str = 'absolute'
   law: str = 'network'
   tracking_gain: float = 3.0
+  designed_kp: float = 4.0
+  designed_kd: float = 0.1
+  designed_sweep_max_deg: float = 45.0
+  designed_lift_max_deg: float = 30.0
+  designed_press_max_deg: float = 15.0
 
   def __post_init__(self):
     _check_positive_ints(self, 'n_hidden')
     _check_positive_reals(self, 'velocity_scale', 'clock_max_hz',
                           'coupling_max', 'reset_max', 'feedback_max',
-                          'tracking_gain')
+                          'tracking_gain', 'designed_kp',
+                          'designed_sweep_max_deg', 'designed_lift_max_deg',
+                          'designed_press_max_deg')
+    _check_nonnegative_reals(self, 'designed_kd')
     _require(self, 'oscillator', self.oscillator in OSCILLATORS,
              f'one of {OSCILLATORS}')
     _require(self, 'foot_contact', isinstance(self.foot_contact, bool),
@@ -412,6 +434,15 @@ class ControllerSpec:
                  'track)')
       _require(self, 'wave', self.wave == 'free',
                "'free' with oscillator 'per_leg' (it has no lag)")
+    if self.law == 'designed':
+      for field, alone in (('oscillator', 'clock'), ('wave', 'free'),
+                           ('sides', 'independent'),
+                           ('phase_input', 'absolute'),
+                           ('foot_contact', False)):
+        _require(self, field, getattr(self, field) == alone,
+                 f"{alone!r} with law 'designed' (its targets follow a "
+                 'clock of a free lag, each leg on its own, and no network '
+                 'reads anything)')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -513,10 +544,14 @@ def check_legs(body: BodySpec, controller: ControllerSpec) -> None:
   and the relative and Buehler phase inputs all read a leg's angle as the
   phase of a full turn."""
   if legs_lib.KINDS[body.legs].turns_round:
+    if controller.law == 'designed':
+      raise ValueError(
+          "ControllerSpec.law 'designed' needs BodySpec.legs 'stepping' (its "
+          f'targets are a hip sweep and a foot lift), got {body.legs!r}')
     return
   for field, paper in legs_lib.PHASE_READERS:
     value = getattr(controller, field)
-    if value != paper:
+    if value != paper and (field, value) not in legs_lib.PHASE_FREE:
       raise ValueError(
           f'ControllerSpec.{field} must be {paper!r} with {body.legs} legs '
           f"(BodySpec.legs {body.legs!r}: a leg's angle is no phase of a "

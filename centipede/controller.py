@@ -25,12 +25,16 @@ option, each entry a few pure functions chosen once from the spec:
   phase_input  PHASE_INPUTS  its genes and the inputs made of the phases
   foot_contact FOOT_CONTACT  the inputs made of the feet's floor contact
   sides        SIDES         the outputs and how they drive the two legs
-  law          LAWS          what turns the observation into commands: the
-                             network, or a fixed law tracking the phases
+  law          LAWS          its genes, whether the genome holds the
+                             network, and what turns the observation into
+                             commands: the network, a fixed law tracking
+                             the phases, or the designed gait's PD law
 
 The genome is one flat float32 vector laid out by ``layout(spec)``: the
-network's W1 (I x H, row-major), b1 (H), W2 (H x O, row-major), b2 (O), then
-the genes of the oscillator and of the phase input, named by their tables.
+network's W1 (I x H, row-major), b1 (H), W2 (H x O, row-major), b2 (O)
+(unless the law has no network), then the genes of the oscillator, of the
+phase input and of the law, named by their tables.
+
 Adding an option is adding one entry to its table (and its name to the
 option's tuple in config.py, which validates specs without importing this
 module; ``_check_tables`` fails on import if the two disagree).
@@ -286,11 +290,32 @@ SIDES: dict[str, Sides] = {
 }
 
 
-# --- law: network, tracking ------------------------------------------------
+# --- law: network, tracking, designed --------------------------------------
 
 # The tracking law's saturation: the torque reaches 0.995 of its limit when
 # k sin(lead) saturates its own tanh.
 TRACKING_SATURATION = 3.0
+# The designed law's stance share of the cycle: 0.5 + DUTY_SPAN tanh(g).
+DESIGNED_DUTY_SPAN = 0.4
+
+
+@dataclasses.dataclass(frozen=True)
+class Law:
+  """One law option.
+
+  Attributes:
+    genes: the names of its genes, in genome order after the oscillator's
+      and the phase input's.
+    network: whether the genome holds the network's weights (the designed
+      law has none; the tracking law keeps them, ignored, so that an
+      evolved genome replays under it).
+    commands: (genes, spec, observation, phase (..., N) or None) ->
+      commands (..., N, 2 H).
+  """
+
+  genes: tuple[str, ...]
+  network: bool
+  commands: Callable[..., Any]
 
 
 def _network_commands(genes: Genes, spec: ControllerSpec,
@@ -315,10 +340,24 @@ def _tracking_commands(genes: Genes, spec: ControllerSpec,
                   * xp.tanh(spec.tracking_gain * xp.sin(lead)))
 
 
-# (genes, spec, observation, phase (..., N) or None) -> commands (..., N, 2)
-LAWS: dict[str, Callable[..., Any]] = {
-    'network': _network_commands,
-    'tracking': _tracking_commands,
+def _designed_commands(genes: Genes, spec: ControllerSpec,
+                       observation: Observation, phase):
+  """The PD law toward ``designed_targets``: kp (target - angle) - kd
+  angular velocity for every hinge, clipped to [-1, 1] (the torque
+  limits)."""
+  xp = array_namespace(observation.angles, observation.velocities, phase)
+  hips, lifts = designed_targets(genes, spec, phase)
+  targets = xp.concatenate([hips, lifts], axis=-1)
+  torque = (spec.designed_kp * (targets - observation.angles)
+            - spec.designed_kd * observation.velocities)
+  return xp.clip(torque, -1.0, 1.0)
+
+
+LAWS: dict[str, Law] = {
+    'network': Law((), True, _network_commands),
+    'tracking': Law((), True, _tracking_commands),
+    'designed': Law(('duty', 'left_right', 'sweep', 'lift', 'press'), False,
+                    _designed_commands),
 }
 
 
@@ -374,10 +413,11 @@ def layout(spec: ControllerSpec = ControllerSpec(), hinges: int = 1
   one gene per name of the oscillator's and the phase input's ``genes``;
   hinges is the body's per leg (BodySpec.leg_hinges)."""
   h, outputs = spec.n_hidden, n_outputs(spec, hinges)
-  network = tuple(zip(_NETWORK, (n_inputs(spec, hinges) * h, h, h * outputs,
-                                 outputs), strict=True))
+  network = (tuple(zip(_NETWORK, (n_inputs(spec, hinges) * h, h,
+                                  h * outputs, outputs), strict=True))
+             if LAWS[spec.law].network else ())
   names = (OSCILLATORS[spec.oscillator].genes
-           + PHASE_INPUTS[spec.phase_input].genes)
+           + PHASE_INPUTS[spec.phase_input].genes + LAWS[spec.law].genes)
   return network + tuple((name, 1) for name in names)
 
 
@@ -427,11 +467,15 @@ def _gene_slices(spec: ControllerSpec, hinges: int):
 
 
 def _xp(genes: Genes) -> ModuleType:
-  return array_namespace(genes['b2'])
+  return array_namespace(next(iter(genes.values())))
 
 
 def _lead(genes: Genes) -> tuple[int, ...]:
-  return genes['b2'].shape[:-1]
+  """The genome's leading (batch) axes: a network block's less its last,
+  or a single gene's (a designed genome has no network)."""
+  if 'b2' in genes:
+    return genes['b2'].shape[:-1]
+  return next(iter(genes.values())).shape
 
 
 def unpack(genome, spec: ControllerSpec = ControllerSpec(), hinges: int = 1
@@ -494,6 +538,55 @@ def buehler_parameters(genes: Genes):
   xp = _xp(genes)
   return (0.5 + 0.45 * xp.tanh(genes['stance_share']),
           np.pi / 2 * (1 + xp.tanh(genes['half_arc'])))
+
+
+def designed_parameters(genes: Genes, spec: ControllerSpec):
+  """(stance duty, left-right phase in cycles, hip sweep, swing lift and
+  stance press in rad), each (...,), of the designed law's genes 'duty',
+  'left_right', 'sweep', 'lift' and 'press': 0.5 + 0.4 tanh(g) in
+  (0.1, 0.9); (1 + tanh(g)) / 2 in (0, 1), the right leg that share of a
+  cycle after the left (0.5 at g = 0: antiphase); and max (1 + tanh(g)) / 2
+  with max spec.designed_sweep_max_deg, designed_lift_max_deg and
+  designed_press_max_deg."""
+  xp = _xp(genes)
+  half = lambda gene: (1 + xp.tanh(genes[gene])) / 2  # noqa: E731
+  return (0.5 + DESIGNED_DUTY_SPAN * xp.tanh(genes['duty']),
+          half('left_right'),
+          np.radians(spec.designed_sweep_max_deg) * half('sweep'),
+          np.radians(spec.designed_lift_max_deg) * half('lift'),
+          np.radians(spec.designed_press_max_deg) * half('press'))
+
+
+def designed_targets(genes: Genes, spec: ControllerSpec, phase):
+  """(hip targets, lift targets), rad, each (..., N, 2) for the left and
+  right leg, at the segments' clock phases (..., N).
+
+  The left leg's cycle is its segment's phase, the right leg's left_right
+  of a cycle later. In the first share duty of its cycle a leg stands: the
+  hip sweeps at constant speed from -sweep (forward) to +sweep (backward)
+  with its foot pressed down (lift -press); in the rest it swings back to
+  -sweep at constant speed with its foot raised along a half sine of
+  height lift."""
+  xp = array_namespace(phase, genes['duty'])
+  duty, left_right, sweep, lift, press = (
+      value[..., None, None] for value in designed_parameters(genes, spec))
+  legs = xp.stack([phase, phase - 2 * np.pi * left_right[..., 0]], axis=-1)
+  cycle = xp.mod(legs / (2 * np.pi), 1.0)
+  standing = cycle < duty
+  stance = xp.clip(cycle / duty, 0.0, 1.0)
+  swing = xp.clip((cycle - duty) / (1 - duty), 0.0, 1.0)
+  hips = xp.where(standing, sweep * (2 * stance - 1),
+                  sweep * (1 - 2 * swing))
+  lifts = xp.where(standing, -press, lift * xp.sin(np.pi * swing))
+  return hips, lifts
+
+
+def designed(genome, spec: ControllerSpec, hinges: int = 2):
+  """``designed_parameters`` of a genome; ValueError if its law is not
+  'designed'."""
+  if spec.law != 'designed':
+    raise ValueError(f"the law is {spec.law!r}: no designed genes")
+  return designed_parameters(split_genes(genome, spec, hinges), spec)
 
 
 def clock(genome, spec: ControllerSpec, hinges: int = 1):
@@ -744,5 +837,5 @@ def step(genome, spec: ControllerSpec, state: State,
   genes = split_genes(genome, spec, observation.angles.shape[-1] // N_SIDES)
   phase, phases = OSCILLATORS[spec.oscillator].phases(genes, spec, state,
                                                       observation)
-  commands = LAWS[spec.law](genes, spec, observation, phase)
+  commands = LAWS[spec.law].commands(genes, spec, observation, phase)
   return commands, State(phases)

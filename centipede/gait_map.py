@@ -79,7 +79,7 @@ META = 'meta'
 STATE_PREFIX = 'state_'
 LOG_COLUMNS = ('iteration', 'evaluations', 'cells', 'passing_cells',
                'qd_score', 'coverage', 'best_cost_of_transport',
-               'passing_share', 'wall_s')
+               'passing_share', 'checked', 'unstable', 'wall_s')
 ALGORITHMS = ('cma_me', 'cma_mae', 'map_elites', 'map_elites_line')
 
 
@@ -146,6 +146,12 @@ class MapSpec:
       reaches it.
     seed: the search's seed (the emitters' means and random states).
     threads: the engine c's threads.
+    stable_replays: a genome that would enter the archive (a new cell, or
+      better than its cell's elite) is tried this many times more, each
+      time with every gene scaled by 1 +- nudge, the signs seeded
+      (``nudge``), and enters only if every replay keeps its cell and its
+      pass verdict (``stable``); 0 admits every genome.
+    nudge: the replays' relative change of each gene.
   """
 
   descriptors: tuple[str, str] = ('speed', 'duty_factor')
@@ -166,6 +172,8 @@ class MapSpec:
   evaluations: int = 50_000
   seed: int = 0
   threads: int = 1
+  stable_replays: int = 2
+  nudge: float = 1e-6
 
   def __post_init__(self):
     def fail(field, why):
@@ -185,7 +193,7 @@ class MapSpec:
         len(pair) == 2 and np.isfinite(pair).all() and pair[0] < pair[1]
         for pair in self.ranges):
       fail('ranges', 'must be two (low, high) pairs of numbers, low < high')
-    for field in ('min_moved_m', 'sigma0', 'init_range'):
+    for field in ('min_moved_m', 'sigma0', 'init_range', 'nudge'):
       if not (np.isfinite(getattr(self, field)) and getattr(self, field) > 0):
         fail(field, 'must be a number > 0')
     for field in ('max_torso_fraction', 'min_travel_share'):
@@ -203,8 +211,10 @@ class MapSpec:
       value = getattr(self, field)
       if not (isinstance(value, int) and value >= 1):
         fail(field, 'must be an integer >= 1')
-    if not isinstance(self.seed, int) or self.seed < 0:
-      fail('seed', 'must be an integer >= 0')
+    for field in ('seed', 'stable_replays'):
+      value = getattr(self, field)
+      if not (isinstance(value, int) and value >= 0):
+        fail(field, 'must be an integer >= 0')
 
   @property
   def per_iteration(self) -> int:
@@ -221,9 +231,9 @@ class MapSpec:
 
   @classmethod
   def from_dict(cls, data: dict[str, Any]) -> MapSpec:
-    """The MapSpec of to_dict's data (a field it leaves out keeps its
-    default: the maps made before it had one ran with it); ValueError
-    naming an unknown field."""
+    """The MapSpec of to_dict's data (a field it leaves out takes its
+    MAP_ADDED_LATER value, or its default: the maps made before it had one
+    ran with that); ValueError naming an unknown field."""
     if not isinstance(data, dict):
       raise ValueError(f'a MapSpec is a JSON object, got '
                        f'{type(data).__name__}')
@@ -231,7 +241,7 @@ class MapSpec:
     if unknown:
       raise ValueError(f'MapSpec has no field {sorted(unknown)[0]!r}')
     try:
-      return cls(**data)
+      return cls(**{**MAP_ADDED_LATER, **data})
     except TypeError as error:  # a value of the wrong kind
       raise ValueError(f'MapSpec: {error}') from None
 
@@ -241,6 +251,11 @@ class MapSpec:
     data = self.to_dict()
     del data['evaluations'], data['threads']
     return data
+
+
+# MapSpec fields whose default differs from what the maps made before them
+# did: a map.json or checkpoint without one takes this value.
+MAP_ADDED_LATER = {'stable_replays': 0, 'nudge': 1e-6}
 
 
 class Judgement(NamedTuple):
@@ -413,24 +428,101 @@ def new_search(n_genes: int, spec: MapSpec) -> Search:
 
   searchers = [emitter(mean, int(seed))
                for mean, seed in zip(means, seeds[2:], strict=True)]
-  return Search(schedulers.Scheduler(archive, searchers,
-                                     result_archive=result), 0, 0, [])
+  if spec.stable_replays:
+    from centipede import admission
+    scheduler = admission.AdmittingScheduler
+  else:
+    scheduler = schedulers.Scheduler
+  return Search(scheduler(archive, searchers, result_archive=result), 0, 0,
+                [])
 
 
 PopulationTrials = Callable[[np.ndarray], tuple[np.ndarray,
                                                 trial_lib.Trajectory]]
+Evaluate = Callable[[np.ndarray], list[Judgement]]
 
 
-def iterate(search: Search, trials: PopulationTrials, config: RunConfig,
-            spec: MapSpec) -> Search:
-  """One iteration: the emitters' genomes f[spec.per_iteration, G] are
-  tried (trials: ``engines.Engine.population_trials``), judged and told to
-  the archive; returns the next Search (the scheduler is changed in
-  place)."""
+def judging(trials: PopulationTrials, config: RunConfig, spec: MapSpec
+            ) -> Evaluate:
+  """genomes f32[B, G] -> their B Judgements, from trials
+  (``engines.Engine.population_trials``) of config."""
+  def evaluate(genomes: np.ndarray) -> list[Judgement]:
+    scores, record = trials(np.asarray(genomes, np.float32))
+    return judge_record(config, spec, record, scores)
+  return evaluate
+
+
+def nudge(rng: np.random.Generator, genomes: np.ndarray, relative: float
+          ) -> np.ndarray:
+  """genomes f32[..., G] with every gene g made g (1 +- relative), each
+  sign drawn from rng (1e-6 is about 8 float32 steps: a change at the level
+  of the rounding, which only a gait that amplifies it notices)."""
+  genomes = np.asarray(genomes, np.float64)
+  signs = np.where(rng.random(genomes.shape) < 0.5, -1.0, 1.0)
+  return (genomes * (1 + relative * signs)).astype(np.float32)
+
+
+def entering(scheduler, objective: np.ndarray, measures: np.ndarray
+             ) -> np.ndarray:
+  """bool[B]: whether each of B genomes of objective f[B] at measures
+  f[B, 2] would enter the scheduler's archive or its result archive (a
+  cell it holds with a lower threshold, or an empty one)."""
+  enters = np.zeros(len(objective), bool)
+  for archive in {id(a): a for a in (scheduler.archive,
+                                     scheduler.result_archive)}.values():
+    occupied, data = archive.retrieve(measures)
+    threshold = np.where(occupied, data['threshold'], archive.threshold_min)
+    enters |= objective > threshold
+  return enters
+
+
+def stable(first: Judgement, again: Judgement, archive) -> bool:
+  """Whether a replay keeps a genome's cell and its pass verdict."""
+  return (first.passes == again.passes
+          and archive.index_of_single(first.measures)
+          == archive.index_of_single(again.measures))
+
+
+def unstable_rows(search: Search, evaluate: Evaluate, spec: MapSpec,
+                  genomes: np.ndarray, judged: list[Judgement]
+                  ) -> tuple[np.ndarray, np.ndarray]:
+  """(rows checked, rows unstable) of an iteration's genomes f32[B, G]:
+  those that would enter the archive are tried spec.stable_replays times
+  more, ``nudge``d by a generator of (spec.seed, the iteration), and any
+  replay that leaves the cell or changes the verdict makes one unstable."""
+  none = np.zeros(0, int)
+  if not spec.stable_replays:
+    return none, none
+  objective = np.array([j.objective for j in judged])
+  measures = np.stack([j.measures for j in judged])
+  rows = np.flatnonzero(entering(search.scheduler, objective, measures))
+  if not len(rows):
+    return rows, none
+  rng = np.random.default_rng([spec.seed, search.iterations])
+  replays = evaluate(np.concatenate(
+      [nudge(rng, genomes[rows], spec.nudge)
+       for _ in range(spec.stable_replays)]))
+  archive = search.scheduler.archive
+  keeps = np.array([[stable(judged[row], replays[k * len(rows) + i],
+                            archive) for i, row in enumerate(rows)]
+                    for k in range(spec.stable_replays)]).all(axis=0)
+  return rows, rows[~keeps]
+
+
+def iterate(search: Search, evaluate: Evaluate, spec: MapSpec) -> Search:
+  """One iteration: the emitters' genomes f32[spec.per_iteration, G] are
+  judged (evaluate: ``judging``), checked for stability
+  (``unstable_rows``) and told to the scheduler, which admits none that is
+  unstable to the archive (``admission.AdmittingScheduler``); returns the
+  next Search (the scheduler is changed in place)."""
   start = time.perf_counter()
-  genomes = search.scheduler.ask()
-  scores, record = trials(np.asarray(genomes, np.float32))
-  judged = judge_record(config, spec, record, scores)
+  genomes = np.asarray(search.scheduler.ask(), np.float32)
+  judged = evaluate(genomes)
+  checked, unstable = unstable_rows(search, evaluate, spec, genomes, judged)
+  if spec.stable_replays:
+    admit = np.ones(len(genomes), bool)
+    admit[unstable] = False
+    search.scheduler.admit = admit
   search.scheduler.tell(
       np.array([j.objective for j in judged]),
       np.stack([j.measures for j in judged]),
@@ -441,6 +533,8 @@ def iterate(search: Search, trials: PopulationTrials, config: RunConfig,
   row = log_row(search.archive, search.iterations, evaluations,
                 np.mean([j.passes for j in judged]),
                 time.perf_counter() - start)
+  if spec.stable_replays:
+    row.update(checked=len(checked), unstable=len(unstable))
   return Search(search.scheduler, evaluations, search.iterations + 1,
                 [*search.log, row])
 
@@ -520,7 +614,8 @@ def save(directory: pathlib.Path, search: Search, config: RunConfig,
   buffer = io.BytesIO()
   np.savez(buffer, **elites(search.archive))
   _write_atomically(directory / ELITES, buffer.getvalue())
-  tree, arrays = snapshot.capture(search.scheduler)
+  tree, arrays = snapshot.capture(search.scheduler,
+                                  ('ribs', 'centipede.admission'))
   meta = {'version': CHECKPOINT_VERSION,
           'ribs': ribs_version(),
           'config': config.to_dict(), 'spec': spec.search_fields(),
@@ -615,7 +710,10 @@ def read_checkpoint(directory: pathlib.Path, config: RunConfig,
     raise MapError(f'{path}: holds a bad config ({error})') from None
   if made_with != config:
     raise MapError(f'{path}: made for another config than {CONFIG} holds')
-  if meta.get('spec') != json.loads(json.dumps(spec.search_fields())):
+  saved_spec = meta.get('spec')
+  if isinstance(saved_spec, dict):
+    saved_spec = {**MAP_ADDED_LATER, **saved_spec}
+  if saved_spec != json.loads(json.dumps(spec.search_fields())):
     raise MapError(f'{path}: made for another MapSpec than {SPEC} holds')
   iterations, evaluations, log = (meta.get(key) for key in (
       'iterations', 'evaluations', 'log'))
@@ -844,11 +942,11 @@ def run(config: RunConfig, spec: MapSpec, directory: str | os.PathLike,
   entry = provenance.record('resume' if resumed else 'start', config)
   entry['packages']['ribs'] = ribs_version()
   provenance.append(directory, entry)
-  trials = engine.population_trials(config.body, config.task,
-                                    config.controller, spec.threads)
+  evaluate = judging(engine.population_trials(
+      config.body, config.task, config.controller, spec.threads), config, spec)
 
   def step(search: Search) -> tuple[Search, dict[str, Any]]:
-    search = iterate(search, trials, config, spec)
+    search = iterate(search, evaluate, spec)
     return search, search.log[-1]
 
   def write_files(search: Search, row: dict[str, Any], seconds: float):

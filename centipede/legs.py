@@ -94,3 +94,5 @@ NAMES = tuple(KINDS)
 # as the phase of a full turn: a leg that does not turn round needs these.
 PHASE_READERS = (('sides', 'independent'), ('law', 'network'),
                  ('phase_input', 'absolute'))
+# Other values of those fields that read no leg's angle as a phase.
+PHASE_FREE = frozenset({('law', 'designed')})

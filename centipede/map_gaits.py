@@ -32,7 +32,8 @@ SPEC_FLAGS = {'descriptors': 'descriptors', 'bins': 'bins',
               'emitters': 'emitters', 'batch_size': 'batch_size',
               'sigma0': 'sigma0', 'learning_rate': 'learning_rate',
               'evaluations': 'evaluations', 'seed': 'seed',
-              'threads': 'threads'}
+              'threads': 'threads', 'stable_replays': 'stable_replays',
+              'nudge': 'nudge'}
 RESUMABLE = ('evaluations', 'threads')
 
 
@@ -70,6 +71,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
       help='the budget (default 50000); the map stops at the first '
            'iteration that reaches it')
   add('--seed', type=cli.at_least(0), help='the search seed (default 0)')
+  add('--stable-replays', type=cli.at_least(0), metavar='R',
+      help='replays of each genome that would enter the archive, each '
+           'with its genes nudged; it enters only if all keep its cell and '
+           'verdict (default 2; 0 admits every genome)')
+  add('--nudge', type=float, metavar='X',
+      help="the replays' relative change of each gene (default 1e-6)")
   add('--threads', type=cli.at_least(1), metavar='T',
       help="the engine c's threads (default 1); the trials are the same at "
            'any count')

@@ -744,3 +744,102 @@ def test_the_per_leg_oscillators_run_alike_in_numpy_and_jax():
               contact=jnp.asarray(observation.contact)))
   np.testing.assert_allclose(numpy_commands, jax_commands, atol=1e-5)
   np.testing.assert_allclose(numpy_state.phases, jax_state.phases, atol=1e-5)
+
+
+DESIGNED = ControllerSpec(oscillator='clock', law='designed')
+
+
+def _designed_genome(frequency_hz=1.0, lag=0.0, duty=0.5, left_right=0.5,
+                     sweep_deg=22.5, lift_deg=15.0, press_deg=7.5,
+                     spec=DESIGNED):
+  """The designed genome of these parameters (each gene the inverse of its
+  map in ``controller.designed_parameters`` and ``clock_parameters``)."""
+  genes = {'frequency': 2 * frequency_hz / spec.clock_max_hz - 1,
+           'lag': 2 * lag, 'duty': (duty - 0.5) / 0.4,
+           'left_right': 2 * left_right - 1,
+           'sweep': 2 * sweep_deg / spec.designed_sweep_max_deg - 1,
+           'lift': 2 * lift_deg / spec.designed_lift_max_deg - 1,
+           'press': 2 * press_deg / spec.designed_press_max_deg - 1}
+  return np.array([np.arctanh(genes[name]) for name, _ in
+                   controller.layout(spec, 2)], np.float32)
+
+
+def test_the_designed_law_has_seven_genes_and_no_network():
+  assert controller.layout(DESIGNED, 2) == tuple(
+      (name, 1) for name in ('frequency', 'lag', 'duty', 'left_right',
+                             'sweep', 'lift', 'press'))
+  genome = _designed_genome(0.8, -0.2, 0.7, 0.25, 30.0, 20.0, 5.0)
+  duty, left_right, sweep, lift, press = controller.designed(genome, DESIGNED)
+  np.testing.assert_allclose(
+      [duty, left_right, sweep, lift, press],
+      [0.7, 0.25, *np.radians([30.0, 20.0, 5.0])], rtol=1e-5)
+  np.testing.assert_allclose(controller.clock(genome, DESIGNED), (0.8, -0.2),
+                             rtol=1e-5)
+  with pytest.raises(ValueError, match="law is 'network'"):
+    controller.designed(np.zeros(824, np.float32), ControllerSpec())
+
+
+def test_a_designed_leg_stands_its_duty_share_and_swings_the_rest():
+  genome = _designed_genome(duty=0.7, left_right=0.25, sweep_deg=30.0,
+                            lift_deg=20.0, press_deg=5.0)
+  genes = controller.split_genes(genome, DESIGNED, 2)
+  cycle = np.linspace(0, 1, 200, endpoint=False) + 0.0025  # off the edges
+  hips, lifts = controller.designed_targets(genes, DESIGNED,
+                                            2 * np.pi * cycle[:, None])
+  sweep, lift, press = np.radians([30.0, 20.0, 5.0])
+  left_hip, left_lift = hips[:, 0, 0], lifts[:, 0, 0]
+  stance = cycle < 0.7
+  # Stance: the hip sweeps backward at one speed, the foot pressed down.
+  np.testing.assert_allclose(left_hip[stance], sweep * (2 * cycle[stance]
+                                                        / 0.7 - 1), atol=1e-5)
+  np.testing.assert_allclose(left_lift[stance], -press, atol=1e-6)
+  # Swing: the hip comes forward with the foot up, highest half way.
+  assert np.all(np.diff(left_hip[~stance]) < 0)
+  assert np.all(left_lift[~stance] >= 0)
+  np.testing.assert_allclose(left_lift[~stance].max(), lift, rtol=1e-3)
+  # The right leg does what the left did a quarter cycle earlier.
+  np.testing.assert_allclose(hips[50:, 0, 1], hips[:150, 0, 0], atol=1e-5)
+
+
+def test_the_designed_law_is_a_pd_law_within_the_torque_limit():
+  genome = _designed_genome(lag=0.1)
+  n = 5
+  rng = np.random.default_rng(0)
+  angles = rng.uniform(-0.5, 0.5, (n, 4)).astype(np.float32)
+  velocities = rng.uniform(-5, 5, (n, 4)).astype(np.float32)
+  observation = controller.Observation(angles, velocities,
+                                       np.zeros((n, 2), bool), 0.3, 1 / 60)
+  state = controller.init(genome, DESIGNED, n, 2)
+  commands, _ = controller.step(genome, DESIGNED, state, observation)
+  genes = controller.split_genes(genome, DESIGNED, 2)
+  phase = controller.clock_phases(*controller.clock_parameters(genes, DESIGNED),
+                                  0.3, n)
+  targets = np.concatenate(controller.designed_targets(genes, DESIGNED, phase),
+                           axis=-1)
+  expected = np.clip(DESIGNED.designed_kp * (targets - angles)
+                     - DESIGNED.designed_kd * velocities, -1, 1)
+  np.testing.assert_allclose(commands, expected, atol=1e-6)
+  assert np.abs(commands).max() == 1.0  # these velocities saturate it
+  jitted = jax.jit(lambda g, o: controller.step(g, DESIGNED, state, o)[0])(
+      jnp.asarray(genome), controller.Observation(
+          jnp.asarray(angles), jnp.asarray(velocities),
+          jnp.zeros((n, 2), bool), 0.3, 1 / 60))
+  np.testing.assert_allclose(jitted, commands, atol=1e-5)
+
+
+@pytest.mark.parametrize('field, value', [
+    ('oscillator', 'coupled'), ('wave', 'retrograde'),
+    ('sides', 'antiphase'), ('phase_input', 'relative'),
+    ('foot_contact', True)])
+def test_the_designed_law_refuses_what_it_cannot_follow(field, value):
+  with pytest.raises(ValueError, match=f"{field} must be .* with law "
+                                       "'designed'"):
+    dataclasses.replace(DESIGNED, **{field: value})
+
+
+def test_the_designed_law_needs_stepping_legs():
+  from centipede.config import BodySpec, RunConfig
+  RunConfig(body=BodySpec(n_segments=2, legs='stepping'), controller=DESIGNED)
+  with pytest.raises(ValueError, match=r"law 'designed' needs BodySpec\.legs "
+                                       r"'stepping'.*'crank'"):
+    RunConfig(body=BodySpec(n_segments=2), controller=DESIGNED)

@@ -231,8 +231,8 @@ def built_study(tmp_path):
   variants.mkdir()
   (variants / 'tiny.json').write_text(json.dumps(CONFIG.to_dict()))
   spec = gait_map.MapSpec(**{**SPEC.to_dict(), 'evaluations': 12})
-  study = gait_study.MapStudy(tmp_path, 'tiny', variants, (('tiny', ()),),
-                              (), 120, spec)
+  study = gait_study.MapStudy(tmp_path, 'tiny', variants,
+                              (('tiny', (), {}),), (), 120, spec, ('tiny',))
   config = study.config('tiny')
   assert config == CONFIG
   directory = study.map_dir('tiny')
@@ -579,3 +579,105 @@ def test_tensorboard_gets_each_iterations_figures(tmp_path, capsys):
       assert (f'map/{name}', step, pytest.approx(float(row[name]))) in (
           scalars), name
   assert {s for _, s, _ in scalars} == {0, 1, 2}
+
+
+class ChaoticTrials:
+  """A stand-in for a map's judged trials (``gait_map.Evaluate``) on
+  genomes of 4 genes: every gait passes, its speed |g1| and stance |g2|
+  (clipped into the grid), except that a genome whose first gene is
+  positive is chaotic: changed at all (any genome that was not in the
+  last batch the scheduler asked for, as a nudged replay is), it lands
+  one speed cell over (the last cell's in the first)."""
+
+  def __init__(self, spec):
+    self.spec, self.asked = spec, set()
+
+  def __call__(self, genomes):
+    genomes = np.asarray(genomes, np.float32)
+    if len(genomes) == self.spec.per_iteration and not self.asked & {
+        g.tobytes() for g in genomes}:
+      self.asked = {g.tobytes() for g in genomes}
+    (low, high), _ = self.spec.ranges
+    width = (high - low) / self.spec.bins[0]
+    judged = []
+    for g in genomes:
+      speed = float(np.clip(abs(g[1]), 0, high - width))
+      if g[0] > 0 and g.tobytes() not in self.asked:
+        speed = (speed + width) % (high - low)
+      judged.append(gait_map.Judgement(
+          0.5, np.array([speed, float(np.clip(abs(g[2]), 0, 0.99))]), True,
+          1.0, 0.2))
+    return judged
+
+
+@pytest.mark.parametrize('replays', [0, 2])
+def test_an_unstable_genome_is_kept_out_of_the_archive(replays):
+  spec = gait_map.MapSpec(bins=(5, 4), ranges=((0.0, 1.0), (0.0, 1.0)),
+                          emitters=2, batch_size=6, evaluations=60,
+                          algorithm='map_elites', sigma0=0.3,
+                          stable_replays=replays)
+  trials = ChaoticTrials(spec)
+  search = gait_map.new_search(4, spec)
+  for _ in range(spec.n_iterations):
+    search = gait_map.iterate(search, trials, spec)
+  found = gait_map.elites(search.archive)['genome']
+  chaotic = found[:, 0] > 0
+  assert (~chaotic).sum() >= 3
+  if replays:
+    assert not chaotic.any()
+    checked = sum(row['checked'] for row in search.log)
+    unstable = sum(row['unstable'] for row in search.log)
+    assert 0 < unstable < checked
+  else:  # the check, and nothing else, keeps them out
+    assert chaotic.any()
+    assert 'checked' not in search.log[-1]
+
+
+def test_a_nudge_moves_every_gene_by_its_relative_size_either_way():
+  genomes = np.random.default_rng(0).uniform(-2, 2, (3, 50)).astype(
+      np.float32)
+  nudged = gait_map.nudge(np.random.default_rng(1), genomes, 1e-6)
+  change = nudged.astype(np.float64) / genomes - 1
+  assert nudged.dtype == np.float32
+  np.testing.assert_allclose(np.abs(change), 1e-6, rtol=0.1)
+  assert (change > 0).any() and (change < 0).any()
+  np.testing.assert_array_equal(
+      nudged, gait_map.nudge(np.random.default_rng(1), genomes, 1e-6))
+
+
+def test_a_refused_genome_reaches_its_emitter_as_not_added():
+  spec = gait_map.MapSpec(bins=(5, 4), emitters=1, batch_size=4,
+                          evaluations=8, stable_replays=1)
+  search = gait_map.new_search(3, spec)
+  genomes = search.scheduler.ask()
+  search.scheduler.admit = np.array([True, False, True, False])
+  search.scheduler.tell(np.full(4, 0.5), np.array(
+      [[0.05, 0.1], [0.25, 0.1], [0.45, 0.6], [0.65, 0.9]]),
+      passes=np.ones(4, bool), cost_of_transport=np.ones(4),
+      moved_m=np.ones(4))
+  found = gait_map.elites(search.archive)['genome']
+  np.testing.assert_array_equal(np.sort(found, axis=0),
+                                np.sort(genomes[[0, 2]], axis=0))
+  assert search.scheduler.admit is None  # the next tell admits all again
+
+
+def test_the_search_comparison_tables_each_maps_cells_and_costs(built_study):
+  import dataclasses
+
+  from experiments.gait_map import study as gait_study
+  compared = dataclasses.replace(built_study, reported=())
+  figures = gait_study.write_comparison(compared)['tiny']
+  found = gait_map.elites(gait_map.load(built_study.map_dir('tiny')).archive)
+  walks = found['measures'][:, 1] >= 0.5
+  assert figures['passing_cells'] == len(found['genome'])
+  assert figures['walk_cells'] == walks.sum()
+  grid = gait_map.cost_grid(gait_map.load(built_study.map_dir('tiny')).archive,
+                            built_study.spec)
+  for column, cost in figures['cheapest'].items():
+    assert cost == np.nanmin(grid[column])
+  for column, cost in figures['cheapest_walk'].items():
+    assert cost == min(found['cost_of_transport'][walks
+                                                  & (found['index'][:, 0]
+                                                     == column)])
+  text = (built_study.folder / 'comparison.md').read_text()
+  assert f'| tiny | cma_me | 12 | 0 |  | {figures["qd_score"]:.2f} | ' in text

@@ -300,3 +300,19 @@ def test_flags_that_would_do_nothing_or_slow_the_run_are_warned_of():
       'it']
   [line] = warnings(['--devices', '5'], 5)
   assert line.startswith('--devices 5: more CPU devices than the 2 cores')
+
+
+def test_train_and_evaluate_take_the_designed_gait_as_any_controller(
+    tmp_path):
+  from centipede import evaluate
+  out = tmp_path / 'designed'
+  assert train.main([
+      '--segments', '2', '--population', '10', '--generations', '2',
+      '--set', 'body.engine=c', '--set', 'body.legs=stepping',
+      '--set', 'task.n_steps=30', '--set', 'controller.oscillator=clock',
+      '--set', 'controller.law=designed', '--out', str(out)]) == 0
+  genome = np.load(out / 'best_genome.npy')
+  assert genome.shape == (7,)  # frequency, lag and the law's five genes
+  assert evaluate.main([str(out)]) == 0
+  figures = json.loads((out / 'eval' / 'evaluation.json').read_text())
+  assert np.isfinite(figures['fitness'])

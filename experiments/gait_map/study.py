@@ -62,29 +62,39 @@ class MapStudy:
     variant: the body's variant file (in variants), over the paper's
       defaults.
     variants: the folder of variant files.
-    maps: (name, assignments over the variant) of each map.
+    maps: (name, assignments over the variant, MapSpec fields over spec)
+      of each map.
     settings: assignments under every map's (the engine, the trial).
     full_steps: the whole trial the report replays elites on.
     spec: the maps' MapSpec (``centipede.gait_map``).
+    reported: the maps the report replays and draws (the others are
+      tabled by ``write_comparison``).
   """
 
   folder: pathlib.Path
   variant: str
   variants: pathlib.Path
-  maps: tuple[tuple[str, tuple[str, ...]], ...]
+  maps: tuple[tuple[str, tuple[str, ...], dict[str, Any]], ...]
   settings: tuple[str, ...]
   full_steps: int
   spec: Any
+  reported: tuple[str, ...]
 
   def names(self) -> list[str]:
-    return [name for name, _ in self.maps]
+    return [name for name, _, _ in self.maps]
 
   def config(self, name: str):
     """The RunConfig of map ``name``'s trials."""
     study = studylib.Study('gait_map', self.folder, (), self.settings,
                            variants_from=self.variants)
-    return studylib.variant_config(study, self.variant, 0,
-                                   dict(self.maps)[name])
+    assignments = {n: a for n, a, _ in self.maps}[name]
+    return studylib.variant_config(study, self.variant, 0, assignments)
+
+  def map_spec(self, name: str, **changes):
+    """Map name's MapSpec: spec, its own fields, then changes."""
+    from centipede import gait_map
+    own = {n: fields for n, _, fields in self.maps}[name]
+    return gait_map.MapSpec(**{**self.spec.to_dict(), **own, **changes})
 
   def full_config(self, name: str):
     """Map name's trials on the whole trial."""
@@ -109,14 +119,36 @@ def study_spec(**changes):
       **changes})
 
 
+# The controllers mapped: the evolved ones and the designed baseline.
+CONTROLLERS = {
+    'per_leg': (),
+    'chain': ('controller.oscillator=coupled',),
+    'designed': ('controller.foot_contact=false', 'controller.oscillator=clock',
+                 'controller.law=designed'),
+}
+# The searches compared at equal budget on each controller.
+SEARCHES = ('cma_me', 'cma_mae', 'map_elites_line')
+COMPARISON_EVALUATIONS = 15_000
+
+
 def _gait_map_study() -> MapStudy:
   # A trial of 250 control steps (4.2 s, half the paper's 8.3 s): the
-  # report checks that the descriptors hold on the whole trial.
+  # report checks that the descriptors hold on the whole trial. The maps
+  # 'per_leg' and 'chain' admit every genome (they predate the stability
+  # check); each '<controller>_<search>' map admits only stable ones.
+  first = {'stable_replays': 0}
+  compared = tuple(
+      (f'{controller}_{search}', assignments,
+       {'algorithm': search, 'evaluations': COMPARISON_EVALUATIONS})
+      for controller, assignments in CONTROLLERS.items()
+      for search in SEARCHES)
   return MapStudy(
       HERE, 'stepping_weak_hip_lift_far_per_leg',
       HERE.parent / 'emergence' / 'variants',
-      (('per_leg', ()), ('chain', ('controller.oscillator=coupled',))),
-      ('body.engine=c', 'task.n_steps=250'), 500, study_spec())
+      (('per_leg', CONTROLLERS['per_leg'], first),
+       ('chain', CONTROLLERS['chain'], first), *compared),
+      ('body.engine=c', 'task.n_steps=250'), 500, study_spec(),
+      ('per_leg', 'chain'))
 
 
 GAIT_MAP = _gait_map_study()
@@ -522,11 +554,92 @@ def write_results(study: MapStudy, reports: dict[str, dict[str, Any]]
   (study.folder / 'results.md').write_text('\n'.join(lines))
 
 
+def search_figures(directory: pathlib.Path) -> dict[str, Any]:
+  """What the search comparison shows of a map, from its archive and log
+  (on the map's trial): evaluations, the stability replays' trials and the
+  share of checked genomes found stable, QD score, passing cells, walk
+  cells (a passing elite of stance >= studylib.DUTY_FACTOR), the fastest
+  passing speed, and the cheapest passing and walking cost per speed
+  column {column: cost}."""
+  import numpy as np
+
+  from centipede import gait_map
+  search = gait_map.load(directory)
+  spec = gait_map.read_spec(directory)
+  found = passing_elites(search.archive)
+  checked = sum(row.get('checked') or 0 for row in search.log)
+  unstable = sum(row.get('unstable') or 0 for row in search.log)
+  walks = found['measures'][:, 1] >= studylib.DUTY_FACTOR
+
+  def cheapest(mask):
+    costs: dict[int, float] = {}
+    for column, cost in zip(found['index'][mask, 0],
+                            found['cost_of_transport'][mask], strict=True):
+      costs[int(column)] = min(costs.get(int(column), np.inf), float(cost))
+    return costs
+
+  return {'algorithm': spec.algorithm, 'evaluations': search.evaluations,
+          'replays': checked * spec.stable_replays,
+          'stable_share': None if not checked else 1 - unstable / checked,
+          **gait_map.archive_figures(search.archive),
+          'walk_cells': int(walks.sum()),
+          'top_speed': (float(found['measures'][:, 0].max())
+                        if len(walks) else None),
+          'cheapest': cheapest(np.ones(len(walks), bool)),
+          'cheapest_walk': cheapest(walks)}
+
+
+def write_comparison(study: MapStudy) -> dict[str, dict[str, Any]]:
+  """comparison.md: the figures of ``search_figures`` for every map with a
+  checkpoint that the report does not replay (the '<controller>_<search>'
+  maps), and per speed column each one's cheapest passing gait and
+  cheapest walk; {name: figures}."""
+  from centipede import gait_map
+  figures = {name: search_figures(study.map_dir(name))
+             for name in study.names() if name not in study.reported
+             and (study.map_dir(name) / gait_map.CHECKPOINT).exists()}
+  if not figures:
+    return figures
+  spec = study.spec
+  (low, high), bins = spec.ranges[0], spec.bins[0]
+  width = (high - low) / bins
+  columns = sorted({c for f in figures.values() for c in f['cheapest']})
+  head = ('map', 'search', 'evaluations', 'stability replays',
+          'stable share', 'QD score', 'passing cells', 'walk cells',
+          'fastest (bl/s)', 'cheapest cost')
+  rows = [(name.rsplit('_' + f['algorithm'], 1)[0], f['algorithm'],
+           f'{f["evaluations"]:,}', f'{f["replays"]:,}',
+           studylib.cell(f['stable_share']), f'{f["qd_score"]:.2f}',
+           str(f['passing_cells']), str(f['walk_cells']),
+           studylib.cell(f['top_speed']),
+           studylib.cell(f['best_cost_of_transport']))
+          for name, f in figures.items()]
+  def costs(f, column):
+    if column not in f['cheapest']:
+      return ''
+    return (f'{f["cheapest"][column]:.2f} / '
+            + studylib.cell(f['cheapest_walk'].get(column)))
+
+  per_bin = [(f'{low + c * width:.2f}–{low + (c + 1) * width:.2f}',
+              *(costs(f, c) for f in figures.values())) for c in columns]
+  lines = ['# Gait-map study: the searches compared', '',
+           'Each map on its own 4.2 s trial, every genome admitted only if '
+           'its cell and verdict hold under rounding-level replays. Stable '
+           'share: of the genomes that would have entered the archive, '
+           'those that held; walk cells: passing cells of stance >= '
+           f'{studylib.DUTY_FACTOR}.', '',
+           *studylib.table_lines(head, rows), '',
+           '## Cheapest passing gait / cheapest walk per speed column', '',
+           *studylib.table_lines(('speed (bl/s)', *figures), per_bin), '']
+  (study.folder / 'comparison.md').write_text('\n'.join(lines))
+  return figures
+
+
 def write_report(study: MapStudy) -> dict[str, dict[str, Any]]:
   """Every map's report (of the maps with a checkpoint) with its tables and
   figures; {name: report}."""
   from centipede import gait_map, provenance
-  reports = {name: report(study, name) for name in study.names()
+  reports = {name: report(study, name) for name in study.reported
              if (study.map_dir(name) / gait_map.CHECKPOINT).exists()}
   if not reports:
     return reports
@@ -540,6 +653,7 @@ def write_report(study: MapStudy) -> dict[str, dict[str, Any]]:
   caption = (f'Searched on {"; ".join(searched) or "(no record)"}. Each '
              "cell: its passing elite's cost of transport on the map's "
              'trial; blank: no passing gait')
+  write_comparison(study)
   write_results(study, reports)
   write_map_figure(study, reports, other_studies(), caption)
   write_bins_figure(study, reports)
@@ -555,8 +669,7 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                       help='figures and tables of the maps as they stand; '
                            'map nothing')
   parser.add_argument('--evaluations', type=int, metavar='N',
-                      help="the budget (default: the study's, "
-                           f'{GAIT_MAP.spec.evaluations:,})')
+                      help="the budget (default: each map's)")
   parser.add_argument('--threads', type=int, default=1,
                       help="the engine c's threads (1: one map per core)")
   return parser.parse_args(argv)
@@ -567,15 +680,16 @@ def main(argv: Sequence[str] | None = None,
   args = parse_args(argv)
   from centipede import cli, gait_map, rundir
   prog = 'experiments.gait_map'
+  changes = {'threads': args.threads,
+             **({} if args.evaluations is None
+                else {'evaluations': args.evaluations})}
   try:
-    spec = gait_map.MapSpec(**{
-        **study.spec.to_dict(), 'threads': args.threads,
-        **({} if args.evaluations is None
-           else {'evaluations': args.evaluations})})
+    specs = {name: study.map_spec(name, **changes)
+             for name in args.only or study.names()}
   except ValueError as error:
     return cli.usage_error(prog, error)
   if not args.report:
-    for name in args.only or study.names():
+    for name, spec in specs.items():
       try:
         if not run_map(study, name, spec):
           print('gait map: stopped; run it again to continue',
