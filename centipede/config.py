@@ -349,6 +349,10 @@ class ControllerSpec:
     feedback_max: the per-leg oscillators' largest feedback gain sigma,
       rad/s per unit load.
     foot_contact: whether the network also sees its own feet's contact.
+    neighbours: whether each segment's network also sees the hinges of
+      the segments in front and behind (the paper's); False: strictly
+      local, its own segment's hinges, phases and contacts alone, so that
+      only the body carries one leg's state to another.
     wave: 'free' or 'retrograde' (the lag kept head to tail). Needs an
       oscillator.
     sides: 'independent' (the paper: one output per leg) or 'antiphase'
@@ -382,6 +386,7 @@ class ControllerSpec:
   oscillator: str = 'none'
   clock_max_hz: float = 2.0
   foot_contact: bool = False
+  neighbours: bool = True
   coupling_max: float = 10.0
   reset_max: float = 10.0
   feedback_max: float = 20.0
@@ -406,8 +411,9 @@ class ControllerSpec:
     _check_nonnegative_reals(self, 'designed_kd')
     _require(self, 'oscillator', self.oscillator in OSCILLATORS,
              f'one of {OSCILLATORS}')
-    _require(self, 'foot_contact', isinstance(self.foot_contact, bool),
-             'True or False')
+    for field in ('foot_contact', 'neighbours'):
+      _require(self, field, isinstance(getattr(self, field), bool),
+               'True or False')
     _require(self, 'wave', self.wave in WAVES, f'one of {WAVES}')
     _require(self, 'wave', self.wave == 'free' or self.oscillator != 'none',
              "'free' without an oscillator (oscillator 'none' has no wave)")

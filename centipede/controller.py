@@ -395,15 +395,18 @@ def n_outputs(spec: ControllerSpec = ControllerSpec(), hinges: int = 1
 
 
 def n_inputs(spec: ControllerSpec = ControllerSpec(), hinges: int = 1) -> int:
-  """Inputs of the segment network: the paper's 18 per hinge of a leg plus
-  what the options add (``PHASE_INPUTS``' n_inputs when there is an
-  oscillator, ``FOOT_CONTACT``'s)."""
+  """Inputs of the segment network: the paper's 18 per hinge of a leg (6
+  with neighbours False: its own segment's) plus what the options add
+  (``PHASE_INPUTS``' n_inputs when there is an oscillator,
+  ``FOOT_CONTACT``'s)."""
   _check_hinges(hinges)
   oscillator = OSCILLATORS[spec.oscillator]
   phase = (PHASE_INPUTS[spec.phase_input].n_inputs
            * (N_SIDES if oscillator.per_leg else 1)
            if oscillator.phase_inputs else 0)
-  return N_INPUTS * hinges + phase + FOOT_CONTACT[spec.foot_contact]
+  seen = N_NEIGHBOURS if spec.neighbours else 1
+  return (seen * N_SIDES * N_LEG_FEATURES * hinges + phase
+          + FOOT_CONTACT[spec.foot_contact])
 
 
 @functools.lru_cache(maxsize=64)  # read at every control step
@@ -746,11 +749,16 @@ def observations(angles, velocities,
   Returns:
     (..., N, 18 H) inputs: row i holds segments i-1, i, i+1 (zeros where
     missing), each as [sin L, cos L, w L, sin R, cos R, w R] of each of its
-    hinges in turn.
+    hinges in turn; with spec.neighbours False (..., N, 6 H), segment i's
+    own alone.
   """
   xp = array_namespace(angles, velocities)
   *lead, n, n_hinges = angles.shape
   width = n_hinges * N_LEG_FEATURES
+  if not spec.neighbours:
+    return xp.stack([xp.sin(angles), xp.cos(angles),
+                     spec.velocity_scale * velocities],
+                    axis=-1).reshape(*lead, n, width)
   if xp is np:  # the same numbers, written in place: fewer NumPy calls
     padded = np.zeros((*lead, n + 2, n_hinges, N_LEG_FEATURES),
                       np.result_type(angles, velocities, np.float32))

@@ -843,3 +843,64 @@ def test_the_designed_law_needs_stepping_legs():
   with pytest.raises(ValueError, match=r"law 'designed' needs BodySpec\.legs "
                                        r"'stepping'.*'crank'"):
     RunConfig(body=BodySpec(n_segments=2), controller=DESIGNED)
+
+
+LOCAL = ControllerSpec(oscillator='per_leg', foot_contact=True,
+                       neighbours=False)
+
+
+@pytest.mark.parametrize('hinges', [1, 2])
+def test_a_strictly_local_network_sees_its_own_segment_alone(hinges):
+  n_genes = controller.genome_size(LOCAL, hinges)
+  assert controller.n_inputs(LOCAL, hinges) == 6 * hinges + 4 + 2
+  rng = np.random.default_rng(0)
+  genome = rng.normal(0, 1, n_genes).astype(np.float32)
+  n = 5
+  angles = rng.uniform(-1, 1, (n, 2 * hinges)).astype(np.float32)
+  velocities = rng.uniform(-3, 3, (n, 2 * hinges)).astype(np.float32)
+  contact = rng.random((n, 2)) < 0.5
+  state = controller.State(rng.uniform(-3, 3, (n, 2)).astype(np.float32))
+
+  def outputs(angles, velocities, contact, state):
+    observation = controller.Observation(angles, velocities, contact, 0.0,
+                                         1 / 60)
+    return controller.step(genome, LOCAL, state, observation)[0]
+
+  before = outputs(angles, velocities, contact, state)
+  # Every state of segment 2's (its hinges, its contacts, its phases)
+  # changes: the outputs of every other segment stay, bit for bit.
+  angles[2] += 0.7
+  velocities[2] -= 2.0
+  contact[2] = ~contact[2]
+  phases = state.phases.copy()
+  phases[2] += 1.0
+  after = outputs(angles, velocities, contact, controller.State(phases))
+  others = np.arange(n) != 2
+  np.testing.assert_array_equal(after[others], before[others])
+  assert not np.array_equal(after[2], before[2])
+  # The paper's network, given the same change, moves its neighbours'.
+  paper = dataclasses.replace(LOCAL, neighbours=True)
+  genome = rng.normal(0, 1, controller.genome_size(paper, hinges)).astype(
+      np.float32)
+  moved = [controller.step(genome, paper, s, controller.Observation(
+      a, v, c, 0.0, 1 / 60))[0] for a, v, c, s in (
+          (angles - 0.7 * (np.arange(n) == 2)[:, None], velocities, contact,
+           state), (angles, velocities, contact, state))]
+  assert not np.array_equal(moved[0][1], moved[1][1])
+
+
+def test_the_local_network_runs_the_same_in_numpy_and_jitted_jax():
+  rng = np.random.default_rng(3)
+  genome = rng.normal(0, 1, controller.genome_size(LOCAL, 2)).astype(
+      np.float32)
+  angles = rng.uniform(-1, 1, (4, 4)).astype(np.float32)
+  velocities = rng.uniform(-3, 3, (4, 4)).astype(np.float32)
+  contact = rng.random((4, 2)) < 0.5
+  state = controller.State(rng.uniform(-3, 3, (4, 2)).astype(np.float32))
+  numpy_out = controller.step(genome, LOCAL, state, controller.Observation(
+      angles, velocities, contact, 0.5, 1 / 60))[0]
+  jax_out = jax.jit(lambda g, s, a, v, c: controller.step(
+      g, LOCAL, s, controller.Observation(a, v, c, 0.5, 1 / 60))[0])(
+          genome, jax.tree.map(jnp.asarray, state), angles, velocities,
+          contact)
+  np.testing.assert_allclose(jax_out, numpy_out, atol=1e-5)
