@@ -22,6 +22,10 @@ fails ranks below every gait that passes (``judge``), so it holds a cell
 only until a passing gait lands there, and the map's figures show passing
 gaits alone: its QD score is the sum of 1 / (1 + cost of transport) over
 the cells a passing gait holds, its coverage their share of the cells.
+A genome enters the archive only if its cell and verdict hold when it is
+tried again with its genes nudged at the level of the rounding
+(``MapSpec.stable_replays``, ``unstable_rows``): a chaotic gait's one
+trial names a cell that another CPU's rounding does not give back.
 
 A map lives in a directory (``centipede.rundir``'s files where they are
 the same): config.json (the trials' RunConfig), map.json (the MapSpec),
