@@ -156,3 +156,17 @@ def use_compile_cache(environ: Mapping[str, str] = os.environ) -> str | None:
     return None
   jax.config.update('jax_compilation_cache_dir', str(path))
   return str(path)
+
+
+def add_ray_flags(parser: argparse.ArgumentParser) -> None:
+  """--actors and --ray-address: the engine c's trials on Ray actors
+  (``centipede.ray_trials``)."""
+  parser.add_argument(
+      '--actors', type=at_least(1), metavar='N',
+      help='run the engine c on N Ray actors, processes of their own (the '
+           'ray extra); the trials are the same at any count')
+  parser.add_argument(
+      '--ray-address', metavar='ADDRESS',
+      help="with --actors: 'auto' joins this machine's Ray cluster, an "
+           'address joins that one (default: a Ray of this machine alone, '
+           'on the loopback address)')

@@ -40,13 +40,19 @@ from centipede.replay import replay_trial
 GenerationCallback = Callable[[ga.GAState, ga.Metrics, float], None]
 
 
-def compile_generation(config: RunConfig, mesh, threads: int | None = None):
+def compile_generation(config: RunConfig, mesh, threads: int | None = None,
+                       actors: int = 0, address: str | None = None):
   """``run_generation(state) -> (state, Metrics)``: one jitted GA generation
   on config's fitness, the population's trials split over the mesh (in the
   engine 'c', over threads of the host: threads, None for one per core,
-  and the mesh must be one device)."""
-  fitness = fitness_lib.make_fitness(config.body, config.task,
-                                     config.controller, threads)
+  or with actors > 0 over that many Ray actors at address,
+  ``ray_trials``; the mesh must then be one device)."""
+  if actors:
+    from centipede import ray_trials
+    fitness = ray_trials.make_fitness(config, actors, address)
+  else:
+    fitness = fitness_lib.make_fitness(config.body, config.task,
+                                       config.controller, threads)
   if not engines.runs_on_host(config.body):
     fitness = parallel.shard_population(fitness, mesh)
   elif mesh.size != 1:
@@ -101,7 +107,8 @@ def run(config: RunConfig, start: rundir.Start, mesh,
         on_generation: GenerationCallback | None = None,
         stop: Callable[[], bool] | None = None,
         threads: int | None = None,
-        record: GenerationCallback | None = None) -> dict[str, Any] | None:
+        record: GenerationCallback | None = None, actors: int = 0,
+        address: str | None = None) -> dict[str, Any] | None:
   """Runs (or continues) the evolution in start.run_dir.
 
   Args:
@@ -116,6 +123,8 @@ def run(config: RunConfig, start: rundir.Start, mesh,
       checkpoint, for a record of every generation that a kill must not
       lose (a generation recorded but not checkpointed is run, and
       recorded, again on resume).
+    actors, address: with actors > 0 the engine 'c''s trials run on that
+      many Ray actors (``ray_trials``): the same run, bit for bit.
 
   Each start and resume adds its software and machine to the run's
   provenance.jsonl (``centipede.provenance``).
@@ -132,7 +141,7 @@ def run(config: RunConfig, start: rundir.Start, mesh,
                or (run_dir / provenance.FILE).exists())
     provenance.append(run_dir, provenance.record(
         'resume' if resumed else 'start', config))
-  run_generation = compile_generation(config, mesh, threads)
+  run_generation = compile_generation(config, mesh, threads, actors, address)
   state = parallel.put_replicated(initial_state(config, start), mesh)
   wall_offset = float(rows[-1]['wall_s']) if rows else 0.0
 
@@ -148,8 +157,13 @@ def run(config: RunConfig, start: rundir.Start, mesh,
     if on_generation is not None:
       on_generation(state, metrics, seconds)
 
-  state = evolve(run_generation, state, config.ga.n_generations, write_files,
-                 stop)
+  try:
+    state = evolve(run_generation, state, config.ga.n_generations,
+                   write_files, stop)
+  finally:
+    if actors:
+      from centipede import ray_trials
+      ray_trials.close_all()
   if int(state.generation) < config.ga.n_generations:
     return None
   if not start.writes:

@@ -907,7 +907,8 @@ def run(config: RunConfig, spec: MapSpec, directory: str | os.PathLike,
         | None = None,
         stop: Callable[[], bool] | None = None,
         record: Callable[[Search, dict[str, Any], float], None]
-        | None = None) -> Search:
+        | None = None, actors: int = 0, address: str | None = None
+        ) -> Search:
   """Maps config's gaits into directory until spec.evaluations (the first
   iteration that reaches it), starting or resuming it (``open_map``),
   checkpointing after every iteration, on ``evolution.evolve``'s loop.
@@ -926,6 +927,10 @@ def run(config: RunConfig, spec: MapSpec, directory: str | os.PathLike,
       record of every iteration that a kill must not lose
       (``tensorboard.TensorBoardLog.write``); an iteration recorded but
       not checkpointed is run, and recorded, again on resume.
+    actors: 0 runs the trials in this process (config.body.engine, on
+      spec.threads); N > 0 on N Ray actors (the engine c,
+      ``ray_trials``), judged there: the same map, bit for bit.
+    address: the Ray to join (``ray_trials.connect``).
 
   Returns:
     The Search it ended with.
@@ -942,12 +947,22 @@ def run(config: RunConfig, spec: MapSpec, directory: str | os.PathLike,
   engine.check_installed()
   directory = pathlib.Path(directory)
   n_genes = controller.genome_size(config.controller, config.body.leg_hinges)
+  if actors:
+    from centipede import ray_trials
+    ray_trials.check(config, actors)
   search, resumed = open_map(directory, config, spec, n_genes)
   entry = provenance.record('resume' if resumed else 'start', config)
   entry['packages']['ribs'] = ribs_version()
   provenance.append(directory, entry)
-  evaluate = judging(engine.population_trials(
-      config.body, config.task, config.controller, spec.threads), config, spec)
+  remote = None
+  if actors:
+    remote = ray_trials.RayTrials(config, actors, address)
+    evaluate = functools.partial(
+        remote.apply, reduce=functools.partial(judge_record, config, spec))
+  else:
+    evaluate = judging(engine.population_trials(
+        config.body, config.task, config.controller, spec.threads),
+        config, spec)
 
   def step(search: Search) -> tuple[Search, dict[str, Any]]:
     search = iterate(search, evaluate, spec)
@@ -960,4 +975,9 @@ def run(config: RunConfig, spec: MapSpec, directory: str | os.PathLike,
     if on_iteration is not None:
       on_iteration(search, row, seconds)
 
-  return evolution.evolve(step, search, spec.n_iterations, write_files, stop)
+  try:
+    return evolution.evolve(step, search, spec.n_iterations, write_files,
+                            stop)
+  finally:
+    if remote is not None:
+      remote.close()

@@ -80,6 +80,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
   add('--threads', type=cli.at_least(1), metavar='T',
       help="the engine c's threads (default 1); the trials are the same at "
            'any count')
+  cli.add_ray_flags(parser)
   add('--tensorboard', action='store_true',
       help="also write each iteration's figures for TensorBoard, in "
            'DIR/tensorboard (the tensorboard extra)')
@@ -120,7 +121,7 @@ def resolve(args: argparse.Namespace):
 
 
 def announce(config: RunConfig, spec, directory: pathlib.Path,
-             done: int) -> None:
+             done: int, actors: int | None = None) -> None:
   """The map's line before its first iteration: what it searches, how
   far, where, from how many evaluations done (and the exact stop, where
   the budget is not a whole number of iterations)."""
@@ -131,7 +132,9 @@ def announce(config: RunConfig, spec, directory: pathlib.Path,
           f'whole number of iterations of {spec.per_iteration}: it stops at '
           'the first that reaches it)')
   where = engines.label(config.body)
-  if engines.runs_on_host(config.body):
+  if actors:
+    where += f' on {actors} Ray actor(s)'
+  elif engines.runs_on_host(config.body):
     where += f' on {spec.threads} thread(s)'
   print(f'{PROG}: {spec.algorithm}, {spec.emitters} x {spec.batch_size} '
         f'genomes an iteration over {" x ".join(spec.descriptors)} '
@@ -159,11 +162,15 @@ def main(argv: list[str] | None = None) -> int:
     engines.get(config.body.engine).check_installed()
     if args.tensorboard:
       tensorboard.require()
+    if args.actors:
+      from centipede import ray_trials
+      ray_trials.check(config, args.actors)
     found, _ = gait_map.check_map(args.out, config, spec)
   except (cli.UsageError, gait_map.MapError, rundir.RunDirError,
-          ImportError) as error:
+          ImportError, ValueError) as error:
     return cli.usage_error(PROG, error)
-  announce(config, spec, args.out, 0 if found is None else found.evaluations)
+  announce(config, spec, args.out, 0 if found is None else found.evaluations,
+           args.actors)
   board = None
 
   def record(search, row, seconds):
@@ -177,7 +184,9 @@ def main(argv: list[str] | None = None) -> int:
     with evolution.StopRequest(PROG, 'iteration') as stop:
       search = gait_map.run(config, spec, args.out,
                             gait_map.progress_bar(config, spec), stop,
-                            record if args.tensorboard else None)
+                            record if args.tensorboard else None,
+                            actors=args.actors or 0,
+                            address=args.ray_address)
   except (gait_map.MapError, rundir.RunDirError, ImportError) as error:
     progress.end_line()  # another process took the map in between
     return cli.usage_error(PROG, error)

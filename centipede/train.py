@@ -93,6 +93,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
   add('--threads', type=cli.at_least(1), metavar='T',
       help="threads of the engine c (--set body.engine=c; default one per "
            'core); its trials are the same at any count')
+  cli.add_ray_flags(parser)
   multi = parser.add_argument_group(
       'multi-process runs (docs/usage.md): every process runs the same '
       'command; process 0 writes the run directory')
@@ -208,6 +209,18 @@ def setting_warnings(args: argparse.Namespace, config: RunConfig,
   return lines
 
 
+def check_actors(args: argparse.Namespace, config: RunConfig) -> None:
+  """UsageError in one line if --actors cannot serve: another engine than
+  c, or Ray missing (it names the extra)."""
+  if args.actors is None:
+    return
+  from centipede import ray_trials
+  try:
+    ray_trials.check(config, args.actors)
+  except (ValueError, ImportError) as error:
+    raise cli.UsageError(f'--actors {args.actors}: {error}') from None
+
+
 def check_outputs(args: argparse.Namespace) -> None:
   """UsageError in one line if an output the flags ask for needs a library
   that is not installed (--tensorboard: tensorboardX)."""
@@ -231,7 +244,7 @@ def check_optimiser(config: RunConfig) -> None:
 
 
 def _announce(config: RunConfig, start: rundir.Start, mesh,
-              threads: int) -> None:
+              threads: int, actors: int | None = None) -> None:
   resuming = ''
   if start.checkpoint is not None:
     resuming = (f' (resuming at generation '
@@ -241,6 +254,8 @@ def _announce(config: RunConfig, start: rundir.Start, mesh,
     where += f' in {jax.process_count()} processes'
   if engines.runs_on_host(config.body):
     where = f'engine c on {threads} thread(s)'
+  if actors:
+    where = f'engine c on {actors} Ray actor(s)'
   optimiser = ('' if config.ga.strategy == strategies.PAPER
                else f'evosax {config.ga.strategy}, ')
   print(f'{PROG}: {config.body.n_segments} segments, {optimiser}population '
@@ -288,6 +303,7 @@ def open_single(args: argparse.Namespace):
     raise cli.UsageError(f'--devices {args.devices}: {error}') from None
   check_optimiser(config)
   check_engine(config)
+  check_actors(args, config)
   check_outputs(args)
   for line in setting_warnings(args, config, mesh.size, os.cpu_count() or 1):
     print(f'{PROG}: warning: {line}', file=sys.stderr)
@@ -353,7 +369,7 @@ def main(argv: list[str] | None = None) -> int:
   cli.use_compile_cache()
   threads = engine_c.check_threads(args.threads)
   if start.writes:
-    _announce(config, start, mesh, threads)
+    _announce(config, start, mesh, threads, args.actors)
   on_generation = board = None
   if start.writes:
     if args.tensorboard:
@@ -363,7 +379,9 @@ def main(argv: list[str] | None = None) -> int:
     with evolution.StopRequest(PROG) as stop:
       summary = evolution.run(config, start, mesh, on_generation,
                               lambda: distributed.any_process(stop()),
-                              threads=threads, record=board)
+                              threads=threads, record=board,
+                              actors=args.actors or 0,
+                              address=args.ray_address)
   except KeyboardInterrupt:
     summary = None
   except Exception as error:  # any failure, in a multi-process run

@@ -151,41 +151,51 @@ def summary(run_dir: pathlib.Path) -> dict[str, Any]:
   return json.loads((run_dir / rundir.SUMMARY).read_text())
 
 
-def train_run(config, run_dir: pathlib.Path, mesh, label: str) -> bool:
+def train_run(config, run_dir: pathlib.Path, mesh, label: str,
+              actors: int = 0, address: str | None = None) -> bool:
   """Runs config in run_dir, or resumes it there, or skips it if it has
   finished (summary.json), on mesh (one device in an engine that runs on
-  the host's threads); True if it finished, False if stopped (Ctrl-C). A
-  mismatching resume is a cli.UsageError naming run_dir."""
+  the host's threads; with actors > 0 the engine c's trials on that many
+  Ray actors at address); True if it finished, False if stopped (Ctrl-C).
+  A mismatching resume, or actors for another engine than c, is a
+  cli.UsageError naming run_dir."""
   from centipede import cli, engines, evolution, parallel, progress, rundir
   if engines.runs_on_host(config.body):
     mesh = parallel.population_mesh(1)
   if (run_dir / rundir.SUMMARY).exists():
     return True
   try:
+    if actors:
+      from centipede import ray_trials
+      ray_trials.check(config, actors)
     if (run_dir / rundir.CONFIG).exists():
       start = rundir.resume(run_dir, config)
     else:
       start = rundir.create(run_dir, config)
-  except rundir.RunDirError as error:
+  except (rundir.RunDirError, ValueError, ImportError) as error:
     raise cli.UsageError(f'{run_dir}: {error}') from None
   print(f'study: {label} -> {run_dir}', file=sys.stderr, flush=True)
   with evolution.StopRequest('study') as stop:
     result = evolution.run(config, start, mesh,
-                           progress.Progress(config.ga.n_generations), stop)
+                           progress.Progress(config.ga.n_generations), stop,
+                           actors=actors, address=address)
   progress.end_line()
   return result is not None
 
 
 def train_all(runs: Iterable[tuple[Callable[[], Any], pathlib.Path, str]],
-              mesh, prog: str) -> int | None:
+              mesh, prog: str, actors: int = 0,
+              address: str | None = None) -> int | None:
   """Trains each (config_of, run_dir, label) of runs in order with
-  ``train_run(config_of(), run_dir, mesh, label)``; None when every run has
-  finished, else the command's exit status: 2 for a cli.UsageError (printed
-  as prog's one line) or 130 when a run was stopped (Ctrl-C)."""
+  ``train_run(config_of(), run_dir, mesh, label, actors, address)``; None
+  when every run has finished, else the command's exit status: 2 for a
+  cli.UsageError (printed as prog's one line) or 130 when a run was stopped
+  (Ctrl-C)."""
   from centipede import cli
   for config_of, run_dir, label in runs:
     try:
-      finished = train_run(config_of(), run_dir, mesh, label)
+      finished = train_run(config_of(), run_dir, mesh, label, actors,
+                           address)
     except cli.UsageError as error:
       return cli.usage_error(prog, error)
     if not finished:
@@ -335,6 +345,8 @@ def parse_args(study: Study, description: str,
                       help='set a config field of every run it starts (a '
                            'run made without it resumes only without it); '
                            'repeatable')
+  from centipede import cli
+  cli.add_ray_flags(parser)
   return parser.parse_args(argv)
 
 
@@ -358,7 +370,8 @@ def main(study: Study, rows: Callable[[Study], list[dict[str, Any]]],
         [(lambda name=name, seed=seed: study.config(name, seed, assignments),
           study.run_dir(name, seed), f'{name} seed {seed}')
          for name, seed in plan],
-        parallel.population_mesh(args.devices), study.prog)
+        parallel.population_mesh(args.devices), study.prog,
+        args.actors or 0, args.ray_address)
     if status is not None:
       return status
   table = rows(study)

@@ -154,10 +154,11 @@ def _gait_map_study() -> MapStudy:
 GAIT_MAP = _gait_map_study()
 
 
-def run_map(study: MapStudy, name: str, spec) -> bool:
+def run_map(study: MapStudy, name: str, spec, actors: int = 0,
+            address: str | None = None) -> bool:
   """Runs map ``name`` to spec's budget, or resumes it, with its progress
-  bar; True if it reached the budget, False if stopped (Ctrl-C, once or
-  twice)."""
+  bar (its trials on actors Ray actors at address, if actors > 0); True if
+  it reached the budget, False if stopped (Ctrl-C, once or twice)."""
   from centipede import evolution, gait_map, progress
   config = study.config(name)
   progress.message(f'gait map {name}: {spec.algorithm} to '
@@ -166,7 +167,8 @@ def run_map(study: MapStudy, name: str, spec) -> bool:
   try:
     with evolution.StopRequest(f'gait map {name}', 'iteration') as stop:
       search = gait_map.run(config, spec, study.map_dir(name),
-                            gait_map.progress_bar(config, spec), stop)
+                            gait_map.progress_bar(config, spec), stop,
+                            actors=actors, address=address)
   except KeyboardInterrupt:
     progress.end_line()
     return False
@@ -672,6 +674,8 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                       help="the budget (default: each map's)")
   parser.add_argument('--threads', type=int, default=1,
                       help="the engine c's threads (1: one map per core)")
+  from centipede import cli
+  cli.add_ray_flags(parser)
   return parser.parse_args(argv)
 
 
@@ -691,11 +695,13 @@ def main(argv: Sequence[str] | None = None,
   if not args.report:
     for name, spec in specs.items():
       try:
-        if not run_map(study, name, spec):
+        if not run_map(study, name, spec, args.actors or 0,
+                       args.ray_address):
           print('gait map: stopped; run it again to continue',
                 file=sys.stderr)
           return 130
-      except (gait_map.MapError, rundir.RunDirError, cli.UsageError) as error:
+      except (gait_map.MapError, rundir.RunDirError, cli.UsageError,
+              ValueError, ImportError) as error:
         return cli.usage_error(prog, error)
   for name, found in write_report(study).items():
     print(f'{name}: {found["evaluations"]:,} evaluations, '
