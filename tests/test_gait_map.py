@@ -275,6 +275,13 @@ def test_the_report_replays_each_speed_columns_cheapest_elite(built_study):
     if row['stride_frequency']:
       assert row['stance_s'] == pytest.approx(
           row['duty_factor'] / row['stride_frequency'])
+  standing = elites['measures'][:, 1] >= 0.5
+  assert len(found['walk_bins']) == len(set(elites['index'][standing, 0]))
+  for row in found['walk_bins']:
+    column = elites['index'][row['elite'], 0]  # every elite here passes
+    mine = standing & (elites['index'][:, 0] == column)
+    assert row['map_cost_of_transport'] == elites['cost_of_transport'][
+        mine].min()
   fastest = found['fastest']
   assert fastest['map_speed'] == elites['measures'][:, 0].max()
   elite_dir = built_study.map_dir('tiny') / 'fastest'

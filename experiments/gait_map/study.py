@@ -148,7 +148,7 @@ def _gait_map_study() -> MapStudy:
       (('per_leg', CONTROLLERS['per_leg'], first),
        ('chain', CONTROLLERS['chain'], first), *compared),
       ('body.engine=c', 'task.n_steps=250'), 500, study_spec(),
-      ('per_leg', 'chain'))
+      ('per_leg', 'chain', 'designed_cma_me'))
 
 
 GAIT_MAP = _gait_map_study()
@@ -256,6 +256,11 @@ def report(study: MapStudy, name: str) -> dict[str, Any]:
     cheapest = [int(np.flatnonzero(columns == column)[np.argmin(
         passing['cost_of_transport'][columns == column])])
         for column in np.unique(columns)]
+    standing = passing['measures'][:, 1] >= studylib.DUTY_FACTOR
+    cheapest_walks = [int(np.flatnonzero((columns == column) & standing)[
+        np.argmin(passing['cost_of_transport'][(columns == column)
+                                               & standing])])
+        for column in np.unique(columns[standing])]
     candidates = [int(i) for i in np.argsort(passing['cost_of_transport'],
                                              kind='stable')
                   if passing['measures'][i][1] >= WALK_CANDIDATE_DUTY]
@@ -268,6 +273,8 @@ def report(study: MapStudy, name: str) -> dict[str, Any]:
             'wall_s': sum(row['wall_s'] for row in search.log),
             'cells': len(archive), 'passing_cells': len(columns),
             'speed_bins': rows_of(cheapest, 'cheapest at its speed'),
+            'walk_bins': rows_of(cheapest_walks,
+                                 'cheapest walk at its speed'),
             'walk_candidates': len(candidates),
             'walk': min(walks, key=lambda row: row['cost_of_transport'],
                         default=None),
@@ -275,7 +282,8 @@ def report(study: MapStudy, name: str) -> dict[str, Any]:
 
   found = studylib.cached_json(
       directory, REPORT, compute,
-      fresh=lambda cached: cached.get('evaluations') == search.evaluations)
+      fresh=lambda cached: (cached.get('evaluations') == search.evaluations
+                            and 'walk_bins' in cached))
   figures = gait_map.archive_figures(archive)
   found = {**found, 'qd_score': figures['qd_score'],
            'coverage': figures['coverage']}
@@ -509,6 +517,7 @@ def answer_lines(found: dict[str, Any]) -> list[str]:
            + f" of its median (Wilson's rule: {SWING_SPREAD:.0%}); "
            f"{len(running)} of {len(bins)} bins' cheapest gaits stand on a "
            'foot less than half the cycle.', '']
+  lines += [transition_line(found), '']
   for role in ROLES:
     row = found[role]
     what = ({'walk': 'The cheapest walk (stance >= 0.5, a wave on both '
@@ -522,12 +531,33 @@ def answer_lines(found: dict[str, Any]) -> list[str]:
   return lines
 
 
+def transition_line(found: dict[str, Any]) -> str:
+  """Per speed bin where both exist on the whole trial, whether the
+  cheapest walk (stance >= studylib.DUTY_FACTOR there) or the cheapest
+  gait of the bin costs less: the walk-run question."""
+  walks = {row['speed_bin']: row for row in found['walk_bins']
+           if (row['duty_factor'] or 0) >= studylib.DUTY_FACTOR}
+  parts = []
+  for row in found['speed_bins']:
+    walk = walks.get(row['speed_bin'])
+    if walk is None or None in (walk['cost_of_transport'],
+                                row['cost_of_transport']):
+      continue
+    cheaper = ('walk' if walk['cost_of_transport'] <= row['cost_of_transport']
+               else 'run')
+    parts.append(f'{row["speed_bin"]}: walk {walk["cost_of_transport"]:.3g}'
+                 f', cheapest {row["cost_of_transport"]:.3g} (stance '
+                 f'{row["duty_factor"]:.2f}) -> {cheaper}')
+  return ('Walk against the cheapest gait per speed bin, whole trial: '
+          + ('; '.join(parts) if parts else 'no bin holds a walk') + '.')
+
+
 def write_results(study: MapStudy, reports: dict[str, dict[str, Any]]
                   ) -> None:
   """results.csv (every replayed elite's row of COLUMNS) and results.md
   (per map its counts, its speed bins and its answers)."""
   rows = [row for found in reports.values()
-          for row in (*found['speed_bins'],
+          for row in (*found['speed_bins'], *found['walk_bins'],
                       *(found[role] for role in ROLES))
           if row is not None]
   studylib.write_csv(study.folder / 'results.csv', COLUMNS,
@@ -552,6 +582,12 @@ def write_results(study: MapStudy, reports: dict[str, dict[str, Any]]
               *studylib.table_lines(shown, (
                   [studylib.cell(row.get(column)) for column in shown]
                   for row in found['speed_bins'])), '',
+              'Per speed column, the cheapest elite of stance >= '
+              f"{studylib.DUTY_FACTOR} on the map's trial, on the whole "
+              'trial:', '',
+              *studylib.table_lines(shown, (
+                  [studylib.cell(row.get(column)) for column in shown]
+                  for row in found['walk_bins'])), '',
               *answer_lines(found), '']
   (study.folder / 'results.md').write_text('\n'.join(lines))
 
