@@ -672,7 +672,7 @@ def test_the_search_comparison_tables_each_maps_cells_and_costs(built_study):
   import dataclasses
 
   from experiments.gait_map import study as gait_study
-  compared = dataclasses.replace(built_study, reported=())
+  compared = dataclasses.replace(built_study, compared=('tiny',))
   figures = gait_study.write_comparison(compared)['tiny']
   found = gait_map.elites(gait_map.load(built_study.map_dir('tiny')).archive)
   walks = found['measures'][:, 1] >= 0.5

@@ -67,8 +67,8 @@ class MapStudy:
     settings: assignments under every map's (the engine, the trial).
     full_steps: the whole trial the report replays elites on.
     spec: the maps' MapSpec (``centipede.gait_map``).
-    reported: the maps the report replays and draws (the others are
-      tabled by ``write_comparison``).
+    reported: the maps the report replays and draws.
+    compared: the maps ``write_comparison`` tables side by side.
   """
 
   folder: pathlib.Path
@@ -79,6 +79,7 @@ class MapStudy:
   full_steps: int
   spec: Any
   reported: tuple[str, ...]
+  compared: tuple[str, ...] = ()
 
   def names(self) -> list[str]:
     return [name for name, _, _ in self.maps]
@@ -148,7 +149,8 @@ def _gait_map_study() -> MapStudy:
       (('per_leg', CONTROLLERS['per_leg'], first),
        ('chain', CONTROLLERS['chain'], first), *compared),
       ('body.engine=c', 'task.n_steps=250'), 500, study_spec(),
-      ('per_leg', 'chain', 'designed_cma_me'))
+      ('per_leg', 'chain', 'designed_cma_me'),
+      tuple(name for name, _, _ in compared))
 
 
 GAIT_MAP = _gait_map_study()
@@ -617,6 +619,7 @@ def search_figures(directory: pathlib.Path) -> dict[str, Any]:
     return costs
 
   return {'algorithm': spec.algorithm, 'evaluations': search.evaluations,
+          'stable_replays': spec.stable_replays, 'log': search.log,
           'replays': checked * spec.stable_replays,
           'stable_share': None if not checked else 1 - unstable / checked,
           **gait_map.archive_figures(search.archive),
@@ -628,14 +631,14 @@ def search_figures(directory: pathlib.Path) -> dict[str, Any]:
 
 
 def write_comparison(study: MapStudy) -> dict[str, dict[str, Any]]:
-  """comparison.md: the figures of ``search_figures`` for every map with a
-  checkpoint that the report does not replay (the '<controller>_<search>'
-  maps), and per speed column each one's cheapest passing gait and
+  """comparison.md: the figures of ``search_figures`` for every map of
+  study.compared with a checkpoint, the same at each controller's common
+  budget, and per speed column each one's cheapest passing gait and
   cheapest walk; {name: figures}."""
   from centipede import gait_map
   figures = {name: search_figures(study.map_dir(name))
-             for name in study.names() if name not in study.reported
-             and (study.map_dir(name) / gait_map.CHECKPOINT).exists()}
+             for name in study.compared
+             if (study.map_dir(name) / gait_map.CHECKPOINT).exists()}
   if not figures:
     return figures
   spec = study.spec
@@ -660,6 +663,21 @@ def write_comparison(study: MapStudy) -> dict[str, dict[str, Any]]:
 
   per_bin = [(f'{low + c * width:.2f}–{low + (c + 1) * width:.2f}',
               *(costs(f, c) for f in figures.values())) for c in columns]
+  common = []
+  for controller in sorted({name.rsplit('_' + f['algorithm'], 1)[0]
+                            for name, f in figures.items()}):
+    mine = {name: f for name, f in figures.items()
+            if name.rsplit('_' + f['algorithm'], 1)[0] == controller}
+    budget = min(f['evaluations'] for f in mine.values())
+    for f in mine.values():
+      rows_so_far = [row for row in f['log'] if row['evaluations'] <= budget]
+      last = rows_so_far[-1]
+      trials = budget + f['stable_replays'] * sum(
+          row.get('checked') or 0 for row in rows_so_far)
+      common.append((controller, f['algorithm'], f'{budget:,}',
+                     f'{trials:,}', f'{last["qd_score"]:.2f}',
+                     str(last['passing_cells']),
+                     f'{last["coverage"]:.1%}'))
   lines = ['# Gait-map study: the searches compared', '',
            'Each map on its own 4.2 s trial, every genome admitted only if '
            'its cell and verdict hold under rounding-level replays. Stable '
@@ -667,6 +685,13 @@ def write_comparison(study: MapStudy) -> dict[str, dict[str, Any]]:
            'those that held; walk cells: passing cells of stance >= '
            f'{studylib.DUTY_FACTOR}.', '',
            *studylib.table_lines(head, rows), '',
+           '## At equal budget', '',
+           'Each controller\'s searches at the evaluations the shortest of '
+           'them reached (from log.csv; trials: with the stability '
+           'replays).', '',
+           *studylib.table_lines(('map', 'search', 'evaluations', 'trials',
+                                  'QD score', 'passing cells', 'coverage'),
+                                 common), '',
            '## Cheapest passing gait / cheapest walk per speed column', '',
            *studylib.table_lines(('speed (bl/s)', *figures), per_bin), '']
   (study.folder / 'comparison.md').write_text('\n'.join(lines))
