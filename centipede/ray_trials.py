@@ -42,6 +42,9 @@ LOOPBACK = '127.0.0.1'
 # this switch (meant for machines without clusters) is off: then every
 # server of a local Ray listens on the loopback address alone.
 _CLUSTER_SWITCH = 'RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER'
+# Ray lowers its workers' priority by default; a local Ray's actors run at
+# the priority of the command that started them, as its threads would.
+_NICENESS = 'RAY_worker_niceness'
 
 
 def require():
@@ -57,18 +60,21 @@ def connect(address: str | None = None, num_cpus: int | None = None) -> None:
     return
   if address in (None, 'local'):
     from ray._private import ray_constants
-    saved = os.environ.get(_CLUSTER_SWITCH), ray_constants.ENABLE_RAY_CLUSTER
-    os.environ[_CLUSTER_SWITCH] = '0'  # for Ray's own processes
+    saved_env = {name: os.environ.get(name)
+                 for name in (_CLUSTER_SWITCH, _NICENESS)}
+    saved_switch = ray_constants.ENABLE_RAY_CLUSTER
+    os.environ.update({_CLUSTER_SWITCH: '0', _NICENESS: '0'})  # Ray's own
     ray_constants.ENABLE_RAY_CLUSTER = False  # this one's, read at import
     try:
       ray.init(num_cpus=num_cpus, include_dashboard=False,
                log_to_driver=False, configure_logging=False)
     finally:
-      ray_constants.ENABLE_RAY_CLUSTER = saved[1]
-      if saved[0] is None:
-        del os.environ[_CLUSTER_SWITCH]
-      else:
-        os.environ[_CLUSTER_SWITCH] = saved[0]
+      ray_constants.ENABLE_RAY_CLUSTER = saved_switch
+      for name, value in saved_env.items():
+        if value is None:
+          os.environ.pop(name, None)
+        else:
+          os.environ[name] = value
   else:
     ray.init(address=address, log_to_driver=False, configure_logging=False)
 

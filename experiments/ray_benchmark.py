@@ -70,7 +70,7 @@ def time_generations(config, n_timed: int, workers: dict, after) -> float:
   untimed after each."""
   import jax
 
-  from centipede import evolution, ga, parallel
+  from centipede import evolution, ga, parallel, ray_trials
   mesh = parallel.population_mesh(1)
   run_generation = evolution.compile_generation(config, mesh, **workers)
   state = parallel.put_replicated(
@@ -85,13 +85,14 @@ def time_generations(config, n_timed: int, workers: dict, after) -> float:
     jax.block_until_ready(state)
     times.append(time.perf_counter() - start)
     after(np.asarray(state.population))
+  ray_trials.close_all()  # the actors' CPUs, for the next measurement
   return statistics.median(times)
 
 
 def sub_batch_costs(config, address) -> dict[str, float]:
   """Seconds: the round trip of a 1-step trial of 1, 10 and 100 genomes on
   one actor less their local time, and the driver's cost per actor of one
-  call to 8 actors (medians of 5)."""
+  call to as many actors as the session has CPUs (medians of 5)."""
   from centipede import controller, engine_c, ray_trials
   short = config.replace('task.n_steps', 1)
   remote = ray_trials.RayTrials(short, 1, address)
@@ -111,13 +112,15 @@ def sub_batch_costs(config, address) -> dict[str, float]:
       samples.append((middle - start) - (time.perf_counter() - middle))
     costs[f'round trip, {size} genome(s)'] = statistics.median(samples)
   remote.close()
-  many = ray_trials.RayTrials(short, 8, address)
+  import ray
+  count = int(ray.cluster_resources().get('CPU', 1))
+  many = ray_trials.RayTrials(short, count, address)
   many.pids()
   samples = []
   for _ in range(5):
     start = time.perf_counter()
     many.pids()
-    samples.append((time.perf_counter() - start) / 8)
+    samples.append((time.perf_counter() - start) / count)
   costs['driver, per actor'] = statistics.median(samples)
   many.close()
   return costs
