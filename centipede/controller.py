@@ -412,9 +412,10 @@ def n_inputs(spec: ControllerSpec = ControllerSpec(), hinges: int = 1) -> int:
 @functools.lru_cache(maxsize=64)  # read at every control step
 def layout(spec: ControllerSpec = ControllerSpec(), hinges: int = 1
            ) -> tuple[tuple[str, int], ...]:
-  """The genome's blocks in order, (name, gene count): w1, b1, w2, b2, then
-  one gene per name of the oscillator's and the phase input's ``genes``;
-  hinges is the body's per leg (BodySpec.leg_hinges)."""
+  """The genome's blocks in order, (name, gene count): w1, b1, w2, b2 (if
+  the law has a network), then one gene per name of the oscillator's, the
+  phase input's and the law's ``genes``; hinges is the body's per leg
+  (BodySpec.leg_hinges)."""
   h, outputs = spec.n_hidden, n_outputs(spec, hinges)
   network = (tuple(zip(_NETWORK, (n_inputs(spec, hinges) * h, h,
                                   h * outputs, outputs), strict=True))

@@ -32,7 +32,7 @@ GENOMES = np.random.default_rng(0).uniform(
 
 @pytest.fixture(scope='module')
 def session():
-  ray_trials.connect(None, num_cpus=4)
+  ray_trials.connect(None, num_cpus=2)
   assert ray.get_runtime_context().gcs_address.startswith(
       ray_trials.LOOPBACK)
   assert all(node['NodeManagerAddress'] == ray_trials.LOOPBACK
@@ -48,10 +48,9 @@ def local():
   return fitness_lib.score(record, CONFIG.task, CONFIG.body.control_dt), record
 
 
-@pytest.fixture(scope='module')
+@pytest.fixture
 def two(session):
-  """Two actors, for the module: the session's other two CPUs serve the
-  tests that make actors of their own."""
+  """Two actors, the session's two CPUs, closed after the test."""
   trials = ray_trials.RayTrials(CONFIG, 2)
   yield trials
   trials.close()
@@ -59,17 +58,14 @@ def two(session):
 
 @pytest.mark.parametrize('actors', [1, 2])
 def test_the_trials_are_the_local_ones_at_any_actor_count(
-    session, local, two, actors):
-  if actors == 1:
-    with ray_trials.RayTrials(CONFIG, 1) as trials:
-      check_trials(trials, local)
-  else:
-    check_trials(two, local)
+    session, local, actors):
+  with ray_trials.RayTrials(CONFIG, actors) as trials:
+    check_trials(trials, local)
 
 
 def test_more_actors_than_free_cpus_are_refused(session, two, monkeypatch):
   monkeypatch.setattr(ray_trials, 'FREE_WAIT_S', 0.5)
-  with pytest.raises(ValueError, match=r'actors 9: the Ray session has 2 '
+  with pytest.raises(ValueError, match=r'actors 9: the Ray session has 0 '
                                        r'CPU\(s\) free'):
     ray_trials.RayTrials(CONFIG, 9)
 
