@@ -130,6 +130,11 @@ CONTROLLERS = {
 # The searches compared at equal budget on each controller.
 SEARCHES = ('cma_me', 'cma_mae', 'map_elites_line')
 COMPARISON_EVALUATIONS = 15_000
+# Budgets of their own: the searches chosen for each evolved controller go
+# on to the long maps, and the designed baseline runs past where its
+# coverage stopped growing (3,000 evaluations).
+BUDGETS = {'chain_cma_me': 100_000, 'per_leg_map_elites_line': 100_000,
+           'designed_cma_me': 5_800}
 
 
 def _gait_map_study() -> MapStudy:
@@ -140,7 +145,8 @@ def _gait_map_study() -> MapStudy:
   first = {'stable_replays': 0}
   compared = tuple(
       (f'{controller}_{search}', assignments,
-       {'algorithm': search, 'evaluations': COMPARISON_EVALUATIONS})
+       {'algorithm': search, 'evaluations': BUDGETS.get(
+           f'{controller}_{search}', COMPARISON_EVALUATIONS)})
       for controller, assignments in CONTROLLERS.items()
       for search in SEARCHES)
   return MapStudy(
