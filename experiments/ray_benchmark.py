@@ -4,8 +4,9 @@ stepping, and a projection of Ray's throughput to more cores.
 For each body of ``benchmark.C_BODIES`` (the paper's; the weak-hip stepping
 body) and N in (1, --actors), interleaved generation by generation on the
 same trials: bare batch stepping of the model on N threads (fixed
-controls, no controller), the engine c's GA generation on N threads, and on
-N local Ray actors; physics steps per second and the share of bare.
+controls, and the trials' own controls step by step; no controller), the
+engine c's GA generation on N threads, and on N local Ray actors; physics
+steps per second and the share of the trials' bare stepping.
 
 Then the cost of a sub-batch on Ray: the round trip of a 1-step trial of
 1, 10 and 100 genomes on one actor less its local time (the transfer and
@@ -163,11 +164,12 @@ def main(argv=None) -> None:
         rates[name] = benchmark._rate(config, seconds)
         if name == 'actors' and n == 1 and label.startswith('paper'):
           trial_s = seconds / config.ga.population_size
-      fixed, _ = bare.rates()
-      print(f'{label}, {n}: bare {fixed:,.0f}; {n} thread(s) '
-            f'{rates["threads"]:,.0f} ({rates["threads"] / fixed:.2f} of '
-            f'bare); {n} actor(s) {rates["actors"]:,.0f} '
-            f'({rates["actors"] / fixed:.2f} of bare)', flush=True)
+      fixed, same = bare.rates()
+      print(f'{label}, {n}: bare {fixed:,.0f} (fixed controls), {same:,.0f} '
+            f"(the trials' controls); {n} thread(s) {rates['threads']:,.0f} "
+            f'({rates["threads"] / same:.2f} of the trials\' bare); {n} '
+            f'actor(s) {rates["actors"]:,.0f} ({rates["actors"] / same:.2f})',
+            flush=True)
   config = next(body_configs(args))[1]
   costs = sub_batch_costs(config, args.address)
   print('sub-batch costs: ' + ', '.join(f'{name} {seconds * 1e3:.1f} ms'
