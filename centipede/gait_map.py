@@ -949,7 +949,7 @@ def run(config: RunConfig, spec: MapSpec, directory: str | os.PathLike,
   n_genes = controller.genome_size(config.controller, config.body.leg_hinges)
   if actors:
     from centipede import ray_trials
-    ray_trials.check(config, actors)
+    ray_trials.check(config, actors, address)
   search, resumed = open_map(directory, config, spec, n_genes)
   entry = provenance.record('resume' if resumed else 'start', config)
   entry['packages']['ribs'] = ribs_version()

@@ -164,7 +164,7 @@ def main(argv: list[str] | None = None) -> int:
       tensorboard.require()
     if args.actors:
       from centipede import ray_trials
-      ray_trials.check(config, args.actors)
+      ray_trials.check(config, args.actors, args.ray_address)
     found, _ = gait_map.check_map(args.out, config, spec)
   except (cli.UsageError, gait_map.MapError, rundir.RunDirError,
           ImportError, ValueError) as error:

@@ -115,16 +115,24 @@ def _actor_class():
                     max_task_retries=-1)(_TrialsActor)
 
 
-def check(config: RunConfig, actors: int) -> None:
+def check(config: RunConfig, actors: int, address: str | None = None
+          ) -> None:
   """ValueError naming the bad value if config's trials cannot run on
-  actors actors; ImportError without Ray. Cheap: call it before anything
-  is written."""
+  actors actors of the Ray at address (which it joins, or starts): another
+  engine than c, a bad count, fewer free CPUs; ImportError without Ray.
+  Call it before anything is written."""
   if config.body.engine != 'c':
     raise ValueError(f'Ray actors run the engine c, not BodySpec.engine '
                      f'{config.body.engine!r}')
   if not isinstance(actors, int) or isinstance(actors, bool) or actors < 1:
     raise ValueError(f'actors must be an integer >= 1, got {actors!r}')
   require()
+  connect(address)
+  free = _free_cpus(actors)
+  if free < actors:
+    raise ValueError(f'the Ray session has {free:g} CPU(s) free for '
+                     f'{actors} actors (each actor holds one until it is '
+                     'closed)')
 
 
 class RayTrials:
@@ -140,13 +148,7 @@ class RayTrials:
 
   def __init__(self, config: RunConfig, actors: int,
                address: str | None = None):
-    check(config, actors)
-    connect(address)
-    free = _free_cpus(actors)
-    if free < actors:
-      raise ValueError(f'actors {actors}: the Ray session has {free:g} '
-                       'CPU(s) free (each actor holds one until it is '
-                       'closed)')
+    check(config, actors, address)
     self.config = config
     actor = _actor_class()
     self.actors = [actor.remote(config.to_dict()) for _ in range(actors)]

@@ -216,7 +216,7 @@ def check_actors(args: argparse.Namespace, config: RunConfig) -> None:
     return
   from centipede import ray_trials
   try:
-    ray_trials.check(config, args.actors)
+    ray_trials.check(config, args.actors, args.ray_address)
   except (ValueError, ImportError) as error:
     raise cli.UsageError(f'--actors {args.actors}: {error}') from None
 

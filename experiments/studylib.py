@@ -167,7 +167,7 @@ def train_run(config, run_dir: pathlib.Path, mesh, label: str,
   try:
     if actors:
       from centipede import ray_trials
-      ray_trials.check(config, actors)
+      ray_trials.check(config, actors, address)
     if (run_dir / rundir.CONFIG).exists():
       start = rundir.resume(run_dir, config)
     else:

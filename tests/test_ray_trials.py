@@ -65,8 +65,8 @@ def test_the_trials_are_the_local_ones_at_any_actor_count(
 
 def test_more_actors_than_free_cpus_are_refused(session, two, monkeypatch):
   monkeypatch.setattr(ray_trials, 'FREE_WAIT_S', 0.5)
-  with pytest.raises(ValueError, match=r'actors 9: the Ray session has 0 '
-                                       r'CPU\(s\) free'):
+  with pytest.raises(ValueError, match=r'the Ray session has 0 CPU\(s\) '
+                                       r'free for 9 actors'):
     ray_trials.RayTrials(CONFIG, 9)
 
 
@@ -133,4 +133,15 @@ def test_actors_refuse_another_engine_before_anything_is_written(
                      str(out)]) == 2
   assert "--actors 2: Ray actors run the engine c, not BodySpec.engine " \
          "'mjx'" in capsys.readouterr().err
+  assert not out.exists()
+
+
+def test_more_actors_than_free_cpus_are_refused_before_a_run_is_written(
+    session, tmp_path, capsys, monkeypatch):
+  monkeypatch.setattr(ray_trials, 'FREE_WAIT_S', 0.5)
+  out = tmp_path / 'run'
+  assert train.main(['--segments', '2', '--set', 'body.engine=c',
+                     '--actors', '9', '--out', str(out)]) == 2
+  assert ('--actors 9: the Ray session has 2 CPU(s) free for 9 actors'
+          in capsys.readouterr().err)
   assert not out.exists()
