@@ -80,29 +80,23 @@ def connect(address: str | None = None, num_cpus: int | None = None) -> None:
 
 
 class _TrialsActor:
-  """One actor: a config's ``engine_c.Trials`` on one thread."""
+  """One actor: a config's ``engine_c.population_trials`` on one thread."""
 
   def __init__(self, config: dict[str, Any]):
     from centipede import engine_c
-    self.config = RunConfig.from_dict(config)
-    self.trials = engine_c.Trials(self.config.body, self.config.task,
-                                  self.config.controller, threads=1)
-
-  def _record(self, genomes: np.ndarray):
-    record = self.trials.run(genomes)
-    return record, fitness_lib.score(record, self.config.task,
-                                     self.config.body.control_dt)
+    config = RunConfig.from_dict(config)
+    self._trials = engine_c.population_trials(config.body, config.task,
+                                              config.controller, threads=1)
 
   def scores(self, genomes: np.ndarray) -> np.ndarray:
-    return self._record(genomes)[1]
+    return self._trials(genomes)[0]
 
   def apply(self, genomes: np.ndarray, reduce: Callable[..., list]) -> list:
-    record, scores = self._record(genomes)
+    scores, record = self._trials(genomes)
     return list(reduce(record, scores))
 
   def run(self, genomes: np.ndarray):
-    record, scores = self._record(genomes)
-    return scores, record
+    return self._trials(genomes)
 
   def pid(self) -> int:
     return os.getpid()
