@@ -28,11 +28,8 @@ from centipede.trial import Trajectory
 
 # The version of these measures, recorded in what they write: an
 # evaluation written by another version is recomputed, never reused.
-# 2: slip-aware stance, the wave's pairs weighed by their consistency,
-# strides and dragging. (Figures added later without changing the others,
-# such as 'stepping', the legs' motion cycles, the median contact slip,
-# the forward slides and the forward swing's contact, keep the version.)
-ANALYSIS_VERSION = 2
+# Figures added without changing the others keep the version.
+ANALYSIS_VERSION = 3
 
 
 class Kinematics(NamedTuple):
@@ -325,10 +322,11 @@ def walking_row(figures: dict[str, Any]) -> dict[str, Any]:
   body_lengths_per_s, body_lengths_per_stride (distance per stride cycle in
   body lengths; None without strides), duty_factor (stance, slip-aware,
   mean over legs), contact_duty_factor, slip_fraction, strides_per_leg,
-  dragging, wave_L / wave_R (retrograde, direct or none) and their
-  consistency, antiphase_fraction (from the steps),
-  antiphase_fraction_motion (from the hips' motion), torso_contact_fraction,
-  hip_work_J, cost_of_transport."""
+  dragging, wave_L / wave_R (a travelling wave's direction, retrograde or
+  direct, else none) and their consistency, neighbours_L / neighbours_R
+  (each side's class, ``gait.neighbour_class``), antiphase_fraction (from
+  the steps), antiphase_fraction_motion (from the hips' motion),
+  torso_contact_fraction, hip_work_J, cost_of_transport."""
   g = figures['gait']
   period = stride_period(g)
   return {
@@ -345,6 +343,8 @@ def walking_row(figures: dict[str, Any]) -> dict[str, Any]:
       'wave_R': g['R']['wave']['direction'],
       'wave_consistency_L': g['L']['wave']['consistency'],
       'wave_consistency_R': g['R']['wave']['consistency'],
+      'neighbours_L': g['L']['wave']['class'],
+      'neighbours_R': g['R']['wave']['class'],
       'antiphase_fraction': g['antiphase_fraction'],
       'antiphase_fraction_motion': g.get('antiphase_fraction_motion'),
       'torso_contact_fraction': g['torso_contact_fraction'],

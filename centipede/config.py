@@ -353,6 +353,9 @@ class ControllerSpec:
       the segments in front and behind (the paper's); False: strictly
       local, its own segment's hinges, phases and contacts alone, so that
       only the body carries one leg's state to another.
+    frozen_neighbours: with neighbours, the network sees the neighbours'
+      hinges as if at rest (angle 0, speed 0) whatever they do: the
+      control that tells what reading them carries.
     wave: 'free' or 'retrograde' (the lag kept head to tail). Needs an
       oscillator.
     sides: 'independent' (the paper: one output per leg) or 'antiphase'
@@ -379,6 +382,11 @@ class ControllerSpec:
     designed_press_max_deg: the largest stance press (the lift hinge's
       target below its rest angle while the foot stands) its gene gives,
       deg.
+    start_phase_seed: -1: the oscillator's own start (the coupled chain's
+      is its lag's wave, the per-leg oscillators' every phase 0); k >= 0:
+      every phase drawn uniformly from [0, 2 pi), each on its own, from
+      seed k (the robust verdicts' replays). Needs oscillator 'coupled' or
+      'per_leg' (the others have no phase of their own to start).
   """
 
   n_hidden: int = 20
@@ -387,6 +395,7 @@ class ControllerSpec:
   clock_max_hz: float = 2.0
   foot_contact: bool = False
   neighbours: bool = True
+  frozen_neighbours: bool = False
   coupling_max: float = 10.0
   reset_max: float = 10.0
   feedback_max: float = 20.0
@@ -400,6 +409,7 @@ class ControllerSpec:
   designed_sweep_max_deg: float = 45.0
   designed_lift_max_deg: float = 30.0
   designed_press_max_deg: float = 15.0
+  start_phase_seed: int = -1
 
   def __post_init__(self):
     _check_positive_ints(self, 'n_hidden')
@@ -411,7 +421,7 @@ class ControllerSpec:
     _check_nonnegative_reals(self, 'designed_kd')
     _require(self, 'oscillator', self.oscillator in OSCILLATORS,
              f'one of {OSCILLATORS}')
-    for field in ('foot_contact', 'neighbours'):
+    for field in ('foot_contact', 'neighbours', 'frozen_neighbours'):
       _require(self, field, isinstance(getattr(self, field), bool),
                'True or False')
     _require(self, 'wave', self.wave in WAVES, f'one of {WAVES}')
@@ -440,6 +450,16 @@ class ControllerSpec:
                  'track)')
       _require(self, 'wave', self.wave == 'free',
                "'free' with oscillator 'per_leg' (it has no lag)")
+    _require(self, 'frozen_neighbours',
+             not self.frozen_neighbours or self.neighbours,
+             'False with neighbours False (no neighbour is seen)')
+    _require(self, 'start_phase_seed',
+             _is_int(self.start_phase_seed)
+             and self.start_phase_seed >= -1, 'an integer >= -1')
+    _require(self, 'start_phase_seed', self.start_phase_seed == -1
+             or self.oscillator in ('coupled', 'per_leg'),
+             "-1 unless oscillator is 'coupled' or 'per_leg' (the others "
+             'have no phase of their own to start)')
     if self.law == 'designed':
       for field, alone in (('oscillator', 'clock'), ('wave', 'free'),
                            ('sides', 'independent'),

@@ -79,6 +79,8 @@ ADDED_LATER = {
     'controller.designed_kd': 0.1, 'controller.designed_sweep_max_deg': 45.0,
     'controller.designed_lift_max_deg': 30.0,
     'controller.designed_press_max_deg': 15.0, 'controller.neighbours': True,
+    'controller.start_phase_seed': -1,
+    'controller.frozen_neighbours': False,
     'ga.parent_fraction': None, 'ga.random_fraction': None,
     'ga.strategy': 'paper', 'ga.strategy_std': 0.1,
     'ga.strategy_learning_rate': 0.05, 'ga.strategy_settings': '',

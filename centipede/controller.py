@@ -751,7 +751,8 @@ def observations(angles, velocities,
     (..., N, 18 H) inputs: row i holds segments i-1, i, i+1 (zeros where
     missing), each as [sin L, cos L, w L, sin R, cos R, w R] of each of its
     hinges in turn; with spec.neighbours False (..., N, 6 H), segment i's
-    own alone.
+    own alone; with spec.frozen_neighbours the neighbours' as if at rest
+    (angle 0, speed 0: [0, 1, 0] for each hinge), whatever they do.
   """
   xp = array_namespace(angles, velocities)
   *lead, n, n_hinges = angles.shape
@@ -774,8 +775,15 @@ def observations(angles, velocities,
         axis=-1,
     ).reshape(*lead, n, width)
     padded = _zero_pad(features, 1, 1, axis=-2)
-  return xp.concatenate([padded[..., :n, :], padded[..., 1:n + 1, :],
-                         padded[..., 2:, :]], axis=-1)
+  around = padded
+  if spec.frozen_neighbours:  # every neighbour's hinges at rest, still
+    rest = xp.zeros(padded.shape, padded.dtype).reshape(
+        *lead, n + 2, n_hinges, N_LEG_FEATURES)
+    rest = rest + xp.asarray(np.array([0.0, 1.0, 0.0], rest.dtype))
+    around = _zero_pad(rest[..., 1:n + 1, :, :].reshape(*lead, n, width),
+                       1, 1, axis=-2)
+  return xp.concatenate([around[..., :n, :], padded[..., 1:n + 1, :],
+                         around[..., 2:, :]], axis=-1)
 
 
 def mlp(params: MLPParams, inputs):
@@ -827,9 +835,17 @@ def init(genome, spec: ControllerSpec, n_segments: int, hinges: int = 1
          ) -> State:
   """The controller's State at the start of a trial, for a genome
   (..., genome_size(spec, hinges)) driving n_segments segments of hinges
-  driven hinges a leg."""
+  driven hinges a leg: the oscillator's own start, or with
+  spec.start_phase_seed >= 0 phases drawn from that seed (the same for
+  every genome of a batch)."""
   genes = split_genes(genome, spec, hinges)
-  return State(OSCILLATORS[spec.oscillator].initial(genes, spec, n_segments))
+  phases = OSCILLATORS[spec.oscillator].initial(genes, spec, n_segments)
+  if spec.start_phase_seed >= 0:
+    drawn = np.random.default_rng(spec.start_phase_seed).uniform(
+        0.0, 2 * np.pi, phases.shape[len(_lead(genes)):]).astype(np.float32)
+    xp = _xp(genes)
+    phases = xp.broadcast_to(xp.asarray(drawn), phases.shape)
+  return State(phases)
 
 
 def step(genome, spec: ControllerSpec, state: State,

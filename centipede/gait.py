@@ -13,13 +13,19 @@ A's lift-offs to the next), B lifts off: 0 = together, 0.5 = halfway
 (antiphase). Phases are averaged on the circle; their *consistency* is the
 length of the mean phase vector (1: always the same lag, 0: no relation).
 
-Wave direction, on one side: in a *retrograde* wave the swing travels from
-head to tail, front to rear (leg i+1 lifts shortly after leg i, the lag of
-i+1 behind i is in (0, 0.5)), as in centipedes; in a *direct* wave it
-travels from tail to head (lag in (0.5, 1)); *none* if the legs move
-together, in antiphase, without a consistent lag, or if fewer than half of
-the side's neighbour pairs have a measurable lag. Each pair weighs by its
-own consistency, so one consistent pair among erratic ones makes no wave.
+The neighbours' class, on one side, from the mean lag of each leg behind
+its front neighbour (cycles in (-0.5, 0.5]) and its consistency
+(``neighbour_class``): a *travelling wave* when the lag lies in one
+direction, TRAVELLING_LAG cycles from 0; an *alternation* when it lies
+within ALTERNATION_TOLERANCE of half a cycle, where +0.5 and -0.5 are one
+lag and there is no direction (the many-legged tripod or trot); both need
+NEIGHBOUR_CONSISTENCY; otherwise *none* (the legs move together, without a
+consistent lag, or fewer than half of the side's neighbour pairs have a
+measurable lag). Each pair weighs by its own consistency, so one
+consistent pair among erratic ones makes no class. A travelling wave's
+direction: *retrograde* when the swing travels from head to tail (leg i+1
+lifts shortly after leg i: a positive lag), as in centipedes; *direct*
+when it travels from tail to head (a negative lag).
 
 A pair's antiphase is read from its lift-offs and, apart, from its hips'
 own motion (``motion_left_right``); where the two disagree the evaluation
@@ -41,10 +47,15 @@ from typing import Any
 
 import numpy as np
 
-# A wave needs a mean neighbour lag at least this far from 0 and 0.5 cycles,
-# and at least this consistency.
-WAVE_MIN_LAG = 0.05
-WAVE_MIN_CONSISTENCY = 0.5
+# The neighbours' classes (module docstring): a travelling wave's mean lag,
+# cycles either way from 0; an alternation's largest distance from half a
+# cycle; the consistency both need.
+TRAVELLING_WAVE, ALTERNATION, NO_CLASS = ('travelling wave', 'alternation',
+                                         'none')
+NEIGHBOUR_CLASSES = (TRAVELLING_WAVE, ALTERNATION, NO_CLASS)
+TRAVELLING_LAG = (0.05, 0.4)
+ALTERNATION_TOLERANCE = 0.1
+NEIGHBOUR_CONSISTENCY = 0.6
 # A left-right pair is in antiphase when its phase is within this of 0.5.
 ANTIPHASE_TOLERANCE = 0.15
 # A foot sliding or bouncing over the floor breaks contact for a step or two;
@@ -282,28 +293,45 @@ TRAVELS = {'retrograde': 'front to rear', 'direct': 'rear to front',
            'none': 'none'}
 
 
+def neighbour_class(mean_lag: float | None, consistency: float) -> str:
+  """One side's class (NEIGHBOUR_CLASSES, module docstring) from its mean
+  lag behind the front neighbour, cycles in (-0.5, 0.5] (None:
+  unmeasurable), and that mean's consistency."""
+  if mean_lag is None or not consistency >= NEIGHBOUR_CONSISTENCY:
+    return NO_CLASS
+  low, high = TRAVELLING_LAG
+  if low <= abs(mean_lag) <= high:
+    return TRAVELLING_WAVE
+  if abs(abs(mean_lag) - 0.5) <= ALTERNATION_TOLERANCE:
+    return ALTERNATION
+  return NO_CLASS
+
+
 def wave_direction(lags: list[tuple[float, float] | None]) -> dict[str, Any]:
-  """The wave of one body side from the (phase, consistency) of each leg
-  behind its front neighbour (None where unmeasurable): {'direction',
-  'travels' (TRAVELS), 'mean_lag' in (-0.5, 0.5], 'consistency',
-  'measured_pairs'}. The mean weighs each pair's phase vector by the pair's
-  consistency; with fewer than half of the pairs measured there is no wave
-  and no mean_lag (None)."""
+  """The neighbours of one body side from the (phase, consistency) of each
+  leg behind its front neighbour (None where unmeasurable): {'class'
+  (``neighbour_class``), 'direction' (a travelling wave's 'retrograde' or
+  'direct', else 'none'), 'travels' (TRAVELS), 'mean_lag' in (-0.5, 0.5],
+  'consistency', 'measured_pairs'}. The mean weighs each pair's phase
+  vector by the pair's consistency; with fewer than half of the pairs
+  measured there is no class and no mean_lag (None)."""
   known = [lag for lag in lags if lag is not None]
-  result = {'direction': 'none', 'travels': 'none', 'mean_lag': None,
-            'consistency': 0.0, 'measured_pairs': len(known)}
+  result = {'class': NO_CLASS, 'direction': 'none', 'travels': 'none',
+            'mean_lag': None, 'consistency': 0.0,
+            'measured_pairs': len(known)}
   if not known or 2 * len(known) < len(lags):
     return result
   phases, weights = np.array(known).T
   vector = (weights * np.exp(2j * np.pi * phases)).mean()
   lag = signed_cycles(float(np.angle(vector) / (2 * np.pi) % 1.0))
   consistency = float(abs(vector))
+  found = neighbour_class(lag, consistency)
   direction = 'none'
-  if (consistency >= WAVE_MIN_CONSISTENCY
-      and WAVE_MIN_LAG <= abs(lag) <= 0.5 - WAVE_MIN_LAG):
+  if found == TRAVELLING_WAVE:
     direction = 'retrograde' if lag > 0 else 'direct'
-  result.update(direction=direction, travels=TRAVELS[direction],
-                mean_lag=lag, consistency=consistency)
+  result.update({'class': found}, direction=direction,
+                travels=TRAVELS[direction], mean_lag=lag,
+                consistency=consistency)
   return result
 
 

@@ -25,19 +25,23 @@ The bars' thresholds (docs/spec.md §6) are here, once, for every study.
 from __future__ import annotations
 
 import argparse
+import collections
 import csv
 import dataclasses
 import json
+import math
 import pathlib
 import statistics
 import sys
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
+from centipede import gait
+
 # The walking bar's thresholds (docs/spec.md §6), shared by every study's
 # criteria and labels.
 DUTY_FACTOR = 0.5          # slip-aware stance duty factor, at least
-WAVE_CONSISTENCY = 0.6     # each side's wave consistency, at least
+WAVE_CONSISTENCY = gait.NEIGHBOUR_CONSISTENCY  # each side's, at least
 ANTIPHASE = 0.75           # share of pairs in antiphase, at least
 TORSO_DOWN = 0.05          # share of steps with a torso on the floor, at most
 MOVED_M = 0.6              # metres toward the light, at least
@@ -47,6 +51,19 @@ MOVED_M_N50 = 0.3          # the same on 50 segments, at least
 FORWARD_SWING_CONTACT = 0.1
 # A passive trunk of 50 segments is replayed on this many segments.
 TRANSFER_SEGMENTS = 50
+# A class that survives the start (``robust_replays``, ``robust_verdict``):
+# the best genome replayed from random initial phases, each from one of
+# these seeds (controller.start_phase_seed), and at these multiples of the
+# floor's friction; a class counts where at least ROBUST_AGREE of these
+# ROBUST_REPLAYS replays have it. A controller with no phases of its own to
+# start has its plain replay in place of the start replays, and needs the
+# same share of its three.
+START_PHASE_SEEDS = (0, 1, 2, 3, 4)
+FRICTION_FACTORS = (0.9, 1.1)
+ROBUST_REPLAYS = len(START_PHASE_SEEDS) + len(FRICTION_FACTORS)
+ROBUST_AGREE = 4
+ROBUST_ENGINE = 'c'
+UNSETTLED = 'unsettled'
 
 
 def variant_config(study: Study, name: str, seed: int,
@@ -291,6 +308,89 @@ def replay_figures(config, genome, travel_share: float | None = None
         trial, score, trajectory, travel_share)
     figures[label]['engine'] = engines.label(trial.body)
   return figures
+
+
+def robust_conditions(config) -> list[tuple[str, Any]]:
+  """(label, config) of each robust replay of a run's config, in
+  ROBUST_ENGINE: 'start k' for each of START_PHASE_SEEDS (only where the
+  oscillator has phases of its own, else one 'plain' replay), then
+  'friction xF' for each of FRICTION_FACTORS."""
+  config = config.replace('body.engine', ROBUST_ENGINE)
+  if config.controller.oscillator in ('coupled', 'per_leg'):
+    starts = [(f'start {seed}',
+               config.replace('controller.start_phase_seed', seed))
+              for seed in START_PHASE_SEEDS]
+  else:
+    starts = [('plain', config)]
+  return starts + [(f'friction x{factor:g}', config.replace(
+      'body.friction', factor * config.body.friction))
+      for factor in FRICTION_FACTORS]
+
+
+def class_row(figures: dict[str, Any]) -> dict[str, Any]:
+  """What the classes read of a replay's ``analysis.measure`` figures:
+  ``analysis.walking_row`` and forward_swing_contact_fraction."""
+  from centipede import analysis
+  return {**analysis.walking_row(figures),
+          'forward_swing_contact_fraction': figures[
+              'forward_swing_contact_fraction']}
+
+
+def robust_rows(config, genomes, travel_share: float | None = None
+                ) -> list[dict[str, dict[str, Any]]]:
+  """For each genome of genomes f32[E, G]: {label: ``class_row`` of its
+  trial under that condition of ``robust_conditions``(config)}, measured
+  while the head travels (travel_share), each with its analysis_version
+  and travel_share; each condition's trials run as one population."""
+  import numpy as np
+
+  from centipede import analysis, engines
+  from centipede import trial as trial_lib
+  genomes = np.asarray(genomes, np.float32)
+  found: list[dict[str, dict[str, Any]]] = [{} for _ in genomes]
+  for label, trial in robust_conditions(config):
+    scores, record = engines.get(trial.body.engine).population_trials(
+        trial.body, trial.task, trial.controller, 1)(genomes)
+    for i, score in enumerate(scores):
+      figures = analysis.measure_while_travelling(
+          trial, float(score), trial_lib.Trajectory(*(f[i] for f in record)),
+          travel_share)
+      found[i][label] = {**class_row(figures), 'travel_share': travel_share,
+                         'analysis_version': figures['analysis_version']}
+  return found
+
+
+def robust_replays(run_dir: pathlib.Path, travel_share: float | None = None
+                   ) -> dict[str, dict[str, Any]]:
+  """``robust_rows`` of the run's best genome on its own body, cached in
+  robustness.json as evaluation.json is."""
+  from centipede import rundir
+  config = rundir.read_config(run_dir)
+  labels = [label for label, _ in robust_conditions(config)]
+
+  def compute():
+    import numpy as np
+    genome = np.load(run_dir / rundir.BEST_GENOME)
+    return robust_rows(config, genome[None], travel_share)[0]
+
+  def complete(replays):
+    return all(label in replays
+               and replays[label]['travel_share'] == travel_share
+               for label in labels)
+  return cached_json(run_dir, 'robustness.json', compute, labels[0],
+                     fresh=complete)
+
+
+def robust_verdict(values: Sequence[str]) -> tuple[str, str]:
+  """(the class that holds, its agreement 'n/m') from the classes of a
+  run's robust replays: the commonest where it has at least ROBUST_AGREE of
+  ROBUST_REPLAYS' share of them, else UNSETTLED with the commonest's
+  count."""
+  counts = collections.Counter(values)
+  found, count = max(counts.items(), key=lambda item: (item[1], item[0]))
+  needed = math.ceil(ROBUST_AGREE * len(values) / ROBUST_REPLAYS)
+  return (found if count >= needed else UNSETTLED,
+          f'{count}/{len(values)}')
 
 
 def median_of(rows: Sequence[dict[str, Any]], column: str) -> float | None:

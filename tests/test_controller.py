@@ -904,3 +904,63 @@ def test_the_local_network_runs_the_same_in_numpy_and_jitted_jax():
           genome, jax.tree.map(jnp.asarray, state), angles, velocities,
           contact)
   np.testing.assert_allclose(jax_out, numpy_out, atol=1e-5)
+
+
+@pytest.mark.parametrize('oscillator, shape', [('per_leg', (3, 2)),
+                                               ('coupled', (3,))])
+def test_the_start_phases_are_drawn_from_their_seed_in_every_namespace(
+    oscillator, shape):
+  own = ControllerSpec(oscillator=oscillator)
+  genomes = np.random.default_rng(1).normal(
+      0, 1, (4, controller.genome_size(own, 2))).astype(np.float32)
+  default = controller.init(genomes, own, 3, 2).phases
+  drawn = [controller.init(genomes, dataclasses.replace(
+      own, start_phase_seed=seed), 3, 2).phases for seed in (0, 0, 1)]
+  assert drawn[0].shape == (4, *shape)
+  np.testing.assert_array_equal(drawn[0], drawn[1])
+  assert not np.array_equal(drawn[0], drawn[2])
+  assert not np.array_equal(drawn[0], default)
+  # Each phase its own draw in [0, 2 pi), the same for every genome.
+  assert np.unique(drawn[0][0]).size == drawn[0][0].size
+  assert ((drawn[0] >= 0) & (drawn[0] < 2 * np.pi)).all()
+  np.testing.assert_array_equal(drawn[0], np.broadcast_to(drawn[0][0],
+                                                          drawn[0].shape))
+  in_jax = controller.init(jnp.asarray(genomes), dataclasses.replace(
+      own, start_phase_seed=0), 3, 2).phases
+  np.testing.assert_array_equal(np.asarray(in_jax), drawn[0])
+
+
+@pytest.mark.parametrize('oscillator', ['none', 'clock'])
+def test_a_start_phase_seed_needs_phases_of_the_oscillators_own(oscillator):
+  with pytest.raises(ValueError, match=r'start_phase_seed must be -1 unless'
+                                       r".*got 0"):
+    ControllerSpec(oscillator=oscillator, start_phase_seed=0)
+  with pytest.raises(ValueError, match=r'an integer >= -1, got -2'):
+    ControllerSpec(oscillator='per_leg', start_phase_seed=-2)
+
+
+@pytest.mark.parametrize('xp', [np, jnp])
+def test_frozen_neighbours_are_seen_at_rest_whatever_they_do(xp):
+  frozen = ControllerSpec(frozen_neighbours=True)
+  rng = np.random.default_rng(2)
+  angles = rng.uniform(-1, 1, (4, 4)).astype(np.float32)
+  velocities = rng.uniform(-3, 3, (4, 4)).astype(np.float32)
+  seen = np.asarray(controller.observations(xp.asarray(angles),
+                                            xp.asarray(velocities), frozen))
+  paper = np.asarray(controller.observations(xp.asarray(angles),
+                                             xp.asarray(velocities)))
+  width = 12  # two hinges a leg: 2 legs x 2 hinges x (sin, cos, speed)
+  np.testing.assert_array_equal(seen[:, width:2 * width],
+                                paper[:, width:2 * width])
+  rest = np.tile(np.array([0.0, 1.0, 0.0], np.float32), 4)
+  for i in range(4):  # zeros where there is no neighbour, as the paper's
+    for block, neighbour in ((0, i - 1), (2, i + 1)):
+      expected = rest if 0 <= neighbour < 4 else np.zeros(width)
+      np.testing.assert_array_equal(
+          seen[i, block * width:(block + 1) * width], expected)
+  moved = np.asarray(controller.observations(
+      xp.asarray(angles + 0.5), xp.asarray(velocities), frozen))
+  np.testing.assert_array_equal(moved[:, :width], seen[:, :width])
+  with pytest.raises(ValueError, match='frozen_neighbours must be False '
+                                       'with neighbours False'):
+    ControllerSpec(neighbours=False, frozen_neighbours=True)

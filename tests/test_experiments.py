@@ -15,6 +15,7 @@ import centipede
 from centipede import analysis
 from centipede import controller
 from centipede import engine_c
+from centipede import gait
 from centipede.replay import replay_trial
 
 from experiments import studylib
@@ -524,11 +525,51 @@ def test_the_emergence_study_trains_and_tabulates(tmp_path):
   assert emergence.slip_to_speed({'contact_slip_median_m_s': None,
                                   'mean_head_speed_m_s': 0.4}) is None
   assert 0 < figures['own']['travel_s'] <= figures['own']['duration_s'] + 1e-9
+  # The robust verdict: seven replays, five from drawn phases, which
+  # start the coupled chain elsewhere than its lag's wave.
+  replays = studylib.robust_replays(study.run_dir(name, seed),
+                                    emergence.TRAVEL_SHARE)
+  assert list(replays) == [*(f'start {k}' for k in range(5)),
+                           'friction x0.9', 'friction x1.1']
+  assert len({replay['moved_m'] for replay in replays.values()}) == 7
+  for column in emergence.ROBUST:
+    assert row[f'{column}_robust'] in (
+        *gait.NEIGHBOUR_CLASSES, 'walk', 'run', studylib.UNSETTLED)
+    assert row[f'{column}_agree'].endswith('/7')
+  assert zeroed['gait_class_robust'] is None
   emergence.write_results(study, [row, zeroed, negated])
   table = (tmp_path / 'results.md').read_text()
   assert '| tiny | 1 |' in table and 'cost (min)' in table
+  assert f"{row['gait_class_robust']} {row['gait_class_agree']}" in table
   assert '| tiny | 0 | lag negated |' in table  # the controls' table
   assert 'Closest to the bar: tiny seed 0 (`runs/tiny/seed0`)' in table
+
+
+@pytest.mark.parametrize('values, verdict', [
+    (['run'] * 4 + ['none'] * 3, ('run', '4/7')),
+    (['alternation'] * 7, ('alternation', '7/7')),
+    (['run'] * 3 + ['none'] * 2 + ['walk'] * 2, (studylib.UNSETTLED, '3/7')),
+    (['none', 'run', 'run'], ('run', '2/3')),
+    (['none', 'run', 'walk'], (studylib.UNSETTLED, '1/3')),
+])
+def test_a_class_counts_where_four_of_seven_replays_agree(values, verdict):
+  assert studylib.robust_verdict(values) == verdict
+
+
+def test_the_robust_replays_start_the_phases_anew_and_change_the_friction():
+  config = centipede.RunConfig().replace('controller.oscillator', 'per_leg')
+  conditions = studylib.robust_conditions(config)
+  assert [label for label, _ in conditions] == [
+      'start 0', 'start 1', 'start 2', 'start 3', 'start 4',
+      'friction x0.9', 'friction x1.1']
+  assert [c.controller.start_phase_seed for _, c in conditions] == [
+      0, 1, 2, 3, 4, -1, -1]
+  assert [c.body.friction for _, c in conditions][-2:] == [0.9, 1.1]
+  assert {c.body.engine for _, c in conditions} == {studylib.ROBUST_ENGINE}
+  # No phases of its own to start: the plain replay and the two frictions.
+  plain = studylib.robust_conditions(centipede.RunConfig())
+  assert [label for label, _ in plain] == ['plain', 'friction x0.9',
+                                           'friction x1.1']
 
 
 def test_a_study_stops_at_a_bad_run_with_one_line(tmp_path, capsys):

@@ -432,3 +432,29 @@ def test_turning_legs_half_a_turn_apart_and_still_legs():
        np.zeros((T, 2))], axis=1))
   assert pairs[0][0] == pytest.approx(0.5)
   assert pairs[1] is None  # legs that never move have no phase
+
+
+@pytest.mark.parametrize('lag, consistency, expected', [
+    (0.2, 0.9, gait.TRAVELLING_WAVE), (-0.2, 0.9, gait.TRAVELLING_WAVE),
+    (0.05, 0.9, gait.TRAVELLING_WAVE), (0.4, 0.9, gait.TRAVELLING_WAVE),
+    (0.45, 0.9, gait.ALTERNATION), (0.5, 0.9, gait.ALTERNATION),
+    (-0.42, 0.9, gait.ALTERNATION), (0.03, 0.9, gait.NO_CLASS),
+    (0.2, 0.59, gait.NO_CLASS), (0.5, 0.59, gait.NO_CLASS),
+    (None, 1.0, gait.NO_CLASS),
+])
+def test_each_side_is_a_travelling_wave_an_alternation_or_none(
+    lag, consistency, expected):
+  assert gait.neighbour_class(lag, consistency) == expected
+
+
+def test_an_alternation_has_no_direction_and_a_travelling_wave_has_one():
+  # Every leg half a cycle from its neighbours: +0.5 and -0.5 are one lag.
+  alternation = metrics(wave(6, lag=0.5))['L']['wave']
+  assert alternation['class'] == gait.ALTERNATION
+  assert alternation['direction'] == 'none'
+  # A lag of 0.45 is within 0.1 of half a cycle: an alternation, no wave.
+  near = metrics(wave(6, lag=0.45))['L']['wave']
+  assert (near['class'], near['direction']) == (gait.ALTERNATION, 'none')
+  assert metrics(wave(6, lag=-0.3))['L']['wave']['class'] == (
+      gait.TRAVELLING_WAVE)
+  assert metrics(wave(6, lag=0.0))['L']['wave']['class'] == gait.NO_CLASS

@@ -29,6 +29,7 @@ from __future__ import annotations
 import pathlib
 from typing import Any
 
+from centipede import gait
 from experiments import studylib
 
 HERE = pathlib.Path(__file__).resolve().parent
@@ -69,6 +70,9 @@ HERE = pathlib.Path(__file__).resolve().parent
 # of its stride at most, the heavy body on quicker hips: less hip damping,
 # a free speed of 5 rad/s instead of 3.3
 # (stepping_weak_heavy_quick_far_oscillator).
+# The trunk study's trunks, as variant-name suffixes: the rigid one, then
+# the passive ones by their slowest yaw mode.
+TRUNKS = ('', '_trunk1hz', '_trunk1p5hz', '_trunk2hz')
 PLAN = (
     ('crank_network', 2), ('crank_oscillator', 2),
     ('stepping_network', 2), ('stepping_oscillator', 2),
@@ -90,6 +94,12 @@ PLAN = (
     # heavy one stopped after its seed 0, which drags (0.08 m).
     ('stepping_weak_hip_lift_far_per_leg', 5),
     ('stepping_weak_heavy_far_per_leg', 1),
+    # The body as the coupling (the trunk study): the per-leg oscillators
+    # with a passive trunk whose slowest yaw mode is at 1, 1.5 and 2 Hz
+    # (trunk_modes.py), each with the network as it is and strictly local
+    # (controller.neighbours false), and the rigid trunk strictly local.
+    *((f'stepping_weak_hip_lift_far_per_leg{trunk}{local}', 2)
+      for trunk in TRUNKS for local in ('_local', '') if trunk or local),
 )
 # The search, for every variant whose file does not change it: evosax's
 # separable natural evolution strategy on twice the paper's population, 400
@@ -97,16 +107,21 @@ PLAN = (
 SETTINGS = ('body.engine=c', 'ga.strategy=SNES', 'ga.population_size=40',
             'ga.n_generations=400', 'ga.strategy_std=0.1',
             'ga.strategy_learning_rate=0.05')
+# The classes whose robust verdict (``studylib.robust_verdict``) each run's
+# row gives: the gait's class and each side's neighbours' class.
+ROBUST = ('gait_class', 'neighbours_L', 'neighbours_R')
 COLUMNS = (
     'variant', 'seed', 'controller', 'structure', 'optimiser', 'population',
     'generations', 'legs',
     'oscillator', 'light_m', 'best_fitness', 'duty_factor',
     'contact_duty_factor', 'slip_fraction', 'strides_per_leg', 'dragging',
     'wave_L', 'wave_R', 'wave_consistency_L', 'wave_consistency_R',
+    'neighbours_L', 'neighbours_R',
     'antiphase_fraction', 'antiphase_fraction_motion', 'torso_contact_fraction',
     'moved_m', 'travel_s', 'cost_of_transport', 'moved_m_N50', 'travel_s_N50',
     'wave_L_N50', 'wave_R_N50', 'slip_to_speed', 'forward_slide_fraction',
     'forward_swing_contact_fraction', 'wall_s', 'meets_bar', 'gait_class',
+    *(f'{name}_{part}' for name in ROBUST for part in ('robust', 'agree')),
 )
 # The gait is measured while the head travels: until it has come this share
 # of the way to its closest approach to the light. A creature that gets near
@@ -151,13 +166,32 @@ def structure(config) -> str:
 
 # The controls of a run (docs/spec.md §6), by its oscillator: a chain
 # run's genome with its lag gene zeroed (no wave to target) and negated
-# (the wave reversed); a per-leg run's with its feedback gain sigma zeroed
-# and with its network zeroed. Replayed like the run, in CONTROL_ENGINE.
+# (the wave reversed); a per-leg run's with its feedback gain sigma zeroed,
+# with its network zeroed and, where its network reads its neighbours, with
+# what it reads of them frozen at rest (controller.frozen_neighbours).
+# Replayed like the run, in CONTROL_ENGINE.
 EVOLVED = 'evolved'
 CONTROLS = {
     'coupled': ('lag zeroed', 'lag negated'),
-    'per_leg': ('feedback zeroed', 'network zeroed'),
+    'per_leg': ('feedback zeroed', 'network zeroed', 'neighbours frozen'),
 }
+FROZEN = 'neighbours frozen'
+
+
+def controls(config) -> tuple[str, ...]:
+  """The CONTROLS of a run's config (none for an oscillator without),
+  less FROZEN where its network sees no neighbour."""
+  return tuple(control for control in CONTROLS.get(
+      config.controller.oscillator, ())
+      if control != FROZEN or config.controller.neighbours)
+
+
+def control_run(config, genome, control: str):
+  """(config, genome f32[G]) of one control of a run's config and best
+  genome."""
+  if control == FROZEN:
+    return config.replace('controller.frozen_neighbours', True), genome
+  return config, control_genome(config, genome, control)
 CONTROL_ENGINE = 'c'
 # tanh(-20) is -1 in float32 and float64: sigma = feedback_max (1 - 1) / 2.
 _NO_FEEDBACK = -20.0
@@ -227,11 +261,8 @@ def evaluate_controls(directory: pathlib.Path) -> dict[str, dict[str, Any]]:
   (none for an oscillator without), measured as ``evaluate`` measures the
   run, in CONTROL_ENGINE; cached in controls.json like evaluation.json."""
   return studylib.evaluate_controls(
-      directory, lambda config: CONTROLS.get(config.controller.oscillator, ()),
-      lambda config, genome, control: (
-          config, control_genome(config, genome, control)),
-      CONTROL_ENGINE, travel_share=TRAVEL_SHARE,
-      fresh=_measured_while_travelling)
+      directory, controls, control_run, CONTROL_ENGINE,
+      travel_share=TRAVEL_SHARE, fresh=_measured_while_travelling)
 
 
 # The criteria of the bar and of the classes below: (name, test of a row).
@@ -350,7 +381,8 @@ def result_row(name: str, seed: int, directory: pathlib.Path,
       **{column: own[column] for column in (
           'duty_factor', 'contact_duty_factor', 'slip_fraction',
           'strides_per_leg', 'dragging', 'wave_L', 'wave_R',
-          'wave_consistency_L', 'wave_consistency_R', 'antiphase_fraction',
+          'wave_consistency_L', 'wave_consistency_R', 'neighbours_L',
+          'neighbours_R', 'antiphase_fraction',
           'antiphase_fraction_motion', 'torso_contact_fraction', 'moved_m',
           'cost_of_transport')},
       'travel_s': figures['own']['travel_s'],
@@ -365,7 +397,28 @@ def result_row(name: str, seed: int, directory: pathlib.Path,
   }
   row['meets_bar'] = meets_bar(row)
   row['gait_class'] = gait_class(row)
+  row.update(robust_classes(directory) if controller == EVOLVED
+             else {column: None for column in COLUMNS[-2 * len(ROBUST):]})
   return row
+
+
+def robust_classes(directory: pathlib.Path) -> dict[str, str]:
+  """Each class of ROBUST as '<name>_robust' (the class that holds over
+  the run's ``studylib.robust_replays``, or studylib.UNSETTLED) and
+  '<name>_agree' (how many of them have it)."""
+  replays = studylib.robust_replays(directory, TRAVEL_SHARE).values()
+  found = {}
+  for name in ROBUST:
+    values = [gait_class(replay) if name == 'gait_class' else replay[name]
+              for replay in replays]
+    found[f'{name}_robust'], found[f'{name}_agree'] = (
+        studylib.robust_verdict(values))
+  return found
+
+
+def robust_cell(row: dict[str, Any], name: str) -> str:
+  """A table cell of a robust class: the class, then its agreement."""
+  return f'{row[f"{name}_robust"]} {row[f"{name}_agree"]}'
 
 
 def write_results(study: studylib.Study, rows: list[dict[str, Any]]
@@ -377,7 +430,8 @@ def write_results(study: studylib.Study, rows: list[dict[str, Any]]
   evolved = [row for row in rows if row['controller'] == EVOLVED]
   shown = ('variant', 'seed', 'structure', 'generations', 'light_m',
            'duty_factor', 'slip_fraction', 'dragging', 'wave_L', 'wave_R',
-           'wave_consistency_L', 'wave_consistency_R', 'antiphase_fraction',
+           'wave_consistency_L', 'wave_consistency_R', 'neighbours_L',
+           'neighbours_R', 'antiphase_fraction',
            'torso_contact_fraction', 'moved_m', 'travel_s',
            'slip_to_speed', 'forward_slide_fraction', 'cost_of_transport',
            'moved_m_N50', 'travel_s_N50', 'wave_L_N50', 'wave_R_N50',
@@ -397,9 +451,21 @@ def write_results(study: studylib.Study, rows: list[dict[str, Any]]
            'structure what the '
            "run's oscillator builds in (docs/spec.md §6).", '',
            *studylib.table_lines(
-               (*shown, 'cost (min)'),
+               (*shown, *(f'{name} robust' for name in ROBUST),
+                'cost (min)'),
                ([*(studylib.cell(row[c]) for c in shown),
-                 f'{row["wall_s"] / 60:.1f}'] for row in evolved))]
+                 *(robust_cell(row, name) for name in ROBUST),
+                 f'{row["wall_s"] / 60:.1f}'] for row in evolved)),
+           '', '*neighbours*: each side\'s class ('
+           f'{", ".join(gait.NEIGHBOUR_CLASSES)}, `gait.neighbour_class`); '
+           '*robust*: the class that holds over the best genome\'s '
+           f'{studylib.ROBUST_REPLAYS} replays (from random initial phases, '
+           f'seeds {", ".join(map(str, studylib.START_PHASE_SEEDS))}, and at '
+           f'friction x{" and x".join(map(str, studylib.FRICTION_FACTORS))}; '
+           'a controller without phases of its own: its plain replay and the '
+           f'two frictions) where at least {studylib.ROBUST_AGREE} of '
+           f'{studylib.ROBUST_REPLAYS} agree (the same share of 3), else '
+           f'{studylib.UNSETTLED}, with how many have it.']
   lines += ['', '## What each run misses of the bar', '',
             '| variant | seed | criteria met | misses |',
             '| --- | --- | --- | --- |']
