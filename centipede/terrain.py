@@ -13,6 +13,7 @@ heightfield.
 from __future__ import annotations
 
 import dataclasses
+from typing import NamedTuple
 
 import numpy as np
 
@@ -109,3 +110,46 @@ def mjcf_asset(field: Heightfield) -> str:
   return (f'<hfield name="terrain" nrow="{nrow}" ncol="{ncol}" '
           f'size="{field.half_size[0]:.9g} {field.half_size[1]:.9g} '
           f'{field.amplitude:.9g} {BASE:.9g}"/>')
+
+
+# A floor contact whose normal leans more than this from the vertical on
+# a flat floor is an artefact of the floor's geometry.
+TILTED_DEG = 5.0
+
+
+class FloorContacts(NamedTuple):
+  """How the feet touch the floor over a recorded trial: per_foot (the
+  mean number of contacts of a foot that touches it), tilted_share (the
+  share of floor contacts whose normal leans more than TILTED_DEG from the
+  vertical)."""
+
+  per_foot: float
+  tilted_share: float
+
+
+def floor_contacts(model, qpos: np.ndarray) -> FloorContacts:
+  """``FloorContacts`` of the positions qpos f[T, nq] of a trial in model
+  (an MjModel whose floor geom is named 'floor'): each step's contacts
+  from C MuJoCo's collision of those positions. A plane gives a foot one
+  contact, along the vertical; a heightfield is a union of triangular
+  prisms, and a foot near an inner edge of its triangles touches several,
+  some through their side walls."""
+  import mujoco
+  data = mujoco.MjData(model)
+  floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, 'floor')
+  per_foot, tilted, total = [], 0, 0
+  upright = np.cos(np.radians(TILTED_DEG))
+  for row in np.asarray(qpos, float):
+    data.qpos[:] = row
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_collision(model, data)
+    contacts = data.contact
+    pair = np.stack([contacts.geom1, contacts.geom2], axis=-1)
+    on_floor = (pair == floor).any(axis=-1)
+    touching = pair[on_floor]
+    feet = np.where(touching[:, 0] == floor, touching[:, 1], touching[:, 0])
+    per_foot += np.unique(feet, return_counts=True)[1].tolist()
+    total += int(on_floor.sum())
+    tilted += int((np.abs(contacts.frame[on_floor, 2]) < upright).sum())
+  return FloorContacts(float(np.mean(per_foot)) if per_foot else 0.0,
+                       tilted / total if total else 0.0)

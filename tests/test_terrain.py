@@ -127,3 +127,37 @@ def test_a_stepping_gait_walks_on_a_flat_heightfield_as_on_the_floor():
   assert flat['moved_m'] > 2.0  # it walks on the floor
   assert abs(field['moved_m'] - flat['moved_m']) <= 0.05 * flat['moved_m']
   assert field['torso_contact_fraction'] <= 0.05
+
+
+PER_LEG_RUN = (pathlib.Path(__file__).parents[1] / 'experiments' /
+               'emergence' / 'runs' / 'stepping_weak_hip_lift_far_per_leg'
+               / 'seed4')
+
+
+def test_a_flat_heightfield_tilts_the_feet_contacts_at_its_inner_edges():
+  """Why a heightfield 0.01 mm high is not the plane: it is a union of
+  triangular prisms, and a foot near an inner edge touches several, some
+  through their side walls. The per-leg seed 4's trial on the plane gives
+  each touching foot one contact, along the vertical; on the flat
+  heightfield its feet have about two, a third or more leaning over 5
+  degrees, their slides grow, and the gait goes 5 % less far or more
+  (experiments/heightfield_parity.py)."""
+  from centipede import analysis, rundir, terrain
+  from centipede.replay import replay_trial
+  config = rundir.read_config(PER_LEG_RUN).replace('body.engine', 'c')
+  genome = np.load(PER_LEG_RUN / rundir.BEST_GENOME)
+  found = {}
+  for height in (0.0, 1e-5):
+    trial_config = config.replace('task.terrain_amplitude', height)
+    score, trajectory = replay_trial(genome, trial_config)
+    row = analysis.walking_row(analysis.measure(trial_config, score,
+                                                trajectory))
+    found[height] = (row, terrain.floor_contacts(
+        body_lib.compile_body(trial_config.body, trial_config.task).model,
+        trajectory.qpos))
+  (plane, plane_contacts), (field, field_contacts) = found[0.0], found[1e-5]
+  assert plane_contacts == terrain.FloorContacts(1.0, 0.0)
+  assert field_contacts.per_foot > 1.5
+  assert field_contacts.tilted_share > 0.3
+  assert field['slip_fraction'] > plane['slip_fraction']
+  assert field['moved_m'] < 0.95 * plane['moved_m']
