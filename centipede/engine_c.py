@@ -30,6 +30,7 @@ from __future__ import annotations
 import concurrent.futures
 import os
 import threading
+from collections.abc import Callable
 from typing import Any
 
 import jax
@@ -252,15 +253,43 @@ class Trials:
                                   for field in zip(*parts, strict=True)))
 
 
-def make_trial(body: BodySpec, task: TaskSpec, ctrl_spec: ControllerSpec,
-               threads: int | None = None) -> fitness_lib.TrialFn:
-  """``fitness.make_trial`` in this engine: ``Trials`` behind
-  ``jax.pure_callback``, the record cast to JAX's dtypes (float32, bool)
-  after scoring it in float64; threads: the pool's (None: one per core)."""
+def check_cpu_backend() -> None:
+  """ValueError unless JAX runs on the CPU, where the engine c's host
+  calls belong."""
   if jax.default_backend() != 'cpu':
     raise ValueError(
         f"BodySpec.engine 'c' runs C MuJoCo on the CPU, but JAX's backend "
         f"is {jax.default_backend()!r}: use 'mjx' (or 'warp') there")
+
+
+def host_call(run_on_host: Callable[[np.ndarray], Any],
+              shapes: Callable[[tuple[int, ...]], Any], n_genes: int):
+  """A JAX function of genomes f32[..., n_genes] that runs
+  run_on_host(genomes) on the host behind ``jax.pure_callback``, its
+  result shaped as shapes(lead) (ShapeDtypeStructs for the genomes'
+  leading axes); a vmapped call passes its batch axis to the host, which
+  runs the batch's populations as one. Differentiating it is a
+  ValueError: the engine c has no derivatives."""
+  @jax.custom_jvp
+  def call(genomes: jax.Array):
+    genomes = fitness_lib.checked_genomes(genomes, n_genes)
+    return jax.pure_callback(run_on_host, shapes(genomes.shape[:-1]),
+                             genomes, vmap_method='expand_dims')
+
+  @call.defjvp
+  def _no_derivatives(primals, tangents):
+    raise ValueError("BodySpec.engine 'c' runs outside JAX and has no "
+                     "derivatives: differentiate with 'mjx'")
+
+  return call
+
+
+def make_trial(body: BodySpec, task: TaskSpec, ctrl_spec: ControllerSpec,
+               threads: int | None = None) -> fitness_lib.TrialFn:
+  """``fitness.make_trial`` in this engine: ``Trials`` behind
+  ``host_call``, the record cast to JAX's dtypes (float32, bool) after
+  scoring it in float64; threads: the pool's (None: one per core)."""
+  check_cpu_backend()
   trials = Trials(body, task, ctrl_spec, threads)
   n_genes = controller.genome_size(ctrl_spec, body.leg_hinges)
 
@@ -272,23 +301,10 @@ def make_trial(body: BodySpec, task: TaskSpec, ctrl_spec: ControllerSpec,
         lambda x: x.astype(np.float32 if x.dtype == np.float64 else x.dtype
                            ).reshape(lead + x.shape[1:]), result)
 
-  @jax.custom_jvp
-  def trial(genomes: jax.Array) -> tuple[jax.Array, trial_lib.Trajectory]:
-    genomes = fitness_lib.checked_genomes(genomes, n_genes)
-    lead = genomes.shape[:-1]
-    shapes = (jax.ShapeDtypeStruct(lead, jnp.float32),
-              trial_lib.trajectory_struct(trials.setup, lead))
-    # expand_dims: a vmapped call passes its batch axis to the host, which
-    # runs the batch's populations as one.
-    return jax.pure_callback(run_on_host, shapes, genomes,
-                             vmap_method='expand_dims')
-
-  @trial.defjvp
-  def _no_derivatives(primals, tangents):
-    raise ValueError("BodySpec.engine 'c' runs outside JAX and has no "
-                     "derivatives: differentiate with 'mjx'")
-
-  return trial
+  return host_call(
+      run_on_host, lambda lead: (
+          jax.ShapeDtypeStruct(lead, jnp.float32),
+          trial_lib.trajectory_struct(trials.setup, lead)), n_genes)
 
 
 def population_trials(body: BodySpec, task: TaskSpec,

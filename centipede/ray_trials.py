@@ -230,7 +230,8 @@ def make_fitness(config: RunConfig, actors: int, address: str | None = None
   import jax
   import jax.numpy as jnp
 
-  from centipede import controller
+  from centipede import controller, engine_c
+  engine_c.check_cpu_backend()
   trials = RayTrials(config, actors, address)
   n_genes = controller.genome_size(config.controller, config.body.leg_hinges)
 
@@ -239,10 +240,5 @@ def make_fitness(config: RunConfig, actors: int, address: str | None = None
     scores = trials.scores(genomes.reshape(-1, n_genes))
     return scores.astype(np.float32).reshape(lead)
 
-  def fitness(genomes: jax.Array) -> jax.Array:
-    genomes = fitness_lib.checked_genomes(genomes, n_genes)
-    return jax.pure_callback(
-        on_host, jax.ShapeDtypeStruct(genomes.shape[:-1], jnp.float32),
-        genomes, vmap_method='expand_dims')
-
-  return fitness
+  return engine_c.host_call(
+      on_host, lambda lead: jax.ShapeDtypeStruct(lead, jnp.float32), n_genes)

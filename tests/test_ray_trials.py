@@ -145,3 +145,19 @@ def test_more_actors_than_free_cpus_are_refused_before_a_run_is_written(
   assert ('--actors 9: the Ray session has 2 CPU(s) free for 9 actors'
           in capsys.readouterr().err)
   assert not out.exists()
+
+
+def test_the_fitness_on_actors_runs_inside_jit_and_vmap_and_refuses_grad(
+    session, local):
+  import jax
+  import jax.numpy as jnp
+  fitness = ray_trials.make_fitness(CONFIG, 2)
+  try:
+    scores = np.asarray(jax.jit(fitness)(jnp.asarray(GENOMES)))
+    np.testing.assert_array_equal(scores, local[0].astype(np.float32))
+    batched = np.asarray(jax.vmap(fitness)(jnp.stack([GENOMES, GENOMES])))
+    np.testing.assert_array_equal(batched, np.stack([scores, scores]))
+    with pytest.raises(ValueError, match="has no derivatives"):
+      jax.grad(lambda g: fitness(g).sum())(jnp.asarray(GENOMES))
+  finally:
+    ray_trials.close_all()
