@@ -21,6 +21,20 @@ def pyplot():
   return plt
 
 
+def save(figure, path: pathlib.Path) -> None:
+  """Writes a matplotlib figure to a PNG at path, its lower right corner
+  naming the machine and the date it was drawn on (the figures of a
+  replay are that machine's), and closes it."""
+  import datetime
+
+  from centipede import provenance
+  figure.text(0.995, 0.003, f'{provenance.cpu_model()}, '
+              f'{datetime.date.today().isoformat()}', ha='right',
+              va='bottom', fontsize=6, color='grey')
+  figure.savefig(path, dpi=100)
+  pyplot().close(figure)
+
+
 def stance_intervals(contact: np.ndarray) -> list[tuple[int, int]]:
   """(first step, number of steps) of each stance bout of bool[T]."""
   return [(begin, end - begin)
@@ -56,8 +70,7 @@ def gait_diagram(leg_contact: np.ndarray, dt: float, path: pathlib.Path,
   axes.set_ylabel('leg (bar: tip on the floor)' if stance is None else
                   'leg (dark: stance, pale: sliding contact)')
   axes.set_title(title or 'gait diagram')
-  figure.savefig(path, dpi=100)
-  plt.close(figure)
+  save(figure, path)
 
 
 def fitness_curve(log_rows: list[dict[str, str]], path: pathlib.Path,
@@ -77,5 +90,4 @@ def fitness_curve(log_rows: list[dict[str, str]], path: pathlib.Path,
   axes.set_ylabel('fitness: summed distance to the light (lower is better)')
   axes.set_title(title or 'fitness')
   axes.legend()
-  figure.savefig(path, dpi=100)
-  plt.close(figure)
+  save(figure, path)

@@ -348,6 +348,8 @@ def robust_rows(config, genomes, travel_share: float | None = None
   from centipede import trial as trial_lib
   genomes = np.asarray(genomes, np.float32)
   found: list[dict[str, dict[str, Any]]] = [{} for _ in genomes]
+  if not len(genomes):
+    return found
   for label, trial in robust_conditions(config):
     scores, record = engines.get(trial.body.engine).population_trials(
         trial.body, trial.task, trial.controller, 1)(genomes)

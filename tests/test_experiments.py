@@ -570,6 +570,7 @@ def test_the_robust_replays_start_the_phases_anew_and_change_the_friction():
   plain = studylib.robust_conditions(centipede.RunConfig())
   assert [label for label, _ in plain] == ['plain', 'friction x0.9',
                                            'friction x1.1']
+  assert studylib.robust_rows(config, np.zeros((0, 8), np.float32)) == []
 
 
 def test_a_study_stops_at_a_bad_run_with_one_line(tmp_path, capsys):

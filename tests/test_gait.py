@@ -458,3 +458,16 @@ def test_an_alternation_has_no_direction_and_a_travelling_wave_has_one():
   assert metrics(wave(6, lag=-0.3))['L']['wave']['class'] == (
       gait.TRAVELLING_WAVE)
   assert metrics(wave(6, lag=0.0))['L']['wave']['class'] == gait.NO_CLASS
+
+
+def test_a_figure_names_the_machine_and_the_date_it_was_drawn_on(tmp_path):
+  import datetime
+
+  from centipede import plots, provenance
+  figure = plots.pyplot().figure()
+  before = datetime.date.today().isoformat()
+  plots.save(figure, tmp_path / 'figure.png')
+  after = datetime.date.today().isoformat()  # the same but at midnight
+  assert (tmp_path / 'figure.png').stat().st_size > 0
+  assert [text.get_text() for text in figure.texts] in (
+      [f'{provenance.cpu_model()}, {day}'] for day in (before, after))

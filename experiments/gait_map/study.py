@@ -49,8 +49,9 @@ COLUMNS = ('map', 'role', 'speed_bin', 'map_speed', 'map_duty_factor',
            'map_cost_of_transport', 'speed', 'duty_factor',
            'cost_of_transport', 'cell_shift', 'moved_m', 'stride_frequency',
            'stride_length', 'stance_s', 'swing_s', 'wave_lag', 'wave_L',
-           'wave_R', 'antiphase_fraction', 'torso_contact_fraction',
-           'gait_class')
+           'wave_R', 'neighbours_L', 'neighbours_R', 'antiphase_fraction',
+           'torso_contact_fraction', 'gait_class', 'gait_class_robust',
+           'gait_class_agree', 'walk_robust', 'walk_agree')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -201,15 +202,32 @@ def replay_rows(config, genomes) -> list[dict[str, Any]]:
       TRAVEL_SHARE)) for i, score in enumerate(scores)]
 
 
+def add_robust_classes(config, genomes, rows: list[dict[str, Any]]
+                       ) -> None:
+  """Adds gait_class_robust and gait_class_agree (``studylib.
+  robust_verdict`` of the gait's class over ``studylib.robust_rows``), and
+  walk_robust (the same of ``is_walk``: 'walk' or 'no') and walk_agree
+  (how many of the replays are walks), to
+  each row, the replay of each genome of genomes f32[E, G]."""
+  from experiments.emergence import study as emergence
+  for row, replays in zip(rows, studylib.robust_rows(config, genomes,
+                                                     TRAVEL_SHARE),
+                          strict=True):
+    row['gait_class_robust'], row['gait_class_agree'] = (
+        studylib.robust_verdict([emergence.gait_class(replay)
+                                 for replay in replays.values()]))
+    walks = ['walk' if is_walk(replay) else 'no'
+             for replay in replays.values()]
+    row['walk_robust'] = studylib.robust_verdict(walks)[0]
+    row['walk_agree'] = f'{walks.count("walk")}/{len(walks)}'
+
+
 def gait_row(figures: dict[str, Any]) -> dict[str, Any]:
   """What the report shows of a replay's ``analysis.measure`` figures: its
   speed (body lengths/s), stance, cost, stepping and wave, and its class
   (the emergence study's ``gait_class``)."""
-  from centipede import analysis
   from experiments.emergence import study as emergence
-  row = analysis.walking_row(figures)
-  row['forward_swing_contact_fraction'] = figures[
-      'forward_swing_contact_fraction']
+  row = studylib.class_row(figures)
   steps = figures['stepping']
   return {
       **row, 'speed': row['body_lengths_per_s'],
@@ -244,8 +262,10 @@ def report(study: MapStudy, name: str) -> dict[str, Any]:
     (low, high), bins = spec.ranges[0], spec.bins[0]
     width = (high - low) / bins
 
-    def rows_of(picks, role):
+    def rows_of(picks, role, robust=True):
       rows = replay_rows(config, passing['genome'][picks])
+      if robust:
+        add_robust_classes(config, passing['genome'][picks], rows)
       for pick, row in zip(picks, rows, strict=True):
         cell = passing['index'][pick]
         replayed = archive.int_to_grid_index([archive.index_of_single(
@@ -272,7 +292,11 @@ def report(study: MapStudy, name: str) -> dict[str, Any]:
     candidates = [int(i) for i in np.argsort(passing['cost_of_transport'],
                                              kind='stable')
                   if passing['measures'][i][1] >= WALK_CANDIDATE_DUTY]
-    walks = [row for row in rows_of(candidates, 'walk') if is_walk(row)]
+    walks = [row for row in rows_of(candidates, 'walk', robust=False)
+             if is_walk(row)]
+    walk = min(walks, key=lambda row: row['cost_of_transport'], default=None)
+    if walk is not None:
+      add_robust_classes(config, passing['genome'][[walk['elite']]], [walk])
     fastest = rows_of([int(np.argmax(passing['measures'][:, 0]))]
                       if len(columns) else [], 'fastest')
     return {'analysis_version': analysis.ANALYSIS_VERSION,
@@ -284,8 +308,7 @@ def report(study: MapStudy, name: str) -> dict[str, Any]:
             'walk_bins': rows_of(cheapest_walks,
                                  'cheapest walk at its speed'),
             'walk_candidates': len(candidates),
-            'walk': min(walks, key=lambda row: row['cost_of_transport'],
-                        default=None),
+            'walk': walk,
             'fastest': fastest[0] if fastest else None}
 
   found = studylib.cached_json(
@@ -460,8 +483,7 @@ def write_map_figure(study: MapStudy, reports: dict[str, dict[str, Any]],
     ax.legend(fontsize=7, loc='upper right')
   figure.colorbar(image, ax=axes[0].tolist(), label=gait_map.HEATMAP_LABEL)
   figure.suptitle(caption, fontsize=9)
-  figure.savefig(study.folder / 'map.png', dpi=100)
-  plt.close(figure)
+  plots.save(figure, study.folder / 'map.png')
 
 
 # The panels of speed_bins.png: (columns, axis label).
@@ -497,8 +519,7 @@ def write_bins_figure(study: MapStudy, reports: dict[str, dict[str, Any]]
     ax.set_ylabel(label)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
-  figure.savefig(study.folder / 'speed_bins.png', dpi=100)
-  plt.close(figure)
+  plots.save(figure, study.folder / 'speed_bins.png')
 
 
 def answer_lines(found: dict[str, Any]) -> list[str]:
@@ -528,14 +549,19 @@ def answer_lines(found: dict[str, Any]) -> list[str]:
   lines += [transition_line(found), '']
   for role in ROLES:
     row = found[role]
-    what = ({'walk': 'The cheapest walk (stance >= 0.5, a wave on both '
+    what = ({'walk': 'The cheapest walk (stance >= 0.5, a travelling wave '
+                     'on both '
                      f'sides; of {found["walk_candidates"]} candidates)',
              'fastest': 'The fastest passing gait'}[role])
     lines.append(f'{what}: ' + ('none.' if row is None else
                  f'speed {row["speed"]:.3g} body lengths/s, stance '
                  f'{row["duty_factor"]:.3g}, cost of transport '
                  f'{row["cost_of_transport"]:.3g}, waves {row["wave_L"]}/'
-                 f'{row["wave_R"]}, class {row["gait_class"]}.'))
+                 f'{row["wave_R"]}, class {row["gait_class"]}; over its '
+                 'robust replays (random starts, friction x0.9 and x1.1) '
+                 f'class {row["gait_class_robust"]} '
+                 f'({row["gait_class_agree"]}), a walk in '
+                 f'{row["walk_agree"]} of them.'))
   return lines
 
 
@@ -556,7 +582,9 @@ def transition_line(found: dict[str, Any]) -> str:
     parts.append(f'{row["speed_bin"]}: walk {walk["cost_of_transport"]:.3g}'
                  f', cheapest {row["cost_of_transport"]:.3g} (stance '
                  f'{row["duty_factor"]:.2f}) -> {cheaper}')
-  return ('Walk against the cheapest gait per speed bin, whole trial: '
+  return ('A walk by its duty factor (stance >= '
+          f'{studylib.DUTY_FACTOR}) against the cheapest gait per speed bin, '
+          'whole trial: '
           + ('; '.join(parts) if parts else 'no bin holds a walk') + '.')
 
 

@@ -260,8 +260,7 @@ def write_figure(study: studylib.Study, rows: list[dict[str, Any]]) -> None:
       ax.legend(fontsize=8)
   figure.suptitle(f'{VARIANT}: each run a point, the medians per target '
                   'joined', fontsize=10)
-  figure.savefig(study.folder / 'results.png', dpi=100)
-  plt.close(figure)
+  plots.save(figure, study.folder / 'results.png')
 
 
 def main(argv=None) -> int:

@@ -58,7 +58,8 @@ COLUMNS = (
     'moved_m', 'body_lengths_per_s', 'body_lengths_per_stride',
     'duty_factor', 'contact_duty_factor', 'slip_fraction', 'strides_per_leg',
     'dragging', 'wave_L', 'wave_R',
-    'wave_consistency_L', 'wave_consistency_R', 'antiphase_fraction',
+    'wave_consistency_L', 'wave_consistency_R', 'neighbours_L',
+    'neighbours_R', 'antiphase_fraction',
     'antiphase_fraction_motion', 'torso_contact_fraction', 'hip_work_J',
     'cost_of_transport',
     'moved_m_N50', 'wave_L_N50', 'wave_R_N50', 'duty_factor_N50',
@@ -420,8 +421,7 @@ def write_figure(study: studylib.Study, rows: list[dict[str, Any]],
   figure.suptitle('Walking study: each seed a point, the evolved runs\' '
                   'median a bar, the bar\'s threshold dashed (bold: walks by '
                   'the bar)', fontsize=10)
-  figure.savefig(study.folder / 'results.png', dpi=100)
-  plt.close(figure)
+  plots.save(figure, study.folder / 'results.png')
 
 
 def main(argv=None) -> int:
