@@ -777,11 +777,10 @@ def observations(angles, velocities,
     padded = _zero_pad(features, 1, 1, axis=-2)
   around = padded
   if spec.frozen_neighbours:  # every neighbour's hinges at rest, still
-    rest = xp.zeros(padded.shape, padded.dtype).reshape(
-        *lead, n + 2, n_hinges, N_LEG_FEATURES)
-    rest = rest + xp.asarray(np.array([0.0, 1.0, 0.0], rest.dtype))
-    around = _zero_pad(rest[..., 1:n + 1, :, :].reshape(*lead, n, width),
-                       1, 1, axis=-2)
+    at_rest = np.broadcast_to(np.array([0.0, 1.0, 0.0], padded.dtype),
+                              (*lead, n, n_hinges, N_LEG_FEATURES))
+    around = _zero_pad(xp.asarray(at_rest).reshape(*lead, n, width), 1, 1,
+                       axis=-2)
   return xp.concatenate([around[..., :n, :], padded[..., 1:n + 1, :],
                          around[..., 2:, :]], axis=-1)
 
