@@ -34,45 +34,12 @@ from experiments import studylib
 
 HERE = pathlib.Path(__file__).resolve().parent
 
-# (variant, seeds): each starts with two seeds; the promising go to five.
-# The crank variants stop at two: their feet stand 0.06-0.15 (README).
-# Tried after stepping_network's feet slid (README), one change each, and
-# each stopped after a seed whose feet still slid: stepping_grip_network (a
-# grippier floor), stepping_frugal_network (four times the energy cost),
-# stepping_gentle_network (the search from small weights).
-# Tried after every run reached the light 2 m ahead within 3-6 s of the
-# 8.3 s trial and stood by it: the light 10 m ahead, out of reach, so that
-# the fitness pays for speed over the whole trial (crank_far_network, the
-# closest run's variant; stepping_far_oscillator, the stepping variant
-# whose feet stood the most). Then on the far light, where the fitness
-# keeps paying for speed, three times the search: 1,200 generations
-# (stepping_far_long_oscillator, crank_far_long_network).
-# Tried after the stepping legs' feet slid because their hips could push a
-# loaded foot with twice the friction that holds it: weak hips (a third of
-# the torque, below the friction of a loaded foot) on the far light
-# (stepping_weak_far_oscillator), whose seed 0 met 6 of the bar's 8
-# criteria: taken to five seeds and stopped after four, none of which met
-# the bar; and with weak lift motors too, which had carried the body on a
-# third of its feet (stepping_weak_hip_lift_far_oscillator): taken to five
-# seeds and stopped after three, once two had missed the bar (4 of 5 are
-# needed). Then, since no run's feet stood half the time, a body too heavy
-# to carry on fewer than 10 of its 16 feet (experiments/standing.py): the
-# weak hips and lifts with twice the torso mass
-# (stepping_weak_heavy_far_oscillator), whose seed 0 met 7 of 8, its feet
-# sliding in 45 % of their contact steps in the training step and 14 % in
-# the fine reference; so the same body at 6 substeps
-# (stepping_weak_heavy_substeps6_far_oscillator), and on a grippier floor
-# (stepping_weak_heavy_grip_far_oscillator). Both stuck near standing, as
-# the heavy body's seed 1 did, so the heavy body with a search distribution
-# three times as wide (stepping_weak_heavy_wide_far_oscillator). Then,
-# since the weak hips swing at their free speed and stand at about as fast
-# a sweep (experiments/hip_speed.py), which holds a foot down for about half
-# of its stride at most, the heavy body on quicker hips: less hip damping,
-# a free speed of 5 rad/s instead of 3.3
-# (stepping_weak_heavy_quick_far_oscillator).
 # The trunk study's trunks, as variant-name suffixes: the rigid one, then
 # the passive ones by their slowest yaw mode.
 TRUNKS = ('', '_trunk1hz', '_trunk1p5hz', '_trunk2hz')
+# (variant, seeds), in the order they were tried: each starts with two
+# seeds (or one), the promising go to five. Why each variant, and what each
+# found: README.md, *What was tried, in order* and *Why each variant*.
 PLAN = (
     ('crank_network', 2), ('crank_oscillator', 2),
     ('stepping_network', 2), ('stepping_oscillator', 2),
@@ -87,11 +54,6 @@ PLAN = (
     ('stepping_weak_heavy_grip_far_oscillator', 2),
     ('stepping_weak_heavy_wide_far_oscillator', 2),
     ('stepping_weak_heavy_quick_far_oscillator', 2),
-    # With no structure: a phase per leg, coupled to no other, pulled only
-    # by its own foot (controller.oscillator 'per_leg', issue 44), on the
-    # two bodies whose chain runs came closest; the weak-hip one to five
-    # seeds, its seed 1 having gone farther than either seed 0, and the
-    # heavy one stopped after its seed 0, which drags (0.08 m).
     ('stepping_weak_hip_lift_far_per_leg', 5),
     ('stepping_weak_heavy_far_per_leg', 1),
     # The body as the coupling (the trunk study): the per-leg oscillators
