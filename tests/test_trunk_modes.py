@@ -56,3 +56,30 @@ def test_the_trunk_studys_variants_have_the_stiffness_of_their_frequency():
   assert (local.body.trunk, local.controller.neighbours) == ('rigid', False)
   assert json.loads((variants / f'{trunk_modes.BASE_VARIANT}.json')
                     .read_text())['body'].get('trunk', 'rigid') == 'rigid'
+
+
+def test_the_trunk_studys_table_names_each_runs_trunk_and_what_it_sees(
+    tmp_path):
+  from centipede import rundir
+  emergence = dataclasses.replace(study.EMERGENCE, folder=tmp_path,
+                                  variants_from=study.EMERGENCE.variants)
+  name = f'{study.TRUNK_BASE}_trunk1p5hz_local'
+  directory = emergence.run_dir(name, 0)
+  directory.mkdir(parents=True)
+  rundir.write_config(directory, emergence.config(name, 0))
+  row = {'variant': name, 'seed': 0, 'moved_m': 1.5, 'duty_factor': 0.45,
+         'wave_L': 'none', 'wave_R': 'none', 'wave_consistency_L': 0.9,
+         'wave_consistency_R': 0.9, 'antiphase_fraction': 1.0,
+         'torso_contact_fraction': 0.0, 'dragging': False,
+         'wave_L_N50': 'none', 'wave_R_N50': 'none',
+         'gait_class_robust': 'none', 'gait_class_agree': '7/7',
+         'neighbours_L_robust': 'alternation', 'neighbours_L_agree': '6/7',
+         'neighbours_R_robust': 'unsettled', 'neighbours_R_agree': '3/7'}
+  other = {**row, 'variant': 'crank_network'}
+  lines = study.trunk_lines(emergence, [row, other])
+  body = [line for line in lines if line.startswith(f'| {name} ')]
+  assert body == [f'| {name} | 0 | 1.5 Hz (2.556 N·m/rad) | its own segment '
+                  '| 1.5 | 0.45 | none 7/7 | alternation 6/7 | unsettled 3/7 '
+                  '| 5 of 8 |']
+  assert not any('crank_network' in line for line in lines)
+  assert 'No run has finished yet.' in study.trunk_lines(emergence, [])[2]

@@ -449,8 +449,50 @@ def write_results(study: studylib.Study, rows: list[dict[str, Any]]
     passes = len(mine) >= BAR_OF and met >= BAR_SEEDS
     lines.append(f'| {name} | {len(mine)} | {met} | '
                  f'{"yes" if passes else "no"} |')
-  lines += ['', *control_lines(rows)]
+  lines += ['', *trunk_lines(study, evolved), '', *control_lines(rows)]
   (study.folder / 'results.md').write_text('\n'.join(lines) + '\n')
+
+
+# The trunk study's variants: the per-leg oscillators on this body, each
+# trunk of TRUNKS with the network seeing its neighbours and strictly local.
+TRUNK_BASE = 'stepping_weak_hip_lift_far_per_leg'
+
+
+def trunk_lines(study: studylib.Study, evolved: list[dict[str, Any]]
+                ) -> list[str]:
+  """results.md's trunk study: each finished run of TRUNK_BASE's variants
+  with its trunk (the passive one's slowest yaw mode,
+  ``trunk_modes.slowest``), what its network sees, how far it goes and its
+  classes with their robust verdicts."""
+  from centipede import rundir
+  from experiments.emergence import trunk_modes
+  names = {f'{TRUNK_BASE}{trunk}{local}' for trunk in TRUNKS
+           for local in ('', '_local')}
+  table = []
+  for row in evolved:
+    if row['variant'] not in names:
+      continue
+    config = rundir.read_config(study.run_dir(row['variant'], row['seed']))
+    body = config.body
+    trunk = ('rigid' if not body.passive_trunk else
+             f'{trunk_modes.slowest(trunk_modes.trunk_modes(body)):.2g} Hz '
+             f'({body.trunk_stiffness:g} N·m/rad)')
+    sees = ('its neighbours' if config.controller.neighbours
+            else 'its own segment')
+    table.append([row['variant'], str(row['seed']), trunk, sees,
+                  studylib.cell(row['moved_m']),
+                  studylib.cell(row['duty_factor']),
+                  *(robust_cell(row, name) for name in ROBUST),
+                  f'{len(BAR) - len(bar_misses(row))} of {len(BAR)}'])
+  return ['## The trunk study', '',
+          f'The per-leg oscillators on the body of {TRUNK_BASE}: the rigid '
+          'trunk or a passive one (its slowest yaw mode and stiffness, '
+          'trunk_modes.py), the network seeing its neighbours or its own '
+          'segment alone.' + ('' if table else ' No run has finished yet.'),
+          '', *studylib.table_lines(
+              ('variant', 'seed', 'trunk', 'network sees', 'moved_m',
+               'duty_factor', *(f'{name} robust' for name in ROBUST),
+               'criteria met'), table)]
 
 
 def control_lines(rows: list[dict[str, Any]]) -> list[str]:
