@@ -74,6 +74,8 @@ def _check_nonnegative_reals(spec: Any, *fields: str) -> None:
 
 TORSO_PROXIES = ('capsule', 'ellipsoid')
 OSCILLATORS = ('none', 'clock', 'coupled', 'per_leg')
+# The oscillators with phases of their own (a state the trial starts from).
+PHASED_OSCILLATORS = ('coupled', 'per_leg')
 WAVES = ('free', 'retrograde')
 SIDES = ('independent', 'antiphase')
 PHASE_INPUTS = ('absolute', 'relative', 'buehler')
@@ -457,9 +459,9 @@ class ControllerSpec:
              _is_int(self.start_phase_seed)
              and self.start_phase_seed >= -1, 'an integer >= -1')
     _require(self, 'start_phase_seed', self.start_phase_seed == -1
-             or self.oscillator in ('coupled', 'per_leg'),
-             "-1 unless oscillator is 'coupled' or 'per_leg' (the others "
-             'have no phase of their own to start)')
+             or self.oscillator in PHASED_OSCILLATORS,
+             f'-1 unless oscillator is one of {PHASED_OSCILLATORS} (the '
+             'others have no phase of their own to start)')
     if self.law == 'designed':
       for field, alone in (('oscillator', 'clock'), ('wave', 'free'),
                            ('sides', 'independent'),

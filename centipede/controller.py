@@ -370,6 +370,11 @@ def _check_tables() -> None:
     if tuple(table) != names:
       raise ImportError(f'controller options {tuple(table)} differ from '
                         f"config's {names}")
+  phased = tuple(name for name, oscillator in OSCILLATORS.items()
+                 if oscillator.initial is not _no_phases)
+  if phased != config.PHASED_OSCILLATORS:
+    raise ImportError(f'the oscillators with phases {phased} differ from '
+                      f"config's {config.PHASED_OSCILLATORS}")
 
 
 _check_tables()

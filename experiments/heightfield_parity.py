@@ -64,13 +64,10 @@ def main(argv=None) -> int:
   columns = ('run', 'moved_m_plane', 'moved_m_field', 'ratio',
              'slip_fraction_plane', 'slip_fraction_field', 'per_foot_plane',
              'per_foot_field', 'tilted_share_plane', 'tilted_share_field')
-  print('| ' + ' | '.join(columns) + ' |')
-  print('| ' + ' | '.join('---' for _ in columns) + ' |')
-  for run_dir in args.runs:
-    row = parity_row(run_dir.resolve())
-    print('| ' + ' | '.join(
-        f'{row[c]:.3g}' if isinstance(row[c], float) else str(row[c])
-        for c in columns) + ' |', flush=True)
+  from experiments import studylib
+  rows = [parity_row(run_dir.resolve()) for run_dir in args.runs]
+  print('\n'.join(studylib.table_lines(
+      columns, ([studylib.cell(row[c]) for c in columns] for row in rows))))
   return 0
 
 

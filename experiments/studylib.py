@@ -315,8 +315,9 @@ def robust_conditions(config) -> list[tuple[str, Any]]:
   ROBUST_ENGINE: 'start k' for each of START_PHASE_SEEDS (only where the
   oscillator has phases of its own, else one 'plain' replay), then
   'friction xF' for each of FRICTION_FACTORS."""
+  from centipede.config import PHASED_OSCILLATORS
   config = config.replace('body.engine', ROBUST_ENGINE)
-  if config.controller.oscillator in ('coupled', 'per_leg'):
+  if config.controller.oscillator in PHASED_OSCILLATORS:
     starts = [(f'start {seed}',
                config.replace('controller.start_phase_seed', seed))
               for seed in START_PHASE_SEEDS]
@@ -336,29 +337,37 @@ def class_row(figures: dict[str, Any]) -> dict[str, Any]:
               'forward_swing_contact_fraction']}
 
 
-def robust_rows(config, genomes, travel_share: float | None = None
-                ) -> list[dict[str, dict[str, Any]]]:
-  """For each genome of genomes f32[E, G]: {label: ``class_row`` of its
-  trial under that condition of ``robust_conditions``(config)}, measured
-  while the head travels (travel_share), each with its analysis_version
-  and travel_share; each condition's trials run as one population."""
+def population_figures(config, genomes, travel_share: float | None = None
+                       ) -> list[dict[str, Any]]:
+  """``analysis.measure_while_travelling`` of each genome of genomes
+  f32[E, G]: their trials of config run as one population in its engine,
+  on one thread ([] without genomes)."""
   import numpy as np
 
   from centipede import analysis, engines
   from centipede import trial as trial_lib
   genomes = np.asarray(genomes, np.float32)
-  found: list[dict[str, dict[str, Any]]] = [{} for _ in genomes]
   if not len(genomes):
-    return found
+    return []
+  scores, record = engines.get(config.body.engine).population_trials(
+      config.body, config.task, config.controller, 1)(genomes)
+  return [analysis.measure_while_travelling(
+      config, float(score), trial_lib.Trajectory(*(f[i] for f in record)),
+      travel_share) for i, score in enumerate(scores)]
+
+
+def robust_rows(config, genomes, travel_share: float | None = None
+                ) -> list[dict[str, dict[str, Any]]]:
+  """For each genome of genomes f32[E, G]: {label: ``class_row`` of its
+  trial under that condition of ``robust_conditions``(config)}, measured
+  while the head travels (travel_share), each with its analysis_version
+  and travel_share (``population_figures`` of each condition)."""
+  found: list[dict[str, dict[str, Any]]] = [{} for _ in genomes]
   for label, trial in robust_conditions(config):
-    scores, record = engines.get(trial.body.engine).population_trials(
-        trial.body, trial.task, trial.controller, 1)(genomes)
-    for i, score in enumerate(scores):
-      figures = analysis.measure_while_travelling(
-          trial, float(score), trial_lib.Trajectory(*(f[i] for f in record)),
-          travel_share)
-      found[i][label] = {**class_row(figures), 'travel_share': travel_share,
-                         'analysis_version': figures['analysis_version']}
+    for replays, figures in zip(found, population_figures(
+        trial, genomes, travel_share), strict=True):
+      replays[label] = {**class_row(figures), 'travel_share': travel_share,
+                        'analysis_version': figures['analysis_version']}
   return found
 
 

@@ -142,22 +142,10 @@ def test_a_flat_heightfield_tilts_the_feet_contacts_at_its_inner_edges():
   heightfield its feet have about two, a third or more leaning over 5
   degrees, their slides grow, and the gait goes 5 % less far or more
   (experiments/heightfield_parity.py)."""
-  from centipede import analysis, rundir, terrain
-  from centipede.replay import replay_trial
-  config = rundir.read_config(PER_LEG_RUN).replace('body.engine', 'c')
-  genome = np.load(PER_LEG_RUN / rundir.BEST_GENOME)
-  found = {}
-  for height in (0.0, 1e-5):
-    trial_config = config.replace('task.terrain_amplitude', height)
-    score, trajectory = replay_trial(genome, trial_config)
-    row = analysis.walking_row(analysis.measure(trial_config, score,
-                                                trajectory))
-    found[height] = (row, terrain.floor_contacts(
-        body_lib.compile_body(trial_config.body, trial_config.task).model,
-        trajectory.qpos))
-  (plane, plane_contacts), (field, field_contacts) = found[0.0], found[1e-5]
-  assert plane_contacts == terrain.FloorContacts(1.0, 0.0)
-  assert field_contacts.per_foot > 1.5
-  assert field_contacts.tilted_share > 0.3
-  assert field['slip_fraction'] > plane['slip_fraction']
-  assert field['moved_m'] < 0.95 * plane['moved_m']
+  from experiments import heightfield_parity
+  row = heightfield_parity.parity_row(PER_LEG_RUN.resolve())
+  assert (row['per_foot_plane'], row['tilted_share_plane']) == (1.0, 0.0)
+  assert row['per_foot_field'] > 1.5
+  assert row['tilted_share_field'] > 0.3
+  assert row['slip_fraction_field'] > row['slip_fraction_plane']
+  assert row['moved_m_field'] < 0.95 * row['moved_m_plane']

@@ -187,19 +187,10 @@ def run_map(study: MapStudy, name: str, spec, actors: int = 0,
 
 def replay_rows(config, genomes) -> list[dict[str, Any]]:
   """``gait_row`` of each genome of genomes f32[E, G]: its trial of config
-  in its engine, measured while the head travels."""
-  import numpy as np
-
-  from centipede import analysis, engines
-  from centipede import trial as trial_lib
-  genomes = np.asarray(genomes, np.float32)
-  if not len(genomes):
-    return []
-  scores, record = engines.get(config.body.engine).population_trials(
-      config.body, config.task, config.controller, 1)(genomes)
-  return [gait_row(analysis.measure_while_travelling(
-      config, float(score), trial_lib.Trajectory(*(f[i] for f in record)),
-      TRAVEL_SHARE)) for i, score in enumerate(scores)]
+  in its engine, measured while the head travels
+  (``studylib.population_figures``)."""
+  return [gait_row(figures) for figures in
+          studylib.population_figures(config, genomes, TRAVEL_SHARE)]
 
 
 def add_robust_classes(config, genomes, rows: list[dict[str, Any]]
